@@ -90,9 +90,12 @@ int mdc_svg_plot_write(const mdc_svg_plot_t *p, const char *path, mdc_error_t *e
         fprintf(f, "<text x=\"%d\" y=\"%d\" font-size=\"14\" font-weight=\"bold\">", ml, y0 - 10);
         xml_text(f, pan->title);
         fputs("</text>\n", f);
-        /* shaded range */
-        if (p->shade_t1 > p->shade_t0) {
-            double a = fmax(p->shade_t0, t0), b = fmin(p->shade_t1, t1);
+        /* shaded ranges: the first one, then the list */
+        for (int sh = -1; sh < p->n_shades; sh++) {
+            double s0 = sh < 0 ? p->shade_t0 : p->shades[2 * sh];
+            double s1 = sh < 0 ? p->shade_t1 : p->shades[2 * sh + 1];
+            if (!(s1 > s0)) continue;
+            double a = fmax(s0, t0), b = fmin(s1, t1);
             if (b > a) {
                 fprintf(f,
                         "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"%d\" "

@@ -45,6 +45,8 @@ typedef struct mdc_svg_plot {
     const char *x_label;       /* e.g. "time (s)" */
     double shade_t0, shade_t1; /* shaded time range when shade_t1 > shade_t0 */
     const char *shade_label;
+    int n_shades;              /* further shaded ranges (t0, t1 pairs), drawn like the first */
+    const double *shades;
     int width;        /* pixels; 0 = 1000 */
     int panel_height; /* pixels; 0 = 280 */
     int n_panels;

@@ -1,0 +1,463 @@
+/*
+ * cmd_compose.c - `mdc compose`: many clips, one continuous sequence, every junction generated.
+ *
+ * Arguments are read in order: each non-option argument is a clip; `--gap N` and `--trim A:B`
+ * after a clip apply to it (the gap to the junction that follows it); a `--gap` before the
+ * first clip is the default for every junction. The clips are read at the model rate, trimmed,
+ * placed (core/compose.h) and all junctions are sampled together, one batch per network call.
+ * The output is written in the format of its extension, with the layout (frame counts of
+ * clip, gap, clip, ...) printed so `mdc render --layout` and `mdc imu --band` can use it.
+ * With --sensor, the IMU of the whole sequence is synthesised and written beside it
+ * (--imu-out, default OUT stem + "_imu.csv"), and --plot draws it with every junction shaded.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "cmd.h"
+#include "compose.h"
+#include "diffusion.h"
+#include "imu.h"
+#include "motion.h"
+#include "svg_plot.h"
+
+#define MAX_SENSORS 16
+
+static void usage(FILE *f) {
+    fprintf(f,
+            "usage: mdc compose --model M CLIP [--gap N] [--trim A:B] CLIP ... --out OUT "
+            "[options]\n"
+            "  CLIP             a motion file (.bvh, .json, .csv); at least two\n"
+            "  --gap N          after a clip: frames generated between it and the next clip;\n"
+            "                   before the first clip: the default for every junction (60)\n"
+            "  --trim A:B       after a clip: use only its frames [A, B); A or B may be empty\n"
+            "                   (start / end), a value with an 's' suffix is in seconds, else\n"
+            "                   in frames at the model rate (e.g. --trim 1.5s:6s)\n"
+            "  --out FILE       the whole sequence: .bvh, .json or .csv\n"
+            "options:\n"
+            "  --place MODE     align (default: turn and move each clip to continue the last)\n"
+            "                   | translate (move only) | none (clips stay where they are)\n"
+            "  --samples K      independent samples (sample k > 0 goes to NAME_sK.EXT)\n"
+            "  --steps S        sampler steps (default 100)\n"
+            "  --sampler NAME   ddim (default) | ddpm;  --eta E  DDIM eta (default 0)\n"
+            "  --seed S         seed (default 0); junction k uses a seed derived from it\n"
+            "  --pad NAME       both (default) | last | repeat | zero | linear\n"
+            "  --his H, --fut F context frames before / after each gap (model default)\n"
+            "  --sensor SPEC    virtual IMU over the whole sequence (repeatable; grammar of\n"
+            "                   `mdc imu --help`), e.g. --sensor l_wrist:bmi160\n"
+            "  --imu-out FILE   IMU output .csv (default OUT stem + _imu.csv)\n"
+            "  --imu-rate HZ    sensor rate (default 100)\n"
+            "  --plot FILE.svg  IMU plot with the generated junctions shaded\n"
+            "  --threads T      BLAS threads (default: all cores)\n"
+            "  --quiet          no progress line\n");
+}
+
+static int quiet;
+
+static void on_progress(void *user, int done, int total) {
+    (void) user;
+    if (quiet || total <= 0) return;
+    if (isatty(STDERR_FILENO)) {
+        fprintf(stderr, "\rmdc compose: step %d/%d", done, total);
+        if (done == total) fputc('\n', stderr);
+    } else if (done == total || (done * 4 / total) != ((done - 1) * 4 / total)) {
+        fprintf(stderr, "mdc compose: step %d/%d\n", done, total);
+    }
+}
+
+static void with_suffix(const char *out, const char *suffix, const char *ext, char *buf,
+                        size_t n) {
+    const char *dot = strrchr(out, '.');
+    const char *slash = strrchr(out, '/');
+    if (!dot || (slash && dot < slash)) dot = out + strlen(out);
+    snprintf(buf, n, "%.*s%s%s", (int) (dot - out), out, suffix, ext ? ext : dot);
+}
+
+typedef struct clip_arg {
+    const char *path;
+    const char *trim; /* "A:B" or NULL */
+    long gap;         /* -1: the default */
+} clip_arg_t;
+
+/* One end of a trim: "" -> dflt, "N" frames, "Xs" seconds at rate. */
+static int trim_end(const char *s, size_t n, double rate, int dflt, int *out) {
+    if (n == 0) {
+        *out = dflt;
+        return 0;
+    }
+    char buf[64];
+    if (n >= sizeof buf) return -1;
+    memcpy(buf, s, n);
+    buf[n] = 0;
+    char *end;
+    double v = strtod(buf, &end);
+    if (end == buf || !isfinite(v) || v < 0) return -1;
+    if (*end == 's' && end[1] == 0)
+        v = floor(v * rate + 0.5);
+    else if (*end)
+        return -1;
+    else if (v != floor(v))
+        return -1;
+    if (v > 1e9) return -1;
+    *out = (int) v;
+    return 0;
+}
+
+static int parse_trim(const char *spec, const mdc_motion_t *m, int *first, int *count,
+                      const char *path) {
+    const char *colon = strchr(spec, ':');
+    int a, b;
+    if (!colon || trim_end(spec, (size_t) (colon - spec), m->rate, 0, &a) ||
+        trim_end(colon + 1, strlen(colon + 1), m->rate, m->n_frames, &b)) {
+        fprintf(stderr,
+                "mdc compose: --trim '%s': expected A:B with frames or seconds (e.g. 10:200, "
+                "1.5s:6s, :3s)\n",
+                spec);
+        return -1;
+    }
+    if (b > m->n_frames) b = m->n_frames;
+    if (a >= b) {
+        fprintf(stderr, "mdc compose: %s: --trim '%s' leaves no frames (clip has %d at %g Hz)\n",
+                path, spec, m->n_frames, m->rate);
+        return -1;
+    }
+    *first = a;
+    *count = b - a;
+    return 0;
+}
+
+static int write_plot(const mdc_imu_output_t *o, const int *parts, int n_parts, double rate,
+                      const char *path, mdc_error_t *err) {
+    static const char *colors[3] = {"#d62728", "#2ca02c", "#1f77b4"};
+    static const char *axes[3] = {"x", "y", "z"};
+    int np = o->n_sensors * 2;
+    mdc_svg_panel_t *pan = calloc((size_t) np, sizeof *pan);
+    double *shades = malloc(sizeof(double) * (size_t) n_parts);
+    if (!pan || !shades) {
+        free(pan);
+        free(shades);
+        return mdc_error_set(err, MDC_ENOMEM, "plot: out of memory");
+    }
+    for (int s = 0; s < o->n_sensors; s++)
+        for (int g = 0; g < 2; g++) {
+            mdc_svg_panel_t *p = &pan[s * 2 + g];
+            snprintf(p->title, sizeof p->title, "%s [%s]: %s", o->names[s], o->presets[s],
+                     g == 0 ? (o->free_accel ? "free acceleration (world frame)"
+                                             : "accelerometer (sensor frame)")
+                            : "gyroscope (body frame)");
+            snprintf(p->y_label, sizeof p->y_label, "%s",
+                     g == 0 ? "acceleration (m/s²)" : "angular velocity (rad/s)");
+            p->n_series = 3;
+            for (int a = 0; a < 3; a++)
+                p->series[a] = (mdc_svg_series_t){
+                    axes[a], colors[a], mdc_imu_at(o, s, 0) + 3 * g + a, MDC_IMU_CHANNELS};
+        }
+    int n_shades = 0, at = 0;
+    for (int i = 0; i < n_parts; i++) {
+        if (i % 2 == 1) {
+            shades[2 * n_shades] = (at - 0.5) / rate;
+            shades[2 * n_shades + 1] = (at + parts[i] - 0.5) / rate;
+            n_shades++;
+        }
+        at += parts[i];
+    }
+    mdc_svg_plot_t plot = {.t0 = 0,
+                           .dt = 1.0 / o->rate,
+                           .n = o->n_samples,
+                           .x_label = "time (s)",
+                           .shade_label = "generated",
+                           .n_shades = n_shades,
+                           .shades = shades,
+                           .n_panels = np,
+                           .panels = pan};
+    snprintf(plot.title, sizeof plot.title,
+             "Virtual IMU of a composed sequence: %d clips, %d generated junctions (shaded), "
+             "%g Hz",
+             (n_parts + 1) / 2, n_shades, o->rate);
+    int rc = mdc_svg_plot_write(&plot, path, err);
+    free(pan);
+    free(shades);
+    return rc;
+}
+
+static int run(int argc, char **argv) {
+    const char *model = NULL, *out = NULL, *imu_out = NULL, *plot = NULL;
+    const char *specs[MAX_SENSORS];
+    int n_specs = 0, threads = 0, place = MDC_PLACE_ALIGN;
+    double imu_rate = 100.0;
+    long default_gap = 60, v;
+    double d;
+    mdc_transition_params_t tp = mdc_transition_default_params();
+    clip_arg_t *ca = calloc((size_t) argc, sizeof *ca);
+    int n_clips = 0;
+    if (!ca) return 1;
+#define FAIL2()                                                                                \
+    do {                                                                                       \
+        free(ca);                                                                              \
+        return 2;                                                                              \
+    } while (0)
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            usage(stdout);
+            free(ca);
+            return 0;
+        }
+        if (!strcmp(a, "--quiet")) {
+            quiet = 1;
+            continue;
+        }
+        if (a[0] != '-' || a[1] == 0) {
+            if (n_clips == MDC_COMPOSE_MAX_CLIPS) {
+                fprintf(stderr, "mdc compose: at most %d clips\n", MDC_COMPOSE_MAX_CLIPS);
+                FAIL2();
+            }
+            ca[n_clips++] = (clip_arg_t){a, NULL, -1};
+            continue;
+        }
+        if (i + 1 >= argc) {
+            fprintf(stderr, "mdc compose: %s needs a value\n", a);
+            FAIL2();
+        }
+        const char *val = argv[++i];
+        if (!strcmp(a, "--model"))
+            model = val;
+        else if (!strcmp(a, "--out"))
+            out = val;
+        else if (!strcmp(a, "--gap")) {
+            if (mdc_cli_int("compose", a, val, 1, MDC_TRANSITION_MAX_GAP, &v)) FAIL2();
+            if (n_clips == 0)
+                default_gap = v;
+            else if (ca[n_clips - 1].gap >= 0) {
+                fprintf(stderr, "mdc compose: two --gap after clip %s\n", ca[n_clips - 1].path);
+                FAIL2();
+            } else
+                ca[n_clips - 1].gap = v;
+        } else if (!strcmp(a, "--trim")) {
+            if (n_clips == 0 || ca[n_clips - 1].trim) {
+                fprintf(stderr, "mdc compose: --trim must follow a clip (once per clip)\n");
+                FAIL2();
+            }
+            ca[n_clips - 1].trim = val;
+        } else if (!strcmp(a, "--place")) {
+            if ((place = mdc_place_parse(val)) < 0) {
+                fprintf(stderr, "mdc compose: --place: expected align, translate or none, got "
+                                "'%s'\n",
+                        val);
+                FAIL2();
+            }
+        } else if (!strcmp(a, "--samples")) {
+            if (mdc_cli_int("compose", a, val, 1, 64, &v)) FAIL2();
+            tp.n_samples = (int) v;
+        } else if (!strcmp(a, "--steps")) {
+            if (mdc_cli_int("compose", a, val, 1, 100000, &v)) FAIL2();
+            tp.sample.steps = (int) v;
+        } else if (!strcmp(a, "--seed")) {
+            if (mdc_cli_int("compose", a, val, 0, 0x7fffffffL, &v)) FAIL2();
+            tp.sample.seed = (uint64_t) v;
+        } else if (!strcmp(a, "--eta")) {
+            if (mdc_cli_double("compose", a, val, 0, 1, &d)) FAIL2();
+            tp.sample.eta = d;
+        } else if (!strcmp(a, "--sampler")) {
+            if (!strcmp(val, "ddim"))
+                tp.sample.sampler = MDC_SAMPLER_DDIM;
+            else if (!strcmp(val, "ddpm"))
+                tp.sample.sampler = MDC_SAMPLER_DDPM;
+            else {
+                fprintf(stderr, "mdc compose: --sampler: expected ddim or ddpm, got '%s'\n", val);
+                FAIL2();
+            }
+        } else if (!strcmp(a, "--pad")) {
+            int pad = mdc_pad_parse(val);
+            if (pad < 0) {
+                fprintf(stderr, "mdc compose: --pad: expected both, last, repeat, zero or "
+                                "linear, got '%s'\n",
+                        val);
+                FAIL2();
+            }
+            tp.pad = pad;
+        } else if (!strcmp(a, "--his")) {
+            if (mdc_cli_int("compose", a, val, 1, 100000, &v)) FAIL2();
+            tp.his = (int) v;
+        } else if (!strcmp(a, "--fut")) {
+            if (mdc_cli_int("compose", a, val, 1, 100000, &v)) FAIL2();
+            tp.fut = (int) v;
+        } else if (!strcmp(a, "--sensor")) {
+            if (n_specs == MAX_SENSORS) {
+                fprintf(stderr, "mdc compose: at most %d sensors\n", MAX_SENSORS);
+                FAIL2();
+            }
+            specs[n_specs++] = val;
+        } else if (!strcmp(a, "--imu-out"))
+            imu_out = val;
+        else if (!strcmp(a, "--imu-rate")) {
+            if (mdc_cli_double("compose", a, val, 1, 10000, &imu_rate)) FAIL2();
+        } else if (!strcmp(a, "--plot"))
+            plot = val;
+        else if (!strcmp(a, "--threads")) {
+            if (mdc_cli_int("compose", a, val, 1, 256, &v)) FAIL2();
+            threads = (int) v;
+        } else {
+            fprintf(stderr, "mdc compose: unknown option %s\n", a);
+            usage(stderr);
+            FAIL2();
+        }
+    }
+    if (!model || !out || n_clips < 2) {
+        fprintf(stderr, "mdc compose: --model, --out and at least two clips are required\n");
+        usage(stderr);
+        FAIL2();
+    }
+    if ((imu_out || plot) && n_specs == 0) {
+        fprintf(stderr, "mdc compose: --imu-out and --plot need at least one --sensor\n");
+        FAIL2();
+    }
+    mdc_imu_sensor_t sensors[MAX_SENSORS];
+    mdc_error_t err = {{0}};
+    for (int i = 0; i < n_specs; i++)
+        if (mdc_imu_sensor_parse(specs[i], &sensors[i], &err) < 0) {
+            fprintf(stderr, "mdc compose: --sensor: %s\n", err.msg);
+            FAIL2();
+        }
+    threads = mdc_cli_set_threads(threads);
+
+    mdc_engine_t *eng = NULL;
+    mdc_motion_t **m = calloc((size_t) n_clips, sizeof *m);
+    mdc_compose_clip_t *clips = calloc((size_t) n_clips, sizeof *clips);
+    int *gaps = calloc((size_t) n_clips, sizeof *gaps);
+    int *parts = calloc((size_t) 2 * n_clips, sizeof *parts);
+    mdc_compose_t *c = NULL;
+    mdc_ctx_t *ctx = NULL;
+    int status = 1;
+    double t0 = mdc_cli_now();
+    if (!m || !clips || !gaps || !parts) {
+        fprintf(stderr, "mdc compose: out of memory\n");
+        goto done;
+    }
+    if (mdc_engine_load(model, &eng, &err) < 0) {
+        fprintf(stderr, "mdc compose: %s: %s\n", model, err.msg);
+        goto done;
+    }
+    for (int k = 0; k < n_clips; k++) {
+        /* At the model rate (BVH resampled at the channel level, so bone lengths stay exact);
+         * trims then count frames at that rate. */
+        if (mdc_motion_read_rate(ca[k].path, mdc_model_get_config(eng->model)->rate_hz, &m[k],
+                                 &err) < 0) {
+            fprintf(stderr, "mdc compose: clip %d: %s\n", k, err.msg);
+            goto done;
+        }
+        clips[k] = (mdc_compose_clip_t){m[k], 0, 0};
+        if (ca[k].trim && parse_trim(ca[k].trim, m[k], &clips[k].first, &clips[k].count,
+                                     ca[k].path) < 0) {
+            status = 2;
+            goto done;
+        }
+        if (k < n_clips - 1) gaps[k] = (int) (ca[k].gap >= 0 ? ca[k].gap : default_gap);
+    }
+    if (ca[n_clips - 1].gap >= 0)
+        fprintf(stderr, "mdc compose: note: --gap after the last clip has no junction to apply "
+                        "to\n");
+    mdc_compose_params_t cp = mdc_compose_default_params();
+    cp.tp = tp;
+    cp.place = place;
+    if (mdc_compose_new(eng, clips, n_clips, gaps, &cp, &c, &err) < 0) {
+        fprintf(stderr, "mdc compose: %s\n", err.msg);
+        goto done;
+    }
+    int total_jobs = (n_clips - 1) * tp.n_samples;
+    ctx = mdc_ctx_new(eng->model, total_jobs < 64 ? total_jobs : 64);
+    if (!ctx) {
+        fprintf(stderr, "mdc compose: out of memory for the network context\n");
+        goto done;
+    }
+    double t1 = mdc_cli_now();
+    if (mdc_compose_run(eng, ctx, c, on_progress, NULL, NULL, &err) < 0) {
+        fprintf(stderr, "mdc compose: sampling failed: %s\n", err.msg);
+        goto done;
+    }
+    double t2 = mdc_cli_now();
+    int total = mdc_compose_layout(c, parts), n_parts = 2 * n_clips - 1;
+    double rate = mdc_compose_rate(c);
+    printf("layout ");
+    for (int i = 0; i < n_parts; i++) printf("%s%d", i ? "," : "", parts[i]);
+    printf("\n");
+    for (int s = 0; s < tp.n_samples; s++) {
+        char path[4096], ipath[4096], suffix[32] = "";
+        if (s > 0) snprintf(suffix, sizeof suffix, "_s%d", s);
+        with_suffix(out, suffix, NULL, path, sizeof path);
+        mdc_motion_t *res = NULL;
+        mdc_seam_stats_t *seams = calloc((size_t) n_clips, sizeof *seams);
+        if (!seams || mdc_compose_result(c, s, &res, &err) < 0 ||
+            mdc_compose_seams(c, res, seams, &err) < 0 || mdc_motion_write(res, path, &err) < 0) {
+            fprintf(stderr, "mdc compose: %s: %s\n", path, seams ? err.msg : "out of memory");
+            free(seams);
+            mdc_motion_free(res);
+            goto done;
+        }
+        double wp = 0, wv = 0, wa = 0;
+        for (int k = 0; k < n_clips - 1; k++)
+            for (int e = 0; e < 2; e++) {
+                wp = fmax(wp, seams[k].pos_jump[e]);
+                wv = fmax(wv, seams[k].vel_jump[e]);
+                wa = fmax(wa, seams[k].acc_jump[e]);
+            }
+        printf("wrote %s: %d frames (%.2f s) at %g Hz, %d clips, %d junctions; worst seam "
+               "jumps pos %.3f m, vel %.2f m/s, acc %.1f m/s^2\n",
+               path, total, total / rate, rate, n_clips, n_clips - 1, wp, wv, wa);
+        if (!quiet)
+            for (int k = 0; k < n_clips - 1; k++)
+                printf("  junction %d (%s -> %s, gap %d): pos %.3f/%.3f m, vel %.2f/%.2f m/s, "
+                       "acc %.1f/%.1f m/s^2\n",
+                       k, ca[k].path, ca[k + 1].path, gaps[k], seams[k].pos_jump[0],
+                       seams[k].pos_jump[1], seams[k].vel_jump[0], seams[k].vel_jump[1],
+                       seams[k].acc_jump[0], seams[k].acc_jump[1]);
+        free(seams);
+        if (n_specs > 0) {
+            mdc_imu_params_t ip = mdc_imu_default_params();
+            ip.seed = tp.sample.seed;
+            mdc_imu_output_t o;
+            if (imu_out && s == 0)
+                snprintf(ipath, sizeof ipath, "%s", imu_out);
+            else if (imu_out)
+                with_suffix(imu_out, suffix, NULL, ipath, sizeof ipath);
+            else
+                with_suffix(out, suffix, "_imu.csv", ipath, sizeof ipath);
+            int rc = mdc_imu_synth(res, sensors, n_specs, imu_rate, &ip, &o, &err);
+            if (rc == MDC_OK) {
+                rc = mdc_imu_write_csv(&o, ipath, &err);
+                if (rc == MDC_OK && plot && s == 0)
+                    rc = write_plot(&o, parts, n_parts, rate, plot, &err);
+                if (rc == MDC_OK)
+                    printf("wrote %s: %d sensor(s) x %d samples at %g Hz%s%s\n", ipath,
+                           o.n_sensors, o.n_samples, o.rate, plot && s == 0 ? " + " : "",
+                           plot && s == 0 ? plot : "");
+                mdc_imu_output_close(&o);
+            }
+            if (rc < 0) {
+                fprintf(stderr, "mdc compose: IMU: %s\n", err.msg);
+                mdc_motion_free(res);
+                goto done;
+            }
+        }
+        mdc_motion_free(res);
+    }
+    printf("sampling: %d junctions x %d sample(s) batched, %d steps per sample in %.3f s (%d "
+           "BLAS threads); load %.3f s\n",
+           n_clips - 1, tp.n_samples, mdc_compose_steps_total(c), t2 - t1, threads, t1 - t0);
+    status = 0;
+done:
+    mdc_ctx_free(ctx);
+    mdc_compose_free(c);
+    for (int k = 0; m && k < n_clips; k++) mdc_motion_free(m[k]);
+    free(m);
+    free(clips);
+    free(gaps);
+    free(parts);
+    free(ca);
+    mdc_engine_free(eng);
+    return status;
+}
+
+MDC_COMMAND(compose, "join many clips into one sequence, every junction generated", run)
