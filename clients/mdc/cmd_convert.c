@@ -17,28 +17,35 @@
 #include "bvh.h"
 #include "cmd.h"
 #include "motion.h"
+#include "pose_input.h"
+#include "readopts.h"
 #include "skelmap.h"
 
 static void usage(FILE *f) {
     fprintf(
-        f, "usage: mdc convert --in FILE --out FILE [--skeleton MAP] [--rate HZ] [--no-links]\n"
+        f, "usage: mdc convert [--in] FILE --out FILE [--skeleton MAP] [--rate HZ] [--no-links]\n"
            "\n"
            "Converts motion between .bvh, .json and .csv (by extension), always through the\n"
            "17-joint Human3.6M layout: metres, +Y up (docs/MOTION.md).\n"
            "\n"
-           "  --in FILE        input: .bvh (any skeleton with a mapping table), .json or .csv\n"
+           "  --in FILE        input: .bvh (any skeleton with a mapping table), .json, .csv,\n"
+           "                   .npy or .npz (the --in may be left out)\n"
            "  --out FILE       output: .bvh (17-joint skeleton, centimetres), .json or .csv\n"
            "  --skeleton MAP   mapping table for BVH input: a built-in name or a table file;\n"
            "                   default: the built-in table whose joints the file has\n"
-           "  --rate HZ        resample to HZ (e.g. 50, the model rate); default: keep the rate\n"
+           "  --rate HZ        resample to HZ (e.g. 50, the model rate); default: keep the rate.\n"
+           "                   A file without a rate is taken to be at HZ (no resampling);\n"
+           "                   give --in-rate HZ as well to resample such a file\n"
            "  --no-links       BVH output with exactly 17 joints (no zero-length link joints\n"
            "                   under pelvis and thorax; their children then carry position error)\n"
            "  --list-skeletons print the built-in mapping tables and exit\n"
            "  --print-skeleton NAME  print a built-in table's text (a start for your own)\n"
            "  -h, --help       this help\n"
+           "\n" MDC_CLI_READ_OPTS_USAGE
            "\n"
            "Exit status: 0 done, 1 runtime failure (bad file, I/O), 2 usage error.\n"
-           "Example: mdc convert --in 07_01.bvh --rate 50 --out walk.json\n");
+           "Example: mdc convert --in 07_01.bvh --rate 50 --out walk.json\n"
+           "         mdc convert X3D.npy --rate 30 --axes camera --smooth 6 --out pose.bvh\n");
 }
 
 static const char *ext_of(const char *path) {
@@ -49,6 +56,12 @@ static const char *ext_of(const char *path) {
 static int known_ext(const char *path) {
     const char *e = ext_of(path);
     return !strcasecmp(e, "bvh") || !strcasecmp(e, "json") || !strcasecmp(e, "csv");
+}
+
+/* Input only: the position arrays of video pose estimators (core/pose_input.h). */
+static int known_in_ext(const char *path) {
+    const char *e = ext_of(path);
+    return known_ext(path) || !strcasecmp(e, "npy") || !strcasecmp(e, "npz");
 }
 
 /* "--flag VALUE" or "--flag=VALUE"; returns the value or NULL (and *bad = 1 if missing). */
@@ -67,7 +80,8 @@ static const char *flag_value(int argc, char **argv, int *i, const char *flag, i
 
 static int run(int argc, char **argv) {
     const char *in = NULL, *out = NULL, *skel = NULL, *rate_s = NULL;
-    int links = 1, bad = 0;
+    int links = 1, bad = 0, got;
+    mdc_read_opts_t ro = mdc_read_opts_default();
     for (int i = 1; i < argc; i++) {
         const char *v;
         if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
@@ -98,6 +112,10 @@ static int run(int argc, char **argv) {
             rate_s = v;
         } else if (!strcmp(argv[i], "--no-links")) {
             links = 0;
+        } else if (!bad && (got = mdc_cli_read_opt(argc, argv, &i, &ro)) != 0) {
+            if (got < 0) return 2;
+        } else if (!bad && argv[i][0] != '-' && !in) {
+            in = argv[i];
         } else if (!bad) {
             fprintf(stderr, "mdc convert: unknown option '%s' (see mdc convert --help)\n", argv[i]);
             return 2;
@@ -108,9 +126,15 @@ static int run(int argc, char **argv) {
         fprintf(stderr, "mdc convert: --in and --out are required (see mdc convert --help)\n");
         return 2;
     }
-    if (!known_ext(in) || !known_ext(out)) {
+    if (!known_in_ext(in)) {
+        fprintf(stderr,
+                "mdc convert: %s: unknown extension '.%s' (use .bvh, .json, .csv, .npy or .npz)\n",
+                in, ext_of(in));
+        return 2;
+    }
+    if (!known_ext(out)) {
         fprintf(stderr, "mdc convert: %s: unknown extension '.%s' (use .bvh, .json or .csv)\n",
-                known_ext(in) ? out : in, ext_of(known_ext(in) ? out : in));
+                out, ext_of(out));
         return 2;
     }
     int in_bvh = !strcasecmp(ext_of(in), "bvh");
@@ -120,6 +144,12 @@ static int run(int argc, char **argv) {
     }
     double rate = 0;
     if (rate_s && mdc_cli_double("convert", "--rate", rate_s, 1e-3, 10000, &rate) < 0) return 2;
+    if (ro.rate == 0) ro.rate = rate; /* a rate-less file is taken to be at --rate */
+    if (in_bvh && (ro.scale != 1.0 || ro.axes != MDC_AXES_YUP || ro.ground == MDC_GROUND_ON)) {
+        fprintf(stderr, "mdc convert: --units, --axes and --ground apply to position files; a "
+                        ".bvh is converted by its skeleton table\n");
+        return 2;
+    }
 
     mdc_error_t err = {{0}};
     mdc_motion_t *m = NULL;
@@ -143,15 +173,16 @@ static int run(int argc, char **argv) {
             rate_in = mdc_bvh_rate(b), frames_in = b->n_frames;
             snprintf(table, sizeof table, ", skeleton %s", map->name);
             rc = mdc_bvh_to_motion(b, map, rate, &m, &err);
+            if (rc == MDC_OK) rc = mdc_motion_apply_opts(m, &ro, 0, &err);
             if (rc < 0) mdc_error_prefix(&err, rc, "%s", in);
         }
         mdc_skelmap_free(own);
         mdc_bvh_free(b);
     } else {
-        rc = mdc_motion_read(in, &m, &err);
+        rc = mdc_motion_read_opts(in, &ro, 0, &m, &err);
         if (rc == MDC_OK) {
             rate_in = m->rate, frames_in = m->n_frames;
-            if (rate > 0) {
+            if (rate > 0 && rate != m->rate) {
                 mdc_motion_t *r = NULL;
                 rc = mdc_motion_resample(m, rate, &r, &err);
                 mdc_motion_free(m);

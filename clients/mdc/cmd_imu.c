@@ -18,6 +18,8 @@
 #include "cmd.h"
 #include "imu.h"
 #include "motion.h"
+#include "pose_input.h"
+#include "readopts.h"
 #include "skeleton.h"
 #include "svg_plot.h"
 
@@ -27,7 +29,7 @@ static void usage(FILE *f) {
     fprintf(f, "usage: mdc imu --in MOTION --sensor SPEC [--sensor SPEC ...] --out OUT [options]\n"
                "       mdc imu --bench [--rate HZ]      time 6 sensors on a 10 s clip\n"
                "       mdc imu --list                   presets and segments\n"
-               "  --in FILE        motion: .bvh, .json or .csv (17-joint layout)\n"
+               "  --in FILE        motion: .bvh, .json, .csv, .npy or .npz (17-joint layout)\n"
                "  --sensor SPEC    JOINT[:PRESET][@key=value]...  e.g. l_wrist:bmi160\n"
                "                   keys: offset=x,y,z (m, segment frame), rot=ax,ay,az (deg),\n"
                "                   seg=SEGMENT, name=NAME, temp=C, acc_range=G, gyro_range=DPS\n"
@@ -47,7 +49,11 @@ static void usage(FILE *f) {
                "                   W frames, frames [FIRST, FIRST+COUNT); reported as band limit\n"
                "  --plot FILE.svg  acceleration and angular velocity over time, per sensor\n"
                "  --quiet          no summary line\n"
-               "Definitions: docs/IMU.md.\n");
+               "%s"
+               "  (in mdc imu --rate is the sensor rate: give a position file's rate with\n"
+               "  --in-rate HZ)\n"
+               "Definitions: docs/IMU.md.\n",
+            MDC_CLI_READ_OPTS_USAGE);
 }
 
 static void list(void) {
@@ -177,6 +183,7 @@ static int run_imu(int argc, char **argv) {
     double rate = 100.0;
     long seed = 0;
     mdc_imu_params_t p = mdc_imu_default_params();
+    mdc_read_opts_t ro = mdc_read_opts_default();
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
@@ -206,6 +213,11 @@ static int run_imu(int argc, char **argv) {
         if (!strcmp(a, "--bench")) {
             bench = 1;
             continue;
+        }
+        if (strcmp(a, "--rate") && strncmp(a, "--rate=", 7)) { /* ours: the sensor rate */
+            int got = mdc_cli_read_opt(argc, argv, &i, &ro);
+            if (got < 0) return 2;
+            if (got > 0) continue;
         }
         if (i + 1 >= argc) {
             fprintf(stderr, "mdc imu: %s needs a value\n", a);
@@ -281,7 +293,7 @@ static int run_imu(int argc, char **argv) {
             return 2;
         }
     mdc_motion_t *m = NULL;
-    int rc = mdc_motion_read(in, &m, &err);
+    int rc = mdc_motion_read_opts(in, &ro, 0, &m, &err);
     if (rc < 0) {
         fprintf(stderr, "mdc imu: %s\n", err.msg);
         return 1;

@@ -1,0 +1,46 @@
+/*
+ * readopts.h - the input flags every `mdc` command that reads a motion shares: frame rate,
+ * units, axes, .npz member and smoothing of position files from video pose estimators
+ * (core/pose_input.h has what each means).
+ *
+ *   mdc_read_opts_t ro = mdc_read_opts_default();
+ *   for (int i = 1; i < argc; i++) {
+ *       if (!strcmp(argv[i], "--rate")) { ...a command's own --rate, if it has one... }
+ *       int r = mdc_cli_read_opt(argc, argv, &i, &ro);
+ *       if (r < 0) return 2;          // bad value; the message is printed
+ *       if (r > 0) continue;          // consumed (i moved past the value)
+ *       ...the command's other flags...
+ *   }
+ *   mdc_motion_read_opts(path, &ro, model_rate, &m, &err);
+ *
+ * Flags (each also as --flag=VALUE): --rate HZ and --in-rate HZ (rate of a file that carries
+ * none), --units m|cm|mm|FACTOR, --axes yup|zup|camera, --key NAME, --smooth HZ, --center,
+ * --ground, --no-ground. A command whose --rate already means something else (mdc imu: the
+ * sensor rate; mdc convert: the output rate) tests its own --rate first, and users give
+ * --in-rate there. MDC_CLI_READ_OPTS_USAGE is the help text for these flags.
+ */
+#ifndef MDC_CLI_READOPTS_H
+#define MDC_CLI_READOPTS_H
+
+#include "pose_input.h"
+
+/* Consumes argv[*i] (and its value) when it is one of the flags above: returns 1 and leaves
+ * *i on the last consumed argument; 0 when argv[*i] is not one of them; -1 on a bad or
+ * missing value, after printing "mdc: --flag: ..." to stderr. */
+int mdc_cli_read_opt(int argc, char **argv, int *i, mdc_read_opts_t *o);
+
+#define MDC_CLI_READ_OPTS_USAGE                                                               \
+    "position files from video pose estimators (.npy, .npz, bare JSON arrays, headerless\n"   \
+    "CSV: 17 Human3.6M joints per frame; docs/MOTION.md):\n"                                   \
+    "  --rate HZ / --in-rate HZ  frame rate of a file that carries none (required for them)\n" \
+    "  --units m|cm|mm|F  file units (F: metres per unit); default m\n"                        \
+    "  --axes yup|zup|camera  file axes: yup (ours), zup (world Z up: x,z,-y), camera\n"        \
+    "                   (x right, y down, z forward: x,-y,-z; lowest ankle put at y = 0)\n"   \
+    "  --key NAME       .npz member; default: the only one, else positions_3d, pose, poses,\n" \
+    "                   keypoints, kpts or arr_0\n"                                            \
+    "  --smooth HZ      zero-phase low-pass at HZ (-3 dB; no lag): 6 for everyday motion,\n"   \
+    "                   4 smooths harder, 8-10 for sport; default off\n"                        \
+    "  --center         first frame's pelvis at x = z = 0\n"                                   \
+    "  --ground / --no-ground  lowest ankle to y = 0 (default: on for --axes camera only)\n"
+
+#endif

@@ -1,0 +1,54 @@
+/*
+ * smooth.h - zero-phase (lag-free) temporal smoothing of joint positions, for the jitter of
+ * video pose estimators.
+ *
+ * The filter is a 2nd-order Butterworth low-pass run forward and then backward over each
+ * joint coordinate (filtfilt): the two passes cancel each other's phase, so nothing is
+ * delayed, and the magnitude response is the square of one pass, |H(f)|^2 = 1 / (1 +
+ * (f / f0)^4). The design frequency f0 is chosen so the cut-off the caller names is the -3 dB
+ * point of the whole forward-backward filter (f0 = cutoff / 0.8022; one pass alone would be
+ * -3 dB at f0). Gain 0.99 at 0.5 x cutoff, 0.5 (-6 dB) at 1.25 x cutoff, 0.06 at 2 x cutoff.
+ *
+ * Ends: the clip is extended before filtering by point reflection (odd symmetry) about an
+ * anchor at each end, so the filter sees a continuation with the same level and slope, and
+ * the ends are not pulled towards zero or towards a flat line. The anchor is the end value of
+ * a least-squares line through the first (last) L = max(3, round(rate / (2 cutoff))) frames,
+ * not the raw end frame, so the end frames lose their jitter too.
+ *
+ *   mdc_smooth_params_t p = mdc_smooth_default_params();   // cutoff 6 Hz
+ *   p.cutoff_hz = 4;
+ *   mdc_motion_smooth(m, &p, &err);                         // in place, any joint count
+ *
+ * Choosing the cut-off: everyday human motion has almost all its joint-position energy below
+ * 5-6 Hz; jitter from frame-by-frame 3D pose estimation is close to white. 6 Hz keeps walking,
+ * gestures and dance; 4 Hz smooths harder (slow motion); 8-10 Hz for fast sport and impacts.
+ * It must be below half the frame rate. Functions are reentrant; no global state.
+ */
+#ifndef MDC_SMOOTH_H
+#define MDC_SMOOTH_H
+
+#include "motion.h"
+#include "status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct mdc_smooth_params {
+    double cutoff_hz; /* -3 dB point of the zero-phase filter; (0, rate / 2) */
+} mdc_smooth_params_t;
+
+mdc_smooth_params_t mdc_smooth_default_params(void);
+
+/* Smooths every coordinate of every joint of m in place. MDC_EINVAL when the cut-off is not
+ * in (0, rate / 2); clips of 1 or 2 frames are left unchanged. */
+int mdc_motion_smooth(mdc_motion_t *m, const mdc_smooth_params_t *p, mdc_error_t *err);
+
+/* The same filter on n samples of n_chan interleaved channels (x[i * n_chan + c]), doubles. */
+int mdc_smooth_zero_phase(double *x, int n, int n_chan, double rate, double cutoff_hz,
+                          mdc_error_t *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
