@@ -310,15 +310,21 @@ int mdc_svg_skel_write(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, co
 
     /* vertical layout (px) */
     const int ml = 24, mr = 24;
-    int title_h = p->title && p->title[0] ? 30 : 0, legend_h = 28, label_h = 30, tl_h = 52;
-    int trail_h = p->trail ? 170 : 0, bottom = 8;
-    int fixed = title_h + legend_h + label_h + tl_h + trail_h + bottom;
     int W = p->width;
     if (!W) {
         W = strip ? ml + mr + 100 * np : 1200;
         if (W < 640) W = 640;
         if (W > 2400) W = 2400;
     }
+    /* the legend's second half (view name, scale bar) wraps to a line of its own when the
+     * first half leaves it no room; widths are estimates at about 7 px per character */
+    double leg1 = (has_layout ? 2 * 33 + 7.0 * (strlen("clip") + strlen("generated"))
+                              : 33 + 7.0 * strlen("motion")) +
+                  2 * 35 + 7.0 * (strlen("right limbs") + strlen("left limbs"));
+    int leg_wrap = ml + leg1 + 7.0 * 50 + 200 > W - mr;
+    int title_h = p->title && p->title[0] ? 30 : 0, legend_h = leg_wrap ? 48 : 28;
+    int label_h = 30, tl_h = 52, trail_h = p->trail ? 170 : 0, bottom = 8;
+    int fixed = title_h + legend_h + label_h + tl_h + trail_h + bottom;
     double row_h = p->height ? p->height - fixed : 240;
     if (row_h < 40) {
         free(ps);
@@ -386,6 +392,7 @@ int mdc_svg_skel_write(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, co
         static const char *const view_txt[3] = {"side view (heading to the right)",
                                                 "front view (facing the viewer)",
                                                 "top view (heading right, left up)"};
+        if (leg_wrap) x = ml, y += 20;
         fprintf(f, "<text x=\"%.1f\" y=\"%.1f\" fill=\"#555\">%s%s</text>\n", x, y,
                 view_txt[p->view], strip ? "" : ", world positions");
         x += 7.0 * strlen(view_txt[p->view]) + (strip ? 0 : 110) + 18;
@@ -449,7 +456,11 @@ int mdc_svg_skel_write(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, co
     }
     double label_fs = strip && cell < 44 ? 9 : 11;
     fprintf(f, "<g font-size=\"%.0f\" text-anchor=\"middle\">\n", label_fs);
-    for (int i = 0; i < np; i++)
+    /* every pose gets a label while labels fit (about 34 px each); past that every k-th */
+    double spacing = strip ? cell : np > 1 ? 2 * fabs(ps[np - 1].x - ps[0].x) / (np - 1) : 1e9;
+    int lstride = spacing >= 34 ? 1 : spacing > 0 ? (int) ceil(34 / spacing) : np;
+    if (lstride > np) lstride = np;
+    for (int i = 0; i < np; i += lstride)
         fprintf(f, "<text x=\"%.1f\" y=\"%.1f\" fill=\"%s\">%.2f s</text>\n", ps[i].x, ps[i].y,
                 bone_color[ps[i].gen][SIDE_RIGHT], ps[i].frame / m->rate);
     fputs("</g>\n", f);
@@ -485,12 +496,19 @@ int mdc_svg_skel_write(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, co
                     "</text>\n",
                     TX(t), tl_y + bar_h, TX(t), tl_y + bar_h + 5, TX(t), tl_y + bar_h + 17, lab);
         }
+        /* a leader from each label to its time; a tick for every drawn pose */
         for (int i = 0; i < np; i++) {
             double x = TX(ps[i].frame / m->rate);
-            fprintf(f,
-                    "<path d=\"M%.1f %.1fL%.1f %.1fv4\" fill=\"none\" stroke=\"#b8b8b8\" "
-                    "stroke-width=\"0.8\"/>\n",
-                    ps[i].x, ps[i].y + 4, x, tl_y - 6);
+            if (i % lstride == 0)
+                fprintf(f,
+                        "<path d=\"M%.1f %.1fL%.1f %.1fv4\" fill=\"none\" stroke=\"#b8b8b8\" "
+                        "stroke-width=\"0.8\"/>\n",
+                        ps[i].x, ps[i].y + 4, x, tl_y - 6);
+            else
+                fprintf(f,
+                        "<path d=\"M%.1f %.1fv4\" fill=\"none\" stroke=\"#b8b8b8\" "
+                        "stroke-width=\"0.8\"/>\n",
+                        x, tl_y - 4);
         }
 #undef TX
         fputs("</g>\n", f);
