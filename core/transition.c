@@ -209,6 +209,7 @@ mdc_transition_params_t mdc_transition_default_params(void) {
     p.fut = 0;
     p.pad = MDC_PAD_BOTH_ENDS;
     p.sample = mdc_sample_default_params();
+    p.seam_blend = 1;
     return p;
 }
 
@@ -452,6 +453,41 @@ int mdc_transition_jobs(mdc_transition_t *tr, mdc_job_t ***jobs) {
     return tr->finished ? 0 : tr->n_jobs;
 }
 
+/* Smooth weight for seam blending: 1 at tau = 0 with zero first and second derivative, 0 from
+ * tau = L on (1 - quintic smoothstep). */
+static double blend_weight(int tau, int L) {
+    if (tau >= L) return 0.0;
+    double u = (double) tau / L;
+    return 1.0 - u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+}
+
+enum { BLEND_L0 = 20, BLEND_L1 = 12, BLEND_L2 = 6 };
+
+/* Residual r = real - network at one window row, (17,3). */
+static void row_residual(const float *win_row, int layout, const canon_t *c, const float *real,
+                         double *r) {
+    float net[3 * MDC_H36M_JOINTS];
+    double root[3] = {real[0], real[1], real[2]};
+    features_to_pose(win_row, layout, c, root, net);
+    for (int k = 0; k < 3 * MDC_H36M_JOINTS; k++) r[k] = (double) real[k] - net[k];
+}
+
+/* Adds to frames gen[0..n) the extension of the residuals r[0..2] (r[0] at the seam, r[1] and
+ * r[2] one and two frames further from the gap); frame i is dist(i) frames from the seam row. */
+static void blend_seam(float *gen, int n, const double r[3][3 * MDC_H36M_JOINTS], int right) {
+    for (int i = 0; i < n; i++) {
+        int tau = right ? n - i : i + 1;
+        double w0 = blend_weight(tau, BLEND_L0), w1 = blend_weight(tau, BLEND_L1) * tau;
+        double w2 = blend_weight(tau, BLEND_L2) * 0.5 * tau * (tau + 1);
+        if (w0 == 0.0 && w1 == 0.0 && w2 == 0.0) continue;
+        float *pose = gen + (size_t) i * 3 * MDC_H36M_JOINTS;
+        for (int k = 0; k < 3 * MDC_H36M_JOINTS; k++) {
+            double d0 = r[0][k], d1 = r[0][k] - r[1][k], d2 = r[0][k] - 2 * r[1][k] + r[2][k];
+            pose[k] = (float) (pose[k] + w0 * d0 + w1 * d1 + w2 * d2);
+        }
+    }
+}
+
 /* Appends the committed frames of sample s's finished job to its generated sequence. */
 static int commit_stage(mdc_transition_t *tr, int s, float *win, mdc_error_t *err) {
     const mdc_model_config_t *cfg = mdc_model_get_config(tr->eng->model);
@@ -459,12 +495,33 @@ static int commit_stage(mdc_transition_t *tr, int s, float *win, mdc_error_t *er
     sample_state_t *st = &tr->samples[s];
     int rc = mdc_job_result(tr->jobs[s], win);
     if (rc < 0) return mdc_error_set(err, rc, "sample %d has no result", s);
+    const int first = st->n_gen, seq_before = tr->a->n_frames + first;
     for (int i = 0; i < tr->commit; i++) {
         double root[3] = {0, 0, 0};
         if (cfg->layout != MDC_LAYOUT_TRAJ51) pelvis_plan(tr, st->n_gen, root);
         float *pose = st->gen + (size_t) st->n_gen * 3 * MDC_H36M_JOINTS;
         features_to_pose(win + (size_t) (tr->ctx + i) * F, cfg->layout, &st->canon, root, pose);
         st->n_gen++;
+    }
+    if (!tr->p.seam_blend) return MDC_OK;
+    float *gen = st->gen + (size_t) first * 3 * MDC_H36M_JOINTS;
+    double r[3][3 * MDC_H36M_JOINTS];
+    if (tr->ctx >= 3) {
+        /* rows ctx-1, ctx-2, ctx-3 hold sequence frames seq_before-1, -2, -3 */
+        for (int k = 0; k < 3; k++) {
+            int row = tr->ctx - 1 - k;
+            const float *real = seq_frame(tr, st, seq_before - 1 - k);
+            row_residual(win + (size_t) row * F, cfg->layout, &st->canon, real, r[k]);
+        }
+        blend_seam(gen, tr->commit, r, 0);
+    }
+    if (tr->stage == tr->n_stages - 1 && tr->fut_used >= 3) {
+        for (int k = 0; k < 3; k++) {
+            int row = tr->ctx + tr->commit + k;
+            row_residual(win + (size_t) row * F, cfg->layout, &st->canon,
+                         mdc_motion_at(tr->b, k, 0), r[k]);
+        }
+        blend_seam(gen, tr->commit, r, 1);
     }
     return MDC_OK;
 }

@@ -28,6 +28,17 @@
  * The known frames of A and B in the output are the input frames, bit for bit after
  * resampling; only the gap is generated.
  *
+ * Seam blending. The network returns K DCT coefficients for the whole window, so its own
+ * version of the known frames lacks their high frequencies, and pasting the real known frames
+ * beside its generated ones leaves a small step at each seam (a few millimetres to
+ * centimetres, which the second differences turn into acceleration jumps). With seam_blend
+ * on, the residual r = known - network at the three known frames next to a seam is extended
+ * into the gap as its quadratic (Newton backward) extrapolation and added to the generated
+ * frames under smooth weights that are 1 at the seam and fall to 0 over 20 frames (constant
+ * term), 12 (linear) and 6 (quadratic) frames: position, velocity and acceleration then carry
+ * on across the seam, while the middle of the gap is the network's. Every stage of a chained
+ * transition blends into the frames before it, the last one also into B.
+ *
  * Threads: an engine is shared by all threads; a transition belongs to one at a time.
  */
 #ifndef MDC_TRANSITION_H
@@ -62,6 +73,8 @@ typedef struct mdc_transition_params {
     int fut;          /* frames of B used as context (0: the model's t_fut) */
     int pad;          /* mdc_pad_t for condition and known signal (default BOTH_ENDS) */
     mdc_sample_params_t sample; /* sampler, steps, eta, seed, ... */
+    int seam_blend;   /* 1 (default): blend the generated frames into the known ones at each
+                       * seam (below); 0: the network's frames as they are */
 } mdc_transition_params_t;
 
 mdc_transition_params_t mdc_transition_default_params(void);

@@ -34,6 +34,7 @@ static void usage(FILE *f) {
             "  --his H          frames of A in the output (default: the model's t_his)\n"
             "  --fut F          frames of B in the output (default: the model's t_fut)\n"
             "  --threads T      BLAS threads (default: all cores)\n"
+            "  --no-blend       the network's frames without seam blending\n"
             "  --quiet          no progress line\n");
 }
 
@@ -76,6 +77,10 @@ static int run(int argc, char **argv) {
         }
         if (!strcmp(a, "--quiet")) {
             quiet = 1;
+            continue;
+        }
+        if (!strcmp(a, "--no-blend")) {
+            p.seam_blend = 0;
             continue;
         }
         if (i + 1 >= argc) {

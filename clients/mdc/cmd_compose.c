@@ -51,6 +51,7 @@ static void usage(FILE *f) {
             "  --imu-rate HZ    sensor rate (default 100)\n"
             "  --plot FILE.svg  IMU plot with the generated junctions shaded\n"
             "  --threads T      BLAS threads (default: all cores)\n"
+            "  --no-blend       the network's frames without seam blending\n"
             "  --quiet          no progress line\n");
 }
 
@@ -207,6 +208,10 @@ static int run(int argc, char **argv) {
         }
         if (!strcmp(a, "--quiet")) {
             quiet = 1;
+            continue;
+        }
+        if (!strcmp(a, "--no-blend")) {
+            tp.seam_blend = 0;
             continue;
         }
         if (a[0] != '-' || a[1] == 0) {

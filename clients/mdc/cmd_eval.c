@@ -68,6 +68,7 @@ static void usage(FILE *f) {
             "  --batch B        jobs per network evaluation (default 64)\n"
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --json           one JSON object per method instead of the tables\n"
+            "  --no-blend       the network's frames without seam blending (core/transition.h)\n"
             "  --quiet          no progress on stderr\n",
             MDC_TRANSITION_MAX_GAP);
 }
@@ -404,6 +405,7 @@ typedef struct opts {
     int split; /* MDC_SPLIT_TRAIN, MDC_SPLIT_VAL, or 2 = all */
     const char *split_name;
     int json;
+    int no_blend;
 } opts_t;
 
 static int parse(int argc, char **argv, opts_t *o) {
@@ -422,6 +424,10 @@ static int parse(int argc, char **argv, opts_t *o) {
         }
         if (!strcmp(a, "--quiet")) {
             quiet = 1;
+            continue;
+        }
+        if (!strcmp(a, "--no-blend")) {
+            o->no_blend = 1;
             continue;
         }
         if (i + 1 >= argc) {
@@ -647,6 +653,7 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
     tp.sample.sampler = o->sampler;
     tp.sample.eta = o->eta;
     tp.sample.seed = (uint64_t) o->seed;
+    tp.seam_blend = !o->no_blend;
     int group = (int) (4 * S->batch / e.K);
     if (group < 1) group = 1;
     if (run_net(&e, &e.sc[M_ZERO], S->zeng, S->zctx, &tp, group, &err) < 0 ||
