@@ -1,8 +1,9 @@
 /*
  * cmd_render.c - `mdc render`: a strip of skeleton poses of a motion as an SVG picture.
  *
- * The motion is read like every other command reads one (mdc_motion_read_rate: .bvh through
- * the skeleton mapping, .json, .csv), at 50 Hz by default because that is the rate at which
+ * The motion is read like every other command reads one (mdc_motion_read_opts: .bvh through
+ * the skeleton mapping, .json, .csv, and pose-estimator position files with the shared
+ * input flags of readopts.h), at 50 Hz by default because that is the rate at which
  * `mdc compose` counts the frames of its layout; --layout then colours the generated parts.
  * The drawing itself is svg_skeleton.c; this file only parses options, maps failures to the
  * CLI's exit codes (2 for what the user asked that cannot be drawn, 1 for files) and prints
@@ -15,6 +16,7 @@
 
 #include "cmd.h"
 #include "motion.h"
+#include "readopts.h"
 #include "svg_skeleton.h"
 
 static void usage(FILE *f) {
@@ -40,13 +42,16 @@ static void usage(FILE *f) {
             "  --trail          add the pelvis path seen from above\n"
             "  --width PX       picture width (default: 100 px per pose, 640..2400)\n"
             "  --height PX      picture height (default: from a 240 px pose row)\n"
-            "  --rate HZ        read the motion at HZ (default 50; 0 = the file's own rate)\n"
+            "  --rate HZ        read the motion at HZ (default 50; 0 = the file's own rate);\n"
+            "                   --in-rate HZ gives the rate of a file that carries none\n"
             "  --title TEXT     title line (default: file name, frames, rate, duration;\n"
             "                   \"\" for none)\n"
             "  --quiet          no summary line\n"
+            "\n%s"
             "\n"
             "Exit status: 0 done, 1 runtime failure (bad file, I/O), 2 usage error.\n"
-            "Example: mdc render show.json --layout 120,90,200,60,150 --trail --out show.svg\n");
+            "Example: mdc render show.json --layout 120,90,200,60,150 --trail --out show.svg\n",
+            MDC_CLI_READ_OPTS_USAGE);
 }
 
 /* "120,90,200" -> counts; -1 with a message on anything else. */
@@ -75,6 +80,7 @@ static int run_render(int argc, char **argv) {
     static int layout[MDC_SVG_SKEL_MAX_PARTS];
     int n_layout = 0;
     mdc_svg_skel_params_t p = mdc_svg_skel_default_params();
+    mdc_read_opts_t ro = mdc_read_opts_default();
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
@@ -96,6 +102,11 @@ static int run_render(int argc, char **argv) {
             }
             in = a;
             continue;
+        }
+        if (strcmp(a, "--rate") && strncmp(a, "--rate=", 7)) { /* ours: the drawing rate */
+            int got = mdc_cli_read_opt(argc, argv, &i, &ro);
+            if (got < 0) return 2;
+            if (got > 0) continue;
         }
         if (i + 1 >= argc) {
             fprintf(stderr, "mdc render: %s needs a value\n", a);
@@ -158,7 +169,7 @@ static int run_render(int argc, char **argv) {
     }
     mdc_error_t err = {0};
     mdc_motion_t *m = NULL;
-    if (mdc_motion_read_rate(in, rate, &m, &err) < 0) {
+    if (mdc_motion_read_opts(in, &ro, rate, &m, &err) < 0) {
         fprintf(stderr, "mdc render: %s\n", err.msg);
         return 1;
     }

@@ -131,6 +131,26 @@ check "layout colours: orange generated, blue-grey clips, legend, timeline parts
     test \$(grep -c 'class=\"part\"' '$tmp/lay.svg') -eq 3 && grep -q 'data-part=\"generated\" data-frames=\"20\"' '$tmp/lay.svg'"
 check "no orange without --layout" bash -c "! grep -q '#e07b24' '$tmp/fwd.svg'"
 
+# a video pose estimator's .npy (frames, 17, 3) float32 in camera axes (x right, y down,
+# z forward: ours x, -y, -z) needs --in-rate and --axes camera, and then draws the same frames
+if /usr/bin/python3 -c 'import numpy' 2>/dev/null; then
+    /usr/bin/python3 - "$tmp/fwd.csv" "$tmp/fwd.npy" <<'EOF2'
+import sys, numpy as np
+a = np.loadtxt(sys.argv[1], delimiter=",", skiprows=1)[:, 2:].reshape(-1, 17, 3)
+a[:, :, 1] *= -1; a[:, :, 2] *= -1
+np.save(sys.argv[2], a.astype("<f4"))
+EOF2
+    mdc render "$tmp/fwd.npy" --in-rate 50 --axes camera --every 20 --spread world --quiet --out "$tmp/npy.svg"
+    rc=$?
+    c1=$(inspect "$tmp/npy.svg" centres); c0=$(inspect "$tmp/fw.svg" centres)
+    check "camera-axes .npy with --in-rate 50: same pose centres as the CSV ($c1)" bash -c "test $rc -eq 0 && test '$c1' = '$c0'"
+    mdc render "$tmp/fwd.npy" --out "$tmp/bad.svg" 2>"$tmp/err"
+    rc=$?
+    check "rate-less .npy without --in-rate is refused: $(head -1 "$tmp/err")" bash -c "test $rc -ne 0 && test ! -e '$tmp/bad.svg'"
+else
+    echo "skip    .npy input: no numpy in /usr/bin/python3"
+fi
+
 # bad inputs: non-zero exit, a message, no file
 bad() { # bad DESCRIPTION EXPECTED_RC PATTERN args...
     local what=$1 want=$2 pat=$3; shift 3
