@@ -20,6 +20,7 @@
 #include "compose.h"
 #include "diffusion.h"
 #include "imu.h"
+#include "metrics.h"
 #include "motion.h"
 #include "svg_plot.h"
 
@@ -385,6 +386,21 @@ static int run(int argc, char **argv) {
     double t2 = mdc_cli_now();
     int total = mdc_compose_layout(c, parts), n_parts = 2 * n_clips - 1;
     double rate = mdc_compose_rate(c);
+    /* The yardstick for seams, as in mdc eval: the 95th percentile of the frame-to-frame
+     * acceleration change inside the input clips themselves. */
+    double p95 = 0;
+    {
+        size_t n_acc = 0;
+        for (int k = 0; k < n_clips; k++) n_acc += (size_t) mdc_compose_clip(c, k)->n_frames;
+        double *acc = malloc(sizeof(double) * (n_acc + 1));
+        if (acc) {
+            n_acc = 0;
+            for (int k = 0; k < n_clips; k++)
+                n_acc += (size_t) mdc_metric_acc_change(mdc_compose_clip(c, k), acc + n_acc);
+            p95 = mdc_metric_quantile(acc, n_acc, 0.95);
+            free(acc);
+        }
+    }
     printf("layout ");
     for (int i = 0; i < n_parts; i++) printf("%s%d", i ? "," : "", parts[i]);
     printf("\n");
@@ -409,8 +425,9 @@ static int run(int argc, char **argv) {
                 wa = fmax(wa, seams[k].acc_jump[e]);
             }
         printf("wrote %s: %d frames (%.2f s) at %g Hz, %d clips, %d junctions; worst seam "
-               "jumps pos %.3f m, vel %.2f m/s, acc %.1f m/s^2\n",
-               path, total, total / rate, rate, n_clips, n_clips - 1, wp, wv, wa);
+               "jumps pos %.3f m, vel %.2f m/s, acc %.1f m/s^2 (inside the clips: p95 of the "
+               "acceleration change %.1f m/s^2)\n",
+               path, total, total / rate, rate, n_clips, n_clips - 1, wp, wv, wa, p95);
         if (!quiet)
             for (int k = 0; k < n_clips - 1; k++)
                 printf("  junction %d (%s -> %s, gap %d): pos %.3f/%.3f m, vel %.2f/%.2f m/s, "

@@ -68,6 +68,7 @@ static void usage(FILE *f) {
             "  --batch B        jobs per network evaluation (default 64)\n"
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --json           one JSON object per method instead of the tables\n"
+            "  --list           print the clips of the split (key, frames) and exit\n"
             "  --no-blend       the network's frames without seam blending (core/transition.h)\n"
             "  --quiet          no progress on stderr\n",
             MDC_TRANSITION_MAX_GAP);
@@ -406,6 +407,7 @@ typedef struct opts {
     const char *split_name;
     int json;
     int no_blend;
+    int list;
 } opts_t;
 
 static int parse(int argc, char **argv, opts_t *o) {
@@ -428,6 +430,10 @@ static int parse(int argc, char **argv, opts_t *o) {
         }
         if (!strcmp(a, "--no-blend")) {
             o->no_blend = 1;
+            continue;
+        }
+        if (!strcmp(a, "--list")) {
+            o->list = 1;
             continue;
         }
         if (i + 1 >= argc) {
@@ -776,6 +782,16 @@ static int run(int argc, char **argv) {
         goto done;
     }
     S.clips = clips, S.n_clips = n_clips, S.floors = floors;
+    if (o.list) {
+        for (int sp = 0; sp < 2; sp++)
+            if (o.split == 2 || o.split == sp)
+                for (int i = 0; i < mdc_dataset_n_clips(ds, sp); i++)
+                    printf("%s\t%s\t%d\n", sp == MDC_SPLIT_VAL ? "val" : "train",
+                           mdc_dataset_clip_key(ds, sp, i), mdc_dataset_clip(ds, sp, i)->n_frames);
+        rc = 0;
+        status = 0;
+        goto done;
+    }
 
     /* The yardstick for seams: the real clips' frame-to-frame acceleration change. */
     acc = malloc(sizeof(double) * (size_t) (total_frames + 1));
