@@ -468,8 +468,8 @@ static int jframes(jr_t *r, fbuf_t *b, size_t *n_frames) {
             }
             if (j != PJ)
                 return jfail(r, MDC_ESHAPE,
-                             "frame %zu has %d joints per frame, expected 17 (Human3.6M layout)",
-                             f, j);
+                             "has %d joints per frame, expected 17 (Human3.6M layout) (frame %zu)",
+                             j, f);
         } else {
             while (1) {
                 double v;
