@@ -29,7 +29,7 @@ static void usage(FILE *f) {
             "orange, the clips blue-grey (docs/CLIENTS.md, mdc render).\n"
             "\n"
             "  MOTION           .bvh, .json or .csv (also --in FILE)\n"
-            "  --out FILE       the SVG to write\n"
+            "  --out FILE       the SVG to write (- for stdout)\n"
             "  --frames N       N poses evenly spaced over the range, both ends drawn (12)\n"
             "  --every K        every K-th frame from --from instead of --frames\n"
             "  --from F --to F  frame range, inclusive (default: the whole motion)\n"
@@ -194,7 +194,7 @@ static int run_render(int argc, char **argv) {
         /* what was asked cannot be drawn from this motion: a usage error; files: runtime */
         return rc == MDC_EINVAL || rc == MDC_ERANGE ? 2 : 1;
     }
-    if (!quiet) {
+    if (!quiet && strcmp(out, "-")) { /* with --out - stdout is the picture */
         int fr[MDC_SVG_SKEL_MAX_POSES];
         int np = mdc_svg_skel_frames(m, &p, fr, MDC_SVG_SKEL_MAX_POSES, NULL);
         static const char *const views[3] = {"side", "front", "top"};

@@ -22,6 +22,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "skeleton.h"
 #include "svg_plot.h"
@@ -347,15 +348,22 @@ int mdc_svg_skel_write(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, co
     double x_world0 = ml + 0.5 * (avail_w - s * (umax - umin)); /* world spread, centred */
     double stroke = fmin(fmax(s * 0.032, 1.2), 5.0);
 
+    /* A regular file is written beside itself and renamed over, so a failure leaves the old
+     * one; "-" is stdout; anything else that exists (a pipe, /dev/null, a terminal) is
+     * written in place, because renaming over a device node would replace the device. */
     char tmp[4200];
+    struct stat st;
+    int to_stdout = !strcmp(path, "-");
+    int in_place = to_stdout || (stat(path, &st) == 0 && !S_ISREG(st.st_mode));
     if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int) sizeof tmp) {
         free(ps);
         return mdc_error_set(err, MDC_EINVAL, "render: output path too long");
     }
-    FILE *f = fopen(tmp, "w");
+    const char *target = in_place ? path : tmp;
+    FILE *f = to_stdout ? stdout : fopen(target, "w");
     if (!f) {
         free(ps);
-        return mdc_error_set(err, MDC_EIO, "cannot write %s: %s", tmp, strerror(errno));
+        return mdc_error_set(err, MDC_EIO, "cannot write %s: %s", target, strerror(errno));
     }
     fprintf(f,
             "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
@@ -571,9 +579,14 @@ int mdc_svg_skel_write(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, co
     fputs("</svg>\n", f);
     free(ps);
     int bad = ferror(f);
-    if (fclose(f) != 0 || bad || rename(tmp, path) != 0) {
+    if (to_stdout) {
+        if (fflush(f) != 0 || bad)
+            return mdc_error_set(err, MDC_EIO, "write to stdout failed: %s", strerror(errno));
+        return MDC_OK;
+    }
+    if (fclose(f) != 0 || bad || (!in_place && rename(tmp, path) != 0)) {
         int e = errno;
-        remove(tmp);
+        if (!in_place) remove(tmp);
         return mdc_error_set(err, MDC_EIO, "write to %s failed: %s", path, strerror(e));
     }
     return MDC_OK;

@@ -28,8 +28,10 @@
  * distance travelled shows (reads well for a walk in the side or top view).
  *
  * Output: plain SVG 1.1, no scripts, no CSS, no external fonts; every pose is one
- * <g class="pose" data-frame=".." data-time=".." data-part="clip|generated">. Written to a
- * temporary file and renamed, so a failed write leaves no half file. About 1.5 kB per pose.
+ * <g class="pose" data-frame=".." data-time=".." data-part="clip|generated">. A regular file
+ * is written to a temporary file and renamed, so a failed write leaves no half file; path "-"
+ * is stdout, and an existing non-regular file (pipe, /dev/null) is written in place. About
+ * 1.5 kB per pose.
  * Pure functions: no printing, no exit; thread-safe on distinct outputs.
  */
 #ifndef MDC_CLI_SVG_SKELETON_H

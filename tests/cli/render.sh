@@ -151,6 +151,18 @@ else
     echo "skip    .npy input: no numpy in /usr/bin/python3"
 fi
 
+# --out - is stdout; an existing non-regular file is written in place, never renamed over
+# (a pipe here: renaming over /dev/null as root would replace the device)
+mdc render "$tmp/fwd.csv" --frames 4 --out - > "$tmp/stdout.svg"
+check "--out - writes the picture (4 poses) to stdout" test "$(inspect "$tmp/stdout.svg" count)" = 4
+mkfifo "$tmp/pipe"
+cat "$tmp/pipe" > "$tmp/piped.svg" &
+mdc render "$tmp/fwd.csv" --frames 3 --quiet --out "$tmp/pipe"
+rc=$?
+wait
+check "a pipe as --out stays a pipe and carries the picture" bash -c "test $rc -eq 0 && test -p '$tmp/pipe' &&
+    test ! -e '$tmp/pipe.tmp' && test \$(grep -c 'class=\"pose\"' '$tmp/piped.svg') -eq 3"
+
 # bad inputs: non-zero exit, a message, no file
 bad() { # bad DESCRIPTION EXPECTED_RC PATTERN args...
     local what=$1 want=$2 pat=$3; shift 3
