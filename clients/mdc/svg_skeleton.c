@@ -54,16 +54,16 @@ int mdc_svg_skel_spread_parse(const char *s) {
     return -1;
 }
 
-int mdc_svg_skel_frames(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, int *frames,
-                        int max, mdc_error_t *err) {
+int mdc_svg_skel_frames(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, int *frames, int max,
+                        mdc_error_t *err) {
     if (!m || !p || m->n_frames < 1) return mdc_error_set(err, MDC_EINVAL, "empty motion");
     int n = m->n_frames, first = p->first, last = p->last < 0 ? n - 1 : p->last;
     if (first < 0 || first >= n)
-        return mdc_error_set(err, MDC_ERANGE,
-                             "first frame %d is outside the motion's frames 0..%d", first, n - 1);
+        return mdc_error_set(err, MDC_ERANGE, "first frame %d is outside the motion's frames 0..%d",
+                             first, n - 1);
     if (last >= n)
-        return mdc_error_set(err, MDC_ERANGE,
-                             "last frame %d is outside the motion's frames 0..%d", last, n - 1);
+        return mdc_error_set(err, MDC_ERANGE, "last frame %d is outside the motion's frames 0..%d",
+                             last, n - 1);
     if (last < first)
         return mdc_error_set(err, MDC_EINVAL, "last frame %d is before the first frame %d", last,
                              first);
@@ -77,11 +77,10 @@ int mdc_svg_skel_frames(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, i
                                  p->every, first, last, count, MDC_SVG_SKEL_MAX_POSES);
     } else {
         count = p->n_poses;
-        if (count < 1)
-            return mdc_error_set(err, MDC_EINVAL, "need at least 1 pose, got %d", count);
+        if (count < 1) return mdc_error_set(err, MDC_EINVAL, "need at least 1 pose, got %d", count);
         if (count > MDC_SVG_SKEL_MAX_POSES)
-            return mdc_error_set(err, MDC_ERANGE, "%d poses: at most %d fit in one picture",
-                                 count, MDC_SVG_SKEL_MAX_POSES);
+            return mdc_error_set(err, MDC_ERANGE, "%d poses: at most %d fit in one picture", count,
+                                 MDC_SVG_SKEL_MAX_POSES);
         if (count > span)
             return mdc_error_set(err, MDC_ERANGE, "%d poses asked, but frames %d..%d hold only %d",
                                  count, first, last, span);
@@ -93,10 +92,9 @@ int mdc_svg_skel_frames(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, i
             frames[i] = first + i * p->every;
         else
             /* evenly spaced with both ends drawn; distinct because count <= span */
-            frames[i] = count == 1 ? first
-                                   : first + (int) floor(i * (double) (last - first) /
-                                                             (count - 1) +
-                                                         0.5);
+            frames[i] = count == 1
+                            ? first
+                            : first + (int) floor(i * (double) (last - first) / (count - 1) + 0.5);
     }
     return count;
 }
@@ -108,11 +106,19 @@ enum { SIDE_CENTRE = 0, SIDE_RIGHT, SIDE_LEFT };
 /* Which side a joint (and the bone to its parent) belongs to. */
 static int joint_side(int j) {
     switch (j) {
-    case MDC_J_R_HIP: case MDC_J_R_KNEE: case MDC_J_R_ANKLE:
-    case MDC_J_R_SHOULDER: case MDC_J_R_ELBOW: case MDC_J_R_WRIST:
+    case MDC_J_R_HIP:
+    case MDC_J_R_KNEE:
+    case MDC_J_R_ANKLE:
+    case MDC_J_R_SHOULDER:
+    case MDC_J_R_ELBOW:
+    case MDC_J_R_WRIST:
         return SIDE_RIGHT;
-    case MDC_J_L_HIP: case MDC_J_L_KNEE: case MDC_J_L_ANKLE:
-    case MDC_J_L_SHOULDER: case MDC_J_L_ELBOW: case MDC_J_L_WRIST:
+    case MDC_J_L_HIP:
+    case MDC_J_L_KNEE:
+    case MDC_J_L_ANKLE:
+    case MDC_J_L_SHOULDER:
+    case MDC_J_L_ELBOW:
+    case MDC_J_L_WRIST:
         return SIDE_LEFT;
     default:
         return SIDE_CENTRE;
@@ -385,8 +391,8 @@ int mdc_svg_skel_write(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, co
             fprintf(f,
                     "<rect x=\"%.1f\" y=\"%.1f\" width=\"14\" height=\"10\" fill=\"%s\"/>"
                     "<text x=\"%.1f\" y=\"%.1f\">%s</text>\n",
-                    x, y - 9, bone_color[g][SIDE_CENTRE], x + 19, y, has_layout ? part_name[g]
-                                                                                 : "motion");
+                    x, y - 9, bone_color[g][SIDE_CENTRE], x + 19, y,
+                    has_layout ? part_name[g] : "motion");
             x += 19 + 7.0 * strlen(has_layout ? part_name[g] : "motion") + 14;
         }
         static const char *const side_txt[3] = {"", "right limbs", "left limbs"};
@@ -449,14 +455,16 @@ int mdc_svg_skel_write(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, co
         for (int k = 0; k < MDC_H36M_JOINTS; k++) {
             int j = ord[k].j;
             if (j == 0) {
-                fprintf(f, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"%.1f\" fill=\"white\" "
-                           "stroke=\"%s\"/>\n",
+                fprintf(f,
+                        "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"%.1f\" fill=\"white\" "
+                        "stroke=\"%s\"/>\n",
                         0.5 * (px[MDC_J_NECK] + px[MDC_J_HEAD]),
                         0.5 * (py[MDC_J_NECK] + py[MDC_J_HEAD]), head_r,
                         bone_color[q->gen][SIDE_CENTRE]);
             } else if (j != MDC_J_HEAD) { /* the head bone is inside the circle */
                 int pj = mdc_h36m_parents[j];
-                fprintf(f, "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"%s\"/>\n",
+                fprintf(f,
+                        "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"%s\"/>\n",
                         px[pj], py[pj], px[j], py[j], bone_color[q->gen][joint_side(j)]);
             }
         }
@@ -480,7 +488,7 @@ int mdc_svg_skel_write(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, co
         /* frame f owns [f - 0.5, f + 0.5): parts tile the axis without gaps */
         double ta = (first - 0.5) / m->rate, tb = (last + 0.5) / m->rate;
         char lab[32];
-#define TX(t) (tx0 + ((t) - ta) / (tb - ta) * (tx1 - tx0))
+#define TX(t) (tx0 + ((t) -ta) / (tb - ta) * (tx1 - tx0))
         fputs("<g class=\"timeline\">\n", f);
         fprintf(f, "<text x=\"%d\" y=\"%.1f\" font-size=\"12\">time (s)</text>\n", ml,
                 tl_y + bar_h - 1);

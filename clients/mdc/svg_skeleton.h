@@ -68,8 +68,8 @@ int mdc_svg_skel_spread_parse(const char *s);
 /* The frames the strip would draw, in order, into frames[0..max): returns their count, or a
  * negative status (MDC_EINVAL/MDC_ERANGE with a message: empty range, more poses than
  * frames, too many poses). */
-int mdc_svg_skel_frames(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, int *frames,
-                        int max, mdc_error_t *err);
+int mdc_svg_skel_frames(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, int *frames, int max,
+                        mdc_error_t *err);
 
 /* Checks the parameters against the motion and writes the picture to path. MDC_ESHAPE when
  * the motion is not 17-joint, MDC_EINVAL/MDC_ERANGE for bad parameters (a layout whose sum
