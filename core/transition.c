@@ -453,15 +453,8 @@ int mdc_transition_jobs(mdc_transition_t *tr, mdc_job_t ***jobs) {
     return tr->finished ? 0 : tr->n_jobs;
 }
 
-/* Smooth weight for seam blending: 1 at tau = 0 with zero first and second derivative, 0 from
- * tau = L on (1 - quintic smoothstep). */
-static double blend_weight(int tau, int L) {
-    if (tau >= L) return 0.0;
-    double u = (double) tau / L;
-    return 1.0 - u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
-}
-
-enum { BLEND_L0 = 20, BLEND_L1 = 12, BLEND_L2 = 6 };
+/* Seam blending spans this many frames into the gap (fewer when the gap is shorter). */
+enum { BLEND_FRAMES = 24 };
 
 /* Residual r = real - network at one window row, (17,3). */
 static void row_residual(const float *win_row, int layout, const canon_t *c, const float *real,
@@ -472,18 +465,29 @@ static void row_residual(const float *win_row, int layout, const canon_t *c, con
     for (int k = 0; k < 3 * MDC_H36M_JOINTS; k++) r[k] = (double) real[k] - net[k];
 }
 
-/* Adds to frames gen[0..n) the extension of the residuals r[0..2] (r[0] at the seam, r[1] and
- * r[2] one and two frames further from the gap); frame i is dist(i) frames from the seam row. */
+/* Adds to frames gen[0..n) the quintic that starts as the quadratic through the residuals
+ * r[0..2] (r[0] at the seam row, r[1] and r[2] one and two frames further from the gap) and
+ * reaches zero with zero velocity and acceleration T frames into the gap; frame i lies tau
+ * frames from the seam row (i + 1 on the left, n - i on the right). With x0, v0, a0 the
+ * value and derivatives at tau = 0, c(tau) = A tau^5 + B tau^4 + C tau^3 + a0/2 tau^2 +
+ * v0 tau + x0 with A = -(a0 T^2 + 6 v0 T + 12 x0) / (2 T^5), B = (3 a0 T^2 + 16 v0 T +
+ * 30 x0) / (2 T^4), C = -(3 a0 T^2 + 12 v0 T + 20 x0) / (2 T^3). The quadratic through three
+ * frames (Newton backward form r0 + d1 tau + d2 tau (tau + 1) / 2) has v0 = d1 + d2 / 2 and
+ * a0 = d2, so position, velocity and acceleration carry on across the seam. */
 static void blend_seam(float *gen, int n, const double r[3][3 * MDC_H36M_JOINTS], int right) {
-    for (int i = 0; i < n; i++) {
-        int tau = right ? n - i : i + 1;
-        double w0 = blend_weight(tau, BLEND_L0), w1 = blend_weight(tau, BLEND_L1) * tau;
-        double w2 = blend_weight(tau, BLEND_L2) * 0.5 * tau * (tau + 1);
-        if (w0 == 0.0 && w1 == 0.0 && w2 == 0.0) continue;
-        float *pose = gen + (size_t) i * 3 * MDC_H36M_JOINTS;
-        for (int k = 0; k < 3 * MDC_H36M_JOINTS; k++) {
-            double d0 = r[0][k], d1 = r[0][k] - r[1][k], d2 = r[0][k] - 2 * r[1][k] + r[2][k];
-            pose[k] = (float) (pose[k] + w0 * d0 + w1 * d1 + w2 * d2);
+    const double T = n + 1 < BLEND_FRAMES ? n + 1 : BLEND_FRAMES;
+    for (int k = 0; k < 3 * MDC_H36M_JOINTS; k++) {
+        double d1 = r[0][k] - r[1][k], d2 = r[0][k] - 2 * r[1][k] + r[2][k];
+        double x0 = r[0][k], v0 = d1 + 0.5 * d2, a0 = d2;
+        double A = -(a0 * T * T + 6 * v0 * T + 12 * x0) / (2 * pow(T, 5));
+        double B = (3 * a0 * T * T + 16 * v0 * T + 30 * x0) / (2 * pow(T, 4));
+        double C = -(3 * a0 * T * T + 12 * v0 * T + 20 * x0) / (2 * T * T * T);
+        for (int i = 0; i < n; i++) {
+            double tau = right ? n - i : i + 1;
+            if (tau >= T) continue;
+            double c = ((((A * tau + B) * tau + C) * tau + 0.5 * a0) * tau + v0) * tau + x0;
+            float *v = gen + (size_t) i * 3 * MDC_H36M_JOINTS + k;
+            *v = (float) (*v + c);
         }
     }
 }

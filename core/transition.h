@@ -31,13 +31,14 @@
  * Seam blending. The network returns K DCT coefficients for the whole window, so its own
  * version of the known frames lacks their high frequencies, and pasting the real known frames
  * beside its generated ones leaves a small step at each seam (a few millimetres to
- * centimetres, which the second differences turn into acceleration jumps). With seam_blend
- * on, the residual r = known - network at the three known frames next to a seam is extended
- * into the gap as its quadratic (Newton backward) extrapolation and added to the generated
- * frames under smooth weights that are 1 at the seam and fall to 0 over 20 frames (constant
- * term), 12 (linear) and 6 (quadratic) frames: position, velocity and acceleration then carry
- * on across the seam, while the middle of the gap is the network's. Every stage of a chained
- * transition blends into the frames before it, the last one also into B.
+ * centimetres, which second differences turn into acceleration jumps). With seam_blend on,
+ * the residual r = known - network at the three known frames next to a seam is continued into
+ * the gap by the quintic that starts with the value, velocity and acceleration of the
+ * quadratic through those three residuals and reaches zero, with zero velocity and
+ * acceleration, 24 frames into the gap (or at the far seam of a shorter gap); it is added to
+ * the generated frames. Position, velocity and acceleration then carry on across the seam,
+ * and the middle of a long gap is the network's own. Every stage of a chained transition
+ * blends into the frames before it, the last one also into B.
  *
  * Threads: an engine is shared by all threads; a transition belongs to one at a time.
  */

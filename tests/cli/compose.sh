@@ -114,8 +114,8 @@ if [[ -f $model ]]; then
     p95=$(sed -n 's/.*p95 of the acceleration change \([0-9.]*\).*/\1/p' "$tmp/qlog")
     worst=$(sed -n 's/.*worst seam jumps .* acc \([0-9.]*\) m\/s^2.*/\1/p' "$tmp/qlog")
     check "bundled model composes 5 clips" "[[ $rc == 0 && -n $p95 && -n $worst ]]"
-    check "every seam's acceleration jump ($worst) <= p95 inside the clips ($p95)" \
-        "awk -v w=$worst -v p=$p95 'BEGIN { exit !(w <= p) }'"
+    check "every seam's acceleration jump (${worst:-?}) <= p95 inside the clips (${p95:-?})" \
+        "[[ -n '$worst' && -n '$p95' ]] && awk -v w='$worst' -v p='$p95' 'BEGIN { exit !(w + 0 <= p + 0) }'"
 else
     echo "skip    seam quality: $model is absent"
 fi
