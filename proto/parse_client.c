@@ -18,6 +18,7 @@
 static const char *const samplers[] = {"ddim", "ddpm"};
 static const char *const paddings[] = {"zero", "repeat", "last", "both", "linear"};
 static const char *const encodings[] = {"json", "binary"};
+static const char *const places[] = {"align", "translate", "none"}; /* mdc_proto_place_t */
 
 #define NELEM(a) ((int) (sizeof(a) / sizeof((a)[0])))
 
@@ -248,7 +249,8 @@ static int parse_request(mdc__pctx_t *c, const cJSON *obj, int type, mdc_proto_r
         "context_b", "deadline_ms", "encoding", "chunk",   "imu"};
     static const char *const compose_fields[] = {
         "type",    "id",      "clips",     "gaps",      "samples",     "steps",    "eta",   "seed",
-        "sampler", "padding", "context_a", "context_b", "deadline_ms", "encoding", "chunk", "imu"};
+        "sampler", "padding", "context_a", "context_b", "deadline_ms", "encoding", "chunk", "imu",
+        "place"};
     const mdc_proto_limits_t *L = c->lim;
     int rc = type == MDC_PROTO_T_COMPLETE
                  ? mdc__check_fields(c, obj, complete_fields, NELEM(complete_fields))
@@ -329,6 +331,9 @@ static int parse_request(mdc__pctx_t *c, const cJSON *obj, int type, mdc_proto_r
         }
         mdc__pop(c, old);
         if (rc < 0) return rc;
+        if ((rc = mdc__get_enum(c, obj, "place", places, NELEM(places), MDC_PROTO_PLACE_ALIGN,
+                                &r->place)) < 0)
+            return rc;
     }
     return parse_common(c, obj, r);
 }

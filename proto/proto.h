@@ -198,6 +198,14 @@ typedef enum mdc_proto_encoding {
     MDC_PROTO_ENC_BINARY = 1, /* frames / imu as binary messages (layout below) */
 } mdc_proto_encoding_t;
 
+/* compose "place": how each clip is put after the previous one (core/compose.h). Zero is the
+ * default, so a request struct built by hand (or by an encoder that omits the field) aligns. */
+typedef enum mdc_proto_place {
+    MDC_PROTO_PLACE_ALIGN = 0,     /* "align": moved and turned to continue the previous clip */
+    MDC_PROTO_PLACE_TRANSLATE = 1, /* "translate": moved on the ground plane only */
+    MDC_PROTO_PLACE_NONE = 2,      /* "none": clips stay where they are */
+} mdc_proto_place_t;
+
 const char *mdc_proto_sampler_name(int s); /* "ddim", "ddpm" */
 const char *mdc_proto_pad_name(int p);
 const char *mdc_proto_encoding_name(int e); /* "json", "binary" */
@@ -262,6 +270,7 @@ typedef struct mdc_proto_request {
     int chunk;                /* frames per "frames" reply; 0 = server's choice */
     int n_imu;
     mdc_proto_imu_spec_t *imu; /* (n_imu) owned, may be NULL when n_imu == 0 */
+    int place;                 /* compose only: mdc_proto_place_t (align) */
 } mdc_proto_request_t;
 
 /* One parsed client message. `id` is the request id for complete, compose and cancel, and

@@ -72,6 +72,8 @@ static const opt_t opts[] = {
     {"drain_timeout", OPT_DOUBLE, 0.1, 3600, "30", OFF(drain_timeout),
      "seconds SIGTERM waits for accepted requests before ending them with `shutting_down`"},
     {"max_sensors", OPT_INT, 0, 16, "16", OFF(max_sensors), "IMU sensors per request"},
+    {"max_clips", OPT_INT, 2, 1024, "64", OFF(max_clips),
+     "clips per `compose` request (each junction between two is generated)"},
     {"max_rate", OPT_DOUBLE, 1, 1000, "1000", OFF(max_rate),
      "largest clip or IMU sample rate in Hz a request may give"},
     {"max_chunk", OPT_INT, 1, 100000, "1000", OFF(max_chunk),

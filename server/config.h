@@ -48,6 +48,7 @@ typedef struct srv_config {
     double drain_timeout;  /* seconds to finish accepted requests on SIGTERM */
     /* security (docs/SERVER.md, "Security") */
     int max_sensors;       /* IMU sensors per request */
+    int max_clips;         /* clips per `compose` request */
     double max_rate;       /* clip and IMU sample rate, Hz */
     int max_chunk;         /* frames per reply message a client may ask for */
     double max_deadline_ms; /* largest deadline_ms a request may carry */

@@ -32,6 +32,7 @@
 
 #include "log.h"
 #include "metrics.h"
+#include "scompose.h"
 #include "wire.h"
 
 /* ------------------------------------------------------------------ models */
@@ -79,6 +80,7 @@ srv_request_t *srv_request_new(void) {
 void srv_request_free(srv_request_t *r) {
     if (!r) return;
     mdc_transition_free(r->tr);
+    srv_compose_free(r->cs);
     srv_model_release(r->model);
     mdc_proto_request_free(&r->preq);
     mdc_motion_free(r->a);
@@ -417,6 +419,22 @@ static int start_request(worker_t *w, srv_request_t *r) {
         return -1;
     }
     mdc_error_t err = {{0}};
+    if (r->is_compose) {
+        int code = MDC_PROTO_EINTERNAL;
+        int chunk = r->chunk > 0 ? r->chunk : s->p.frames_per_chunk;
+        int rc = srv_compose_start(r, s->out, chunk, &code, &err);
+        if (rc < 0) {
+            pthread_mutex_lock(&s->lock);
+            active_unlink(s, r);
+            pthread_mutex_unlock(&s->lock);
+            char msg[600];
+            snprintf(msg, sizeof msg, "%s", err.msg[0] ? err.msg : mdc_strerror(rc));
+            end_request_code(s, r, code == MDC_PROTO_EINTERNAL ? SRV_OUT_FAILED : SRV_OUT_INVALID,
+                             code, msg);
+            return -1;
+        }
+        return 0;
+    }
     int rc = build_inputs(r, &err);
     if (rc == 0) rc = mdc_transition_new(r->model->eng, r->a, r->b, &r->tp, &r->tr, &err);
     if (rc < 0) {
@@ -438,18 +456,6 @@ static int start_request(worker_t *w, srv_request_t *r) {
 
 /* ------------------------------------------------------------------ IMU */
 
-/* Mounting rotation quaternion (w, x, y, z) -> the sensor axes in the segment frame, as the
- * columns of the rotation matrix. */
-static void quat_to_mount(const float q[4], double m[3][3]) {
-    double w = q[0], x = q[1], y = q[2], z = q[3];
-    double n = sqrt(w * w + x * x + y * y + z * z);
-    if (n <= 0) n = 1, w = 1, x = y = z = 0;
-    w /= n, x /= n, y /= n, z /= n;
-    m[0][0] = 1 - 2 * (y * y + z * z), m[0][1] = 2 * (x * y - w * z), m[0][2] = 2 * (x * z + w * y);
-    m[1][0] = 2 * (x * y + w * z), m[1][1] = 1 - 2 * (x * x + z * z), m[1][2] = 2 * (y * z - w * x);
-    m[2][0] = 2 * (x * z - w * y), m[2][1] = 2 * (y * z + w * x), m[2][2] = 1 - 2 * (x * x + y * y);
-}
-
 /* Synthesises and streams every requested sensor for one finished sample. Returns the IMU
  * rows sent, or a negative status with err filled. */
 static long long stream_imu(srv_sched_t *s, srv_request_t *r, const mdc_motion_t *m, int smp,
@@ -462,28 +468,15 @@ static long long stream_imu(srv_sched_t *s, srv_request_t *r, const mdc_motion_t
         if (atomic_load(&r->stop)) break;
         const mdc_proto_imu_spec_t *sp = &q->imu[i];
         mdc_imu_sensor_t sensor;
-        int rc = mdc_imu_sensor_init(&sensor, sp->joint, err);
+        mdc_imu_params_t p;
+        double rate;
+        int rc = srv_imu_setup(r, i, smp, m->rate, &sensor, &p, &rate, err);
         if (rc < 0) return rc;
-        snprintf(sensor.name, sizeof sensor.name, "%.31s", sp->name);
-        rc = mdc_imu_hw_preset(sp->preset[0] ? sp->preset : "ideal", &sensor.hw, err);
-        if (rc < 0) return rc;
-        if (sp->segment >= 0) sensor.segment = sp->segment; /* same order as core (proto test) */
-        sensor.hw.temperature = sp->temperature;
-        mdc_imu_hw_set_range(&sensor.hw, sp->acc_range_g, sp->gyro_range_dps);
-        for (int k = 0; k < 3; k++) sensor.offset[k] = sp->offset[k];
-        quat_to_mount(sp->rotation, sensor.mount);
-        mdc_imu_params_t p = mdc_imu_default_params();
-        /* Per sensor and sample: the client's seed, or one derived from the request's. */
-        uint64_t base = sp->has_seed ? sp->seed : r->seed ^ (0x9E3779B97F4A7C15ull * (uint64_t) (i + 1));
-        p.seed = base + 0xD1B54A32D192ED03ull * (uint64_t) smp;
-        p.magnetometer = sp->mag;
-        p.free_accel = sp->free_accel;
         p.band.n_coef = c->n_coef;
         p.band.n_window = c->window;
         p.band.motion_rate = m->rate;
         p.band.gen_first = his;
         p.band.gen_count = gap;
-        double rate = sp->rate > 0 ? sp->rate : m->rate;
         mdc_imu_output_t out;
         rc = mdc_imu_synth(m, &sensor, 1, rate, &p, &out, err);
         if (rc < 0) return mdc_error_prefix(err, rc, "imu sensor %d (%s)", i, sp->name);
@@ -601,28 +594,77 @@ static void finish_request(worker_t *w, srv_request_t *r) {
     srv_request_free(r);
 }
 
+/* A compose whose parts have all been streamed: `done` with its layout and seams. */
+static void finish_compose(worker_t *w, srv_request_t *r) {
+    srv_sched_t *s = w->s;
+    srv_done_info_t d;
+    memset(&d, 0, sizeof d);
+    mdc_seam_stats_t *seams = NULL;
+    mdc_error_t err = {{0}};
+    int rc = srv_compose_done_info(r, &d, &seams, &err);
+    if (rc < 0) {
+        end_request(s, r, SRV_OUT_FAILED, err.msg[0] ? err.msg : mdc_strerror(rc));
+        return;
+    }
+    double now = srv_now();
+    d.queue_ms = (r->t_start - r->t_recv) * 1e3;
+    d.compute_ms = (now - r->t_start) * 1e3;
+    d.total_ms = (now - r->t_recv) * 1e3;
+    d.first_frame_ms = r->t_first_frame ? (r->t_first_frame - r->t_recv) * 1e3 : 0;
+    d.mean_batch = r->n_batches ? (double) r->rows_sum / (double) r->n_batches : 0;
+    srv_msg_t *msg = srv_wire_done(r, &d);
+    free(seams);
+    if (msg) msg->flags |= SRV_MSG_FINAL;
+    emit(s, msg);
+    srv_metrics_request_outcome(SRV_OUT_DONE);
+    srv_metrics_observe(SRV_H_TOTAL, now - r->t_recv);
+    char q[96];
+    srv_log(SRV_LOG_INFO, "request done",
+            "conn=%llu req=%s kind=compose clips=%d samples=%d frames=%d steps=%lld "
+            "queue_ms=%.1f compute_ms=%.1f mean_batch=%.1f",
+            (unsigned long long) r->conn_id, srv_log_quote(q, sizeof q, r->id, strlen(r->id), 60),
+            r->preq.n_clips, d.n_samples, d.n_frames, d.steps, d.queue_ms, d.compute_ms,
+            d.mean_batch);
+    srv_request_free(r);
+}
+
 /* One batched step over all of this worker's requests on model m. */
 static void step_group(worker_t *w, srv_model_t *m) {
     group_t *g = group_for(w, m);
     if (!g) return;
     int B = 0;
     const int maxb = w->s->p.max_batch;
+    /* Completes first (their rows were reserved at admission), then composes: each takes
+     * whole junctions from what is left, keeping one junction's rows for every compose after
+     * it, so none of them stalls (scompose.h). */
+    int reserve = 0;
     for (int k = 0; k < w->n_act; k++) {
         srv_request_t *r = w->act[k];
         if (r->model != m) continue;
+        if (r->is_compose) {
+            reserve += srv_compose_min_rows(r);
+            continue;
+        }
         mdc_job_t **jobs = NULL;
         int n = mdc_transition_jobs(r->tr, &jobs);
-        for (int j = 0; j < n && B < maxb; j++) {
-            if (mdc_job_done(jobs[j])) continue;
-            memcpy(g->x + (size_t) B * (size_t) g->kf, mdc_job_x(jobs[j]), sizeof(float) * (size_t) g->kf);
-            const float *c = mdc_job_cond(jobs[j]);
-            if (c) memcpy(g->cond + (size_t) B * (size_t) g->kf, c, sizeof(float) * (size_t) g->kf);
-            else memset(g->cond + (size_t) B * (size_t) g->kf, 0, sizeof(float) * (size_t) g->kf);
-            g->has_cond[B] = c != NULL;
-            g->t[B] = mdc_job_timestep(jobs[j]);
-            g->jobs[B] = jobs[j];
-            B++;
-        }
+        for (int j = 0; j < n && B < maxb; j++)
+            if (!mdc_job_done(jobs[j])) g->jobs[B++] = jobs[j];
+    }
+    for (int k = 0; k < w->n_act; k++) {
+        srv_request_t *r = w->act[k];
+        if (r->model != m || !r->is_compose) continue;
+        reserve -= srv_compose_min_rows(r);
+        int limit = maxb - reserve;
+        if (limit > B) B = srv_compose_gather(r, g->jobs, B, limit);
+    }
+    for (int b = 0; b < B; b++) {
+        mdc_job_t *job = g->jobs[b];
+        memcpy(g->x + (size_t) b * (size_t) g->kf, mdc_job_x(job), sizeof(float) * (size_t) g->kf);
+        const float *c = mdc_job_cond(job);
+        if (c) memcpy(g->cond + (size_t) b * (size_t) g->kf, c, sizeof(float) * (size_t) g->kf);
+        else memset(g->cond + (size_t) b * (size_t) g->kf, 0, sizeof(float) * (size_t) g->kf);
+        g->has_cond[b] = c != NULL;
+        g->t[b] = mdc_job_timestep(job);
     }
     if (B == 0) return;
     double t0 = srv_now();
@@ -658,7 +700,12 @@ static int stage_done(srv_request_t *r) {
     return 1;
 }
 
-static int rows_of(srv_request_t *r) { return r->preq.samples > 0 ? r->preq.samples : 1; }
+/* Rows a request reserves at admission: its samples; a compose, one junction's samples (it
+ * takes more per step when they are free). */
+static int rows_of(srv_request_t *r) {
+    if (r->is_compose) return srv_compose_min_rows(r);
+    return r->preq.samples > 0 ? r->preq.samples : 1;
+}
 
 static void *worker_main(void *arg) {
     worker_t *w = arg;
@@ -724,6 +771,29 @@ static void *worker_main(void *arg) {
         for (int k = 0; k < w->n_act;) {
             srv_request_t *r = w->act[k];
             if (atomic_load(&r->stop)) { k++; continue; } /* handled next round */
+            if (r->is_compose) {
+                mdc_error_t err = {{0}};
+                int chunk = r->chunk > 0 ? r->chunk : s->p.frames_per_chunk;
+                int rc = srv_compose_advance(r, s->out, chunk, &err);
+                if (rc < 0) {
+                    remove_active(w, k);
+                    end_request(s, r, SRV_OUT_FAILED, err.msg[0] ? err.msg : mdc_strerror(rc));
+                    continue;
+                }
+                if (!atomic_load(&r->stop) && srv_compose_finished(r)) {
+                    remove_active(w, k);
+                    finish_compose(w, r);
+                    continue;
+                }
+                if (++r->steps_since_progress >= s->p.progress_every) {
+                    r->steps_since_progress = 0;
+                    int done = 0, total = 0;
+                    srv_compose_progress(r, &done, &total);
+                    emit(s, srv_wire_progress(r, done, total));
+                }
+                k++;
+                continue;
+            }
             if (stage_done(r)) {
                 mdc_error_t err = {{0}};
                 int rc = mdc_transition_next(r->tr, &err);

@@ -63,6 +63,7 @@ typedef struct srv_request {
     int chunk;                        /* frames per streamed chunk */
     double t_recv;                    /* srv_now() when the message arrived */
     double deadline;                  /* srv_now()-based deadline, 0 = none */
+    int is_compose;                   /* a `compose` (scompose.h), else a `complete` */
 
     /* scheduler-private */
     struct srv_request *next, *prev; /* pending queue or active registry */
@@ -72,7 +73,8 @@ typedef struct srv_request {
     srv_model_t *model;
     mdc_motion_t *a, *b;              /* clips converted at admission */
     mdc_transition_params_t tp;
-    mdc_transition_t *tr;
+    mdc_transition_t *tr;             /* complete */
+    struct srv_compose *cs;           /* compose: built at admission (scompose.c) */
     int steps_since_progress;
     long long rows_sum, n_batches; /* batch sizes this request saw */
 } srv_request_t;

@@ -414,11 +414,7 @@ static void refuse(srv_t *s, sess_t *ss, int outcome, int code, const char *id, 
 
 static void on_complete(srv_t *s, sess_t *ss, mdc_proto_msg_t *msg, double t_recv) {
     const char *id = msg->id;
-    if (msg->type == MDC_PROTO_T_COMPOSE) {
-        refuse(s, ss, SRV_OUT_INVALID, MDC_PROTO_EUNSUPPORTED, id,
-               "compose: this server offers `complete` (two clips, one gap) only");
-        return;
-    }
+    const int compose = msg->type == MDC_PROTO_T_COMPOSE;
     if (s->draining) {
         refuse(s, ss, SRV_OUT_SHUTDOWN, MDC_PROTO_ESHUTDOWN, id,
                "the server is shutting down and accepts no new requests");
@@ -434,7 +430,8 @@ static void on_complete(srv_t *s, sess_t *ss, mdc_proto_msg_t *msg, double t_rec
         mdc_error_t err = {{0}};
         if (mdc_imu_hw_preset(preset, &hw, &err) < 0) {
             char why[600];
-            snprintf(why, sizeof why, "complete.imu[%d].preset: %s", i, err.msg);
+            snprintf(why, sizeof why, "%s.imu[%d].preset: %s", compose ? "compose" : "complete", i,
+                     err.msg);
             refuse(s, ss, SRV_OUT_INVALID, MDC_PROTO_EUNSUPPORTED, id, why);
             return;
         }
@@ -467,6 +464,7 @@ static void on_complete(srv_t *s, sess_t *ss, mdc_proto_msg_t *msg, double t_rec
         return;
     }
     r->conn_id = ss->id;
+    r->is_compose = compose;
     r->handle = ++ss->next_handle;
     if (r->handle == 0) r->handle = ++ss->next_handle;
     snprintf(r->id, sizeof r->id, "%s", id);
@@ -483,8 +481,20 @@ static void on_complete(srv_t *s, sess_t *ss, mdc_proto_msg_t *msg, double t_rec
     srv_model_t *m = srv_sched_get_model(s->sched);
     if (m) {
         const mdc_model_config_t *c = mdc_model_get_config(m->eng->model);
-        frames = (r->preq.context_a ? r->preq.context_a : c->t_his) + r->preq.gaps[0] +
-                 (r->preq.context_b ? r->preq.context_b : c->t_fut);
+        if (compose) {
+            /* Every trimmed clip at the model rate (mdc_motion_resample's count) + the gaps. */
+            for (int k = 0; k < r->preq.n_clips; k++) {
+                const mdc_proto_clip_t *cl = &r->preq.clips[k];
+                double cr = cl->rate > 0 ? cl->rate : (double) c->rate_hz;
+                frames += fabs(cr - c->rate_hz) <= 1e-9 * c->rate_hz
+                              ? cl->trim_count
+                              : (int) floor((cl->trim_count - 1) * c->rate_hz / cr + 1e-9) + 1;
+            }
+            for (int k = 0; k < r->preq.n_gaps; k++) frames += r->preq.gaps[k];
+        } else {
+            frames = (r->preq.context_a ? r->preq.context_a : c->t_his) + r->preq.gaps[0] +
+                     (r->preq.context_b ? r->preq.context_b : c->t_fut);
+        }
         rate = c->rate_hz;
     }
     srv_model_release(m);
@@ -1179,6 +1189,7 @@ int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out) {
     lim.queue_size = cfg->queue_size;
     lim.max_in_flight = cfg->max_inflight;
     lim.max_sensors = cfg->max_sensors;
+    lim.max_clips = cfg->max_clips;
     lim.max_rate = cfg->max_rate;
     lim.max_chunk = cfg->max_chunk;
     lim.max_deadline_ms = cfg->max_deadline_ms;

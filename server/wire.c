@@ -139,22 +139,26 @@ srv_msg_t *srv_wire_done(const srv_request_t *r, const srv_done_info_t *d) {
     o.samples = d->n_samples;
     o.frames = d->n_frames;
     o.rate = d->rate;
-    int layout[3] = {d->his, d->gap, d->fut};
-    o.n_layout = 3;
-    o.layout = layout;
+    int layout3[3] = {d->his, d->gap, d->fut};
+    int nj = d->n_junctions > 0 ? d->n_junctions : 1;
+    o.n_layout = d->layout ? d->n_layout : 3;
+    o.layout = d->layout ? (int *) d->layout : layout3;
     o.queue_ms = d->queue_ms;
     o.first_frame_ms = d->first_frame_ms;
     o.compute_ms = d->compute_ms;
     o.total_ms = d->total_ms;
-    o.n_seams = 2;
-    mdc_proto_seam_t *seams = calloc((size_t) d->n_samples * 2, sizeof *seams);
+    o.n_seams = 2 * nj;
+    mdc_proto_seam_t *seams = calloc((size_t) d->n_samples * (size_t) o.n_seams, sizeof *seams);
     if (!seams) return NULL;
     for (int s = 0; s < d->n_samples; s++)
-        for (int k = 0; k < 2; k++) {
-            seams[s * 2 + k].pos = d->seams[s].pos_jump[k];
-            seams[s * 2 + k].vel = d->seams[s].vel_jump[k];
-            seams[s * 2 + k].acc = d->seams[s].acc_jump[k];
-        }
+        for (int j = 0; j < nj; j++)
+            for (int k = 0; k < 2; k++) {
+                const mdc_seam_stats_t *st = &d->seams[(size_t) s * nj + j];
+                mdc_proto_seam_t *o2 = &seams[(size_t) s * o.n_seams + 2 * j + k];
+                o2->pos = st->pos_jump[k];
+                o2->vel = st->vel_jump[k];
+                o2->acc = st->acc_jump[k];
+            }
     o.seams = seams;
     o.steps = d->steps;
     o.frames_sent = d->frames_sent;

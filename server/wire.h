@@ -40,7 +40,12 @@ typedef struct srv_done_info {
     double queue_ms, compute_ms, total_ms, first_frame_ms;
     long long steps, frames_sent, imu_sent;
     double mean_batch;
-    const mdc_seam_stats_t *seams; /* (n_samples) */
+    /* complete: n_junctions 0, layout NULL ({his, gap, fut} is sent), seams (n_samples);
+     * compose: n_junctions gaps, layout (n_layout = 2 n_junctions + 1 parts),
+     * seams (n_samples, n_junctions) */
+    int n_junctions, n_layout;
+    const int *layout;
+    const mdc_seam_stats_t *seams;
 } srv_done_info_t;
 srv_msg_t *srv_wire_done(const srv_request_t *r, const srv_done_info_t *d);
 
