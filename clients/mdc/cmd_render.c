@@ -35,6 +35,7 @@ static void usage(FILE *f) {
             "  --from F --to F  frame range, inclusive (default: the whole motion)\n"
             "  --view V         side (heading to the right, the default), front, top;\n"
             "                   the heading is the mean facing direction of the hips\n"
+            "  --heading DEG    fixed heading instead: degrees about +Y, 0 = +Z, 90 = +X\n"
             "  --spread S       strip: each pose in its own cell (default); world: poses at\n"
             "                   their world positions, so the distance travelled shows\n"
             "  --layout A,B,..  frame counts clip,gap,clip,... as mdc compose reports them;\n"
@@ -138,6 +139,11 @@ static int run_render(int argc, char **argv) {
             if ((p.view = mdc_svg_skel_view_parse(val)) < 0) {
                 fprintf(stderr, "mdc render: --view: '%s' is not side, front or top\n", val);
                 return 2;
+            }
+        } else if (!strcmp(a, "--heading")) {
+            if (strcmp(val, "auto")) {
+                if (mdc_cli_double("render", a, val, -360.0, 360.0, &p.heading_deg)) return 2;
+                p.fixed_heading = 1;
             }
         } else if (!strcmp(a, "--spread")) {
             if ((p.spread = mdc_svg_skel_spread_parse(val)) < 0) {

@@ -184,8 +184,16 @@ typedef struct view {
     int kind;
 } view_t;
 
-/* Heading from the hips over frames [first, last] (header: "Views"). */
-static void view_basis(const mdc_motion_t *m, int first, int last, int kind, view_t *v) {
+/* Heading from the hips over frames [first, last], or the fixed one (header: "Views"). */
+static void view_basis(const mdc_motion_t *m, int first, int last, const mdc_svg_skel_params_t *p,
+                       view_t *v) {
+    v->kind = p->view;
+    if (p->fixed_heading) {
+        double a = p->heading_deg * (M_PI / 180.0);
+        v->h[0] = sin(a), v->h[1] = cos(a);
+        v->l[0] = v->h[1], v->l[1] = -v->h[0];
+        return;
+    }
     double sx = 0, sz = 0;
     for (int f = first; f <= last; f++) {
         const float *r = mdc_motion_at(m, f, MDC_J_R_HIP), *l = mdc_motion_at(m, f, MDC_J_L_HIP);
@@ -203,7 +211,6 @@ static void view_basis(const mdc_motion_t *m, int first, int last, int kind, vie
     double n = hypot(hx, hz);
     v->h[0] = hx / n, v->h[1] = hz / n;
     v->l[0] = v->h[1], v->l[1] = -v->h[0]; /* up x h = (hz, 0, -hx) */
-    v->kind = kind;
 }
 
 /* Screen metres (u right, v up) and depth (larger = farther from the viewer) of a point. */
@@ -253,6 +260,8 @@ int mdc_svg_skel_write(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, co
         return mdc_error_set(err, MDC_EINVAL, "unknown view %d", p->view);
     if (p->spread != MDC_SVG_SPREAD_STRIP && p->spread != MDC_SVG_SPREAD_WORLD)
         return mdc_error_set(err, MDC_EINVAL, "unknown spread %d", p->spread);
+    if (p->fixed_heading && !isfinite(p->heading_deg))
+        return mdc_error_set(err, MDC_EINVAL, "heading is not a finite angle");
     if (p->width && (p->width < 200 || p->width > 20000))
         return mdc_error_set(err, MDC_ERANGE, "width %d px is outside [200, 20000]", p->width);
     if (p->height && (p->height < 100 || p->height > 20000))
@@ -292,7 +301,7 @@ int mdc_svg_skel_write(const mdc_motion_t *m, const mdc_svg_skel_params_t *p, co
     pose_t *ps = calloc((size_t) np, sizeof *ps);
     if (!ps) return mdc_error_set(err, MDC_ENOMEM, "render: out of memory");
     view_t vw;
-    view_basis(m, first, last, p->view, &vw);
+    view_basis(m, first, last, p, &vw);
     int strip = p->spread == MDC_SVG_SPREAD_STRIP, top_view = p->view == MDC_SVG_VIEW_TOP;
 
     /* project; in the strip each pose is centred on its pelvis (both axes from above) */

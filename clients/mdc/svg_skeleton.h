@@ -19,6 +19,7 @@
  * of the per-frame facing directions taken from the hips (facing = (l_hip - r_hip) x up, so
  * the canonical frame's +Z), over the drawn frame range; when that mean is too short (the
  * character turns about itself) the pelvis displacement first -> last is used, then +Z.
+ * fixed_heading/heading_deg override it (e.g. one heading for several pictures).
  *   side   screen right = heading, screen up = +Y; the viewer stands on the character's
  *          right, so a forward walk goes left to right.
  *   front  screen right = the character's left, up = +Y; the viewer faces the character.
@@ -47,14 +48,16 @@ enum mdc_svg_view { MDC_SVG_VIEW_SIDE = 0, MDC_SVG_VIEW_FRONT, MDC_SVG_VIEW_TOP 
 enum mdc_svg_spread { MDC_SVG_SPREAD_STRIP = 0, MDC_SVG_SPREAD_WORLD };
 
 typedef struct mdc_svg_skel_params {
-    int n_poses;       /* poses evenly spaced over [first, last], both ends included (12) */
-    int every;         /* > 0: every K-th frame from `first` instead of n_poses (0) */
-    int first, last;   /* frame range, inclusive; last < 0: the final frame (0, -1) */
-    int view;          /* enum mdc_svg_view (side) */
-    int spread;        /* enum mdc_svg_spread (strip) */
-    int trail;         /* also draw the pelvis path seen from above (0) */
-    int width, height; /* whole picture in px; 0 = automatic */
-    const int *layout; /* part frame counts: clip, gap, clip, ...; NULL = one clip */
+    int n_poses;        /* poses evenly spaced over [first, last], both ends included (12) */
+    int every;          /* > 0: every K-th frame from `first` instead of n_poses (0) */
+    int first, last;    /* frame range, inclusive; last < 0: the final frame (0, -1) */
+    int view;           /* enum mdc_svg_view (side) */
+    int spread;         /* enum mdc_svg_spread (strip) */
+    int trail;          /* also draw the pelvis path seen from above (0) */
+    int fixed_heading;  /* 1: use heading_deg instead of the heading from the hips (0) */
+    double heading_deg; /* about +Y: 0 = +Z, 90 = +X (the canonical frame's left) */
+    int width, height;  /* whole picture in px; 0 = automatic */
+    const int *layout;  /* part frame counts: clip, gap, clip, ...; NULL = one clip */
     int n_layout;
     const char *title; /* NULL or "" = no title line */
 } mdc_svg_skel_params_t;

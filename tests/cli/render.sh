@@ -112,6 +112,13 @@ echo "  backward walk (facing +Z, moving -Z), world spread, pose centres (px): $
 check "backward walk goes right to left" awk -v c="$c" 'BEGIN {
     n = split(c, x, " "); for (i = 2; i <= n; i++) if (x[i] >= x[i-1] - 50) exit 1 }'
 
+mdc render "$tmp/fwd.csv" --every 20 --spread world --heading 0 --quiet --out "$tmp/h0.svg"
+check "--heading 0 (+Z) draws what the heading from the hips gives" test "$(inspect "$tmp/h0.svg" centres)" = "$(inspect "$tmp/fw.svg" centres)"
+mdc render "$tmp/fwd.csv" --every 20 --spread world --heading 180 --quiet --out "$tmp/h180.svg"
+c=$(inspect "$tmp/h180.svg" centres)
+check "--heading 180: the forward walk goes right to left ($c)" awk -v c="$c" 'BEGIN {
+    n = split(c, x, " "); for (i = 2; i <= n; i++) if (x[i] >= x[i-1] - 50) exit 1 }'
+
 mdc render "$tmp/fwd.csv" --view front --frames 5 --quiet --out "$tmp/front.svg"
 d=$(inspect "$tmp/front.svg" sides)
 check "front view: right limbs on the screen's left in every pose (worst right-left: $d px)" \
@@ -177,6 +184,7 @@ bad "more poses than frames" 2 "hold only 11" "$tmp/fwd.csv" --frames 20 --from 
 bad "layout sum differs" 2 "layout sums to 100 frames, but the motion has 101" "$tmp/fwd.csv" --layout 30,20,50 --out "$tmp/bad.svg"
 bad "layout not numbers" 2 "expected" "$tmp/fwd.csv" --layout 30,x --out "$tmp/bad.svg"
 bad "--to past the end" 2 "last frame 101 is outside the .* frames 0..100" "$tmp/fwd.csv" --to 101 --out "$tmp/bad.svg"
+bad "bad heading" 2 "expected a number" "$tmp/fwd.csv" --heading east --out "$tmp/bad.svg"
 bad "unknown view" 2 "not side, front or top" "$tmp/fwd.csv" --view back --out "$tmp/bad.svg"
 bad "--frames with --every" 2 "exclude" "$tmp/fwd.csv" --frames 3 --every 2 --out "$tmp/bad.svg"
 bad "no --out" 2 "required" "$tmp/fwd.csv"
