@@ -22,6 +22,7 @@
 #include "imu.h"
 #include "metrics.h"
 #include "motion.h"
+#include "readopts.h"
 #include "svg_plot.h"
 
 #define MAX_SENSORS 16
@@ -53,7 +54,9 @@ static void usage(FILE *f) {
             "  --plot FILE.svg  IMU plot with the generated junctions shaded\n"
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --no-blend       the network's frames without seam blending\n"
-            "  --quiet          no progress line\n");
+            "  --quiet          no progress line\n"
+            "Input flags below apply to the clips listed after them (give them again to\n"
+            "change them for later clips).\n" MDC_CLI_READ_OPTS_USAGE);
 }
 
 static int quiet;
@@ -81,6 +84,7 @@ typedef struct clip_arg {
     const char *path;
     const char *trim; /* "A:B" or NULL */
     long gap;         /* -1: the default */
+    mdc_read_opts_t ro; /* the input flags in force where the clip was listed */
 } clip_arg_t;
 
 /* One end of a trim: "" -> dflt, "N" frames, "Xs" seconds at rate. */
@@ -194,6 +198,7 @@ static int run(int argc, char **argv) {
     mdc_transition_params_t tp = mdc_transition_default_params();
     clip_arg_t *ca = calloc((size_t) argc, sizeof *ca);
     int n_clips = 0;
+    mdc_read_opts_t ro = mdc_read_opts_default();
     if (!ca) return 1;
 #define FAIL2()                                                                                \
     do {                                                                                       \
@@ -220,9 +225,12 @@ static int run(int argc, char **argv) {
                 fprintf(stderr, "mdc compose: at most %d clips\n", MDC_COMPOSE_MAX_CLIPS);
                 FAIL2();
             }
-            ca[n_clips++] = (clip_arg_t){a, NULL, -1};
+            ca[n_clips++] = (clip_arg_t){a, NULL, -1, ro};
             continue;
         }
+        int r = mdc_cli_read_opt(argc, argv, &i, &ro);
+        if (r < 0) FAIL2();
+        if (r > 0) continue;
         if (i + 1 >= argc) {
             fprintf(stderr, "mdc compose: %s needs a value\n", a);
             FAIL2();
@@ -349,8 +357,8 @@ static int run(int argc, char **argv) {
     for (int k = 0; k < n_clips; k++) {
         /* At the model rate (BVH resampled at the channel level, so bone lengths stay exact);
          * trims then count frames at that rate. */
-        if (mdc_motion_read_rate(ca[k].path, mdc_model_get_config(eng->model)->rate_hz, &m[k],
-                                 &err) < 0) {
+        if (mdc_motion_read_opts(ca[k].path, &ca[k].ro, mdc_model_get_config(eng->model)->rate_hz,
+                                 &m[k], &err) < 0) {
             fprintf(stderr, "mdc compose: clip %d: %s\n", k, err.msg);
             goto done;
         }

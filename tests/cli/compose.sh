@@ -97,6 +97,29 @@ refuse "one-joint clip" "clip 1" "$walk" "$tmp/one.json"
 printf 'frame,time,x\n' >"$tmp/empty.csv"
 refuse "malformed CSV" "clip 1" "$walk" "$tmp/empty.csv"
 
+# A clip from a video pose estimator: (frames, 17, 3) .npy in millimetres, camera axes.
+if /usr/bin/python3 -c 'import numpy' 2>/dev/null; then
+    /usr/bin/python3 - "$tmp/bow.csv" "$tmp/vp.npy" "$tmp/vpnan.npy" <<'PY'
+import sys, numpy as np
+rows = [l for l in open(sys.argv[1]) if not l.startswith('#')][1:]
+a = np.array([[float(v) for v in l.split(',')[2:]] for l in rows]).reshape(-1, 17, 3)
+cam = np.stack([a[..., 0], -a[..., 1], -a[..., 2]], -1) * 1000.0  # ours -> camera, mm
+np.save(sys.argv[2], cam.astype(np.float32))
+cam[40, 3, 1] = np.nan
+np.save(sys.argv[3], cam.astype(np.float32))
+PY
+    mdc compose --model "$m" "$walk" --trim :100 --gap 20 --rate 50 --units mm --axes camera \
+        "$tmp/vp.npy" --steps 2 --out "$tmp/vp.csv" --quiet >"$tmp/vlog" 2>&1
+    rc=$?
+    nb=$(rows "$tmp/bow.csv" | wc -l)
+    check "npy clip (mm, camera axes) composes" \
+        "[[ $rc == 0 ]] && grep -q '^layout 100,20,$nb\$' $tmp/vlog"
+    refuse "NaN in an npy clip" "clip 1" "$walk" --rate 50 --axes camera "$tmp/vpnan.npy"
+    refuse "npy without a rate" "--rate" "$walk" "$tmp/vp.npy"
+else
+    echo "skip    npy clip: numpy is absent"
+fi
+
 # Seam quality with the bundled model, on validation clips of five different actions.
 model=${MDC_MODEL:-models/default.safetensors}
 if [[ -f $model ]]; then
