@@ -13,8 +13,9 @@
  * sample exactly), and clip ends are where transitions attach.
  *
  * Cut-off convention: the caller's cut-off is the -3 dB point of the combined filter. The
- * combined magnitude is 1 / (1 + (f/f0)^4) for a design frequency f0, so -3 dB falls at
- * f = f0 (sqrt(2) - 1)^(1/4) = 0.8022 f0; f0 = cutoff / 0.8022 (prewarped exactly).
+ * combined magnitude is 1 / (1 + (w / w0)^4) with w = tan(pi f / rate) (the bilinear
+ * frequency warp), so -3 dB falls at w = w0 (sqrt(2) - 1)^(1/4) = 0.8022 w0: the design sets
+ * w0 = tan(pi cutoff / rate) / 0.8022, exact at every frame rate.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -64,9 +65,10 @@ int mdc_smooth_zero_phase(double *x, int n, int n_chan, double rate, double cuto
                              cutoff_hz, 0.5 * rate, rate);
     if (!x || n_chan < 1) return mdc_error_set(err, MDC_EINVAL, "smoothing: no data");
     if (n < 3) return MDC_OK;
-    double f0 = cutoff_hz / pow(sqrt(2.0) - 1.0, 0.25);
-    if (f0 > 0.49 * rate) f0 = 0.49 * rate; /* keep the prewarp finite near Nyquist */
-    double K = tan(M_PI * f0 / rate), K2 = K * K, r2 = sqrt(2.0);
+    /* Digital Butterworth (bilinear): one pass has |H|^2 = 1 / (1 + (tan(pi f / rate) / K)^4),
+     * so the two passes are at 1/sqrt(2) where tan(pi f / rate) = K (sqrt(2) - 1)^(1/4). */
+    double K = tan(M_PI * cutoff_hz / rate) / pow(sqrt(2.0) - 1.0, 0.25), K2 = K * K,
+           r2 = sqrt(2.0);
     double norm = 1.0 / (1.0 + r2 * K + K2);
     biquad_t f = {K2 * norm, 2 * K2 * norm, K2 * norm, 2 * (K2 - 1) * norm,
                   (1 - r2 * K + K2) * norm};

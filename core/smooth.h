@@ -5,9 +5,10 @@
  * The filter is a 2nd-order Butterworth low-pass run forward and then backward over each
  * joint coordinate (filtfilt): the two passes cancel each other's phase, so nothing is
  * delayed, and the magnitude response is the square of one pass, |H(f)|^2 = 1 / (1 +
- * (f / f0)^4). The design frequency f0 is chosen so the cut-off the caller names is the -3 dB
- * point of the whole forward-backward filter (f0 = cutoff / 0.8022; one pass alone would be
- * -3 dB at f0). Gain 0.99 at 0.5 x cutoff, 0.5 (-6 dB) at 1.25 x cutoff, 0.06 at 2 x cutoff.
+ * (f / f0)^4) (in the bilinear-warped frequency). The design frequency f0 is chosen so the
+ * cut-off the caller names is the -3 dB point of the whole forward-backward filter at any
+ * frame rate (f0 = cutoff / 0.8022 in warped frequency; one pass alone would be -3 dB at f0).
+ * Combined gain at 120 Hz: 0.98 at 0.5 x cutoff, 0.5 at 1.25 x cutoff, 0.12 at 2 x cutoff.
  *
  * Ends: the clip is extended before filtering by point reflection (odd symmetry) about an
  * anchor at each end, so the filter sees a continuation with the same level and slope, and

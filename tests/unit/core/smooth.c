@@ -106,14 +106,15 @@ static void check_clip(const char *name, const mdc_motion_t *clean, double cutof
     printf("  %-28s %4d frames %5.0f Hz, cut-off %g Hz: RMS vs clean %.2f mm noisy -> %.2f mm "
            "smoothed (%.2fx less); end frames %.2f mm; clean clip changed %.2f mm RMS; best "
            "shift %+d (delayed copy: %+d), velocity xcorr peak %+d (r = %.3f; delayed: %+d); "
-           "noise-only bound %.2fx\n",
+           "noise-only estimate %.2fx\n",
            name, n, clean->rate, cutoff, e_noisy * 1e3, e_sm * 1e3, e_noisy / e_sm, e_ends * 1e3,
            e_clean * 1e3, shift, shift_late, xc, peak, xc_late,
            sqrt(0.5 * clean->rate / (1.04 * cutoff)));
     /* White jitter spreads evenly over 0..rate/2; the filter keeps an equivalent noise band
      * of 1.04 x cutoff (the integral of 1/(1 + (f/f0)^4)^2), so the best it can do on noise
-     * alone is sqrt((rate/2) / (1.04 cutoff)): 3.1x at 120 Hz, 2.2x at 60 Hz, 1.55x at 30 Hz.
-     * 2x is required from 60 Hz up; at 30 Hz, 90 % of that bound. */
+     * alone is about sqrt((rate/2) / (1.04 cutoff)): 3.1x at 120 Hz, 2.2x at 60 Hz, 1.55x at
+     * 30 Hz (the frequency warp makes it slightly better at low rates). 2x is required from
+     * 60 Hz up; at 30 Hz, 90 % of that estimate. */
     double bound = sqrt(0.5 * clean->rate / (1.04 * cutoff));
     double need = clean->rate >= 60 ? 2.0 : 0.9 * bound;
     T_CHECK(e_noisy / e_sm >= need, "%s: RMS only dropped %.2fx (need %.2fx)", name,
@@ -204,7 +205,34 @@ static void test_bad_cutoff(void) {
     mdc_motion_free(m);
 }
 
+/* The documented response, 1 / (1 + (tan(pi f / rate) / w0)^4) with w0 = tan(pi cutoff /
+ * rate) / (sqrt(2) - 1)^(1/4): exactly 0.707 (-3 dB) at the cut-off at any rate; at 120 Hz
+ * 0.98 at half the cut-off and 0.5 at 1.25x. Measured on long sinusoids away from the ends. */
+static void test_response(void) {
+    const double rates[2] = {30, 120}, rel[4] = {0.5, 1.0, 1.25, 2.0};
+    for (int k = 0; k < 2; k++)
+        for (int q = 0; q < 4; q++) {
+            int n = (int) (40 * rates[k]);
+            double *x = malloc(sizeof(double) * n), f = 6.0 * rel[q];
+            for (int i = 0; i < n; i++) x[i] = sin(2 * M_PI * f * i / rates[k]);
+            mdc_error_t err = {{0}};
+            int rc = mdc_smooth_zero_phase(x, n, 1, rates[k], 6.0, &err);
+            double s2 = 0;
+            for (int i = n / 4; i < 3 * n / 4; i++) s2 += x[i] * x[i];
+            double gain = sqrt(2 * s2 / (n / 2));
+            double w0 = tan(M_PI * 6.0 / rates[k]) / pow(sqrt(2.0) - 1, 0.25);
+            double want = 1 / (1 + pow(tan(M_PI * f / rates[k]) / w0, 4));
+            printf("  %3.0f Hz data, cut-off 6 Hz: gain %.4f at %4.1f Hz (formula %.4f)\n",
+                   rates[k], gain, f, want);
+            T_CHECK(rc == MDC_OK && fabs(gain - want) < 0.003, "gain %.4f at %.1f Hz, want %.4f",
+                    gain, f, want);
+            if (q == 1) T_CLOSE(gain, sqrt(0.5), 0.003);
+            free(x);
+        }
+}
+
 int main(void) {
+    T_RUN(test_response);
     T_RUN(test_real_clips);
     T_RUN(test_synthetic);
     T_RUN(test_bad_cutoff);
