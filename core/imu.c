@@ -38,6 +38,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 
 #include "skeleton.h"
@@ -697,7 +698,11 @@ done:
 
 int mdc_imu_write_csv(const mdc_imu_output_t *o, const char *path, mdc_error_t *err) {
     char tmp[4096];
-    if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int) sizeof tmp)
+    /* A device or fifo is written in place: a rename over it would replace it. */
+    struct stat st;
+    int in_place = stat(path, &st) == 0 && !S_ISREG(st.st_mode);
+    if (in_place) snprintf(tmp, sizeof tmp, "%s", path);
+    else if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int) sizeof tmp)
         return mdc_error_set(err, MDC_EINVAL, "imu csv: path too long");
     FILE *f = fopen(tmp, "w");
     if (!f)
@@ -743,10 +748,10 @@ int mdc_imu_write_csv(const mdc_imu_output_t *o, const char *path, mdc_error_t *
     }
     int bad = ferror(f);
     if (fclose(f) != 0 || bad) {
-        remove(tmp);
+        if (!in_place) remove(tmp);
         return mdc_error_set(err, MDC_EIO, "imu csv: write to %s failed", tmp);
     }
-    if (rename(tmp, path) != 0) {
+    if (!in_place && rename(tmp, path) != 0) {
         int e = errno;
         remove(tmp);
         return mdc_error_set(err, MDC_EIO, "imu csv: cannot rename to %s: %s", path, strerror(e));

@@ -25,6 +25,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "motion.h"
@@ -80,6 +81,26 @@ int mdc__read_file(const char *path, size_t max_bytes, char **data, size_t *len,
 }
 
 int mdc__write_file_atomic(const char *path, const char *data, size_t len, mdc_error_t *err) {
+    struct stat st;
+    if (stat(path, &st) == 0 && !S_ISREG(st.st_mode)) {
+        /* A device or fifo (/dev/null, /dev/stdout, a pipe): write in place; renaming a
+         * temporary file over it would replace the device with a regular file. */
+        int fd = open(path, O_WRONLY);
+        if (fd < 0) return mdc_error_set(err, MDC_EIO, "%s: cannot open: %s", path, strerror(errno));
+        size_t off = 0;
+        while (off < len) {
+            ssize_t w = write(fd, data + off, len - off);
+            if (w < 0 && errno == EINTR) continue;
+            if (w <= 0) {
+                int e = errno;
+                close(fd);
+                return mdc_error_set(err, MDC_EIO, "%s: write failed: %s", path, strerror(e));
+            }
+            off += (size_t) w;
+        }
+        close(fd);
+        return MDC_OK;
+    }
     char tmp[4096];
     if (snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long) getpid()) >= (int) sizeof tmp)
         return mdc_error_set(err, MDC_EINVAL, "%s: path too long", path);

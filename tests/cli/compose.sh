@@ -66,6 +66,18 @@ check "IMU spans the whole sequence ($n_imu samples for $n_frames frames)" \
     "[[ $n_imu == \$((2 * (n_frames - 1) + 1)) ]]"
 check "plot shades both junctions" "[[ \$(grep -c 'f2e6c9' $tmp/imu.svg) == 8 ]]"
 
+# Outputs that are not regular files (a fifo here; /dev/null alike) are written in place, not
+# replaced by a renamed temporary file.
+mkfifo "$tmp/fifo.csv" "$tmp/fifo_imu.csv"
+cat "$tmp/fifo.csv" >"$tmp/fifo.out" &
+cat "$tmp/fifo_imu.csv" >"$tmp/fifo_imu.out" &
+timeout 60 mdc compose --model "$m" "$walk" "$bow" --steps 2 --out "$tmp/fifo.csv" \
+    --sensor l_wrist --imu-out "$tmp/fifo_imu.csv" --quiet >/dev/null 2>&1
+rc=$?
+wait
+check "fifo outputs written in place" "[[ $rc == 0 && -p $tmp/fifo.csv && -p $tmp/fifo_imu.csv ]]"
+check "fifo readers got the data" "[[ -s $tmp/fifo.out && -s $tmp/fifo_imu.out ]]"
+
 # 50 clips: every junction in one batch.
 args=()
 for i in $(seq 1 50); do
