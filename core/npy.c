@@ -143,7 +143,7 @@ int mdc_npy_parse(const void *buf, size_t len, const char *what, mdc_npy_t *out,
     header_sample(hs, hlen, sample, sizeof sample);
     hparse_t H = {hs, hs + hlen}, *h = &H;
     int have_descr = 0, have_fortran = 0, have_shape = 0, fortran = 0;
-    char descr[64] = "";
+    char descr[sizeof out->descr] = "";
     hspace(h);
     if (h->p >= h->end || *h->p != '{') goto bad_header;
     h->p++;
@@ -209,9 +209,11 @@ int mdc_npy_parse(const void *buf, size_t len, const char *what, mdc_npy_t *out,
             }
             have_shape = 1;
         } else {
+            char shown[32];
+            header_sample(key, strlen(key), shown, sizeof shown);
             return mdc_error_set(err, MDC_EFORMAT,
                                  "%s: .npy header has an unexpected or repeated key '%s': %s",
-                                 what, key, sample);
+                                 what, shown, sample);
         }
         hspace(h);
         if (h->p < h->end && *h->p == ',') {
@@ -231,8 +233,8 @@ int mdc_npy_parse(const void *buf, size_t len, const char *what, mdc_npy_t *out,
                              "%s: .npy header lacks '%s': %s", what,
                              !have_descr ? "descr" : !have_fortran ? "fortran_order" : "shape",
                              sample);
-    snprintf(out->descr, sizeof out->descr, "%s", descr);
-    int rc = parse_descr(descr, out, what, err);
+    header_sample(descr, strlen(descr), out->descr, sizeof out->descr); /* shown in messages */
+    int rc = parse_descr(out->descr, out, what, err);
     if (rc < 0) return rc;
     if (fortran)
         return mdc_error_set(err, MDC_EUNSUPPORTED,
@@ -436,6 +438,9 @@ int mdc_zip_extract(const void *buf, size_t len, const char *what, const mdc_zip
     if (!what) what = "zip";
     *out = NULL, *out_len = 0;
     const unsigned char *b = buf;
+    mdc_zip_entry_t shown = *e; /* the name as messages print it */
+    header_sample(e->name, strlen(e->name), shown.name, sizeof shown.name);
+    e = &shown;
     if (e->flags & 1)
         return mdc_error_set(err, MDC_EUNSUPPORTED, "%s: member '%s' is encrypted", what,
                              e->name);

@@ -68,6 +68,14 @@ static int fbuf_push(fbuf_t *b, float x) {
     return 0;
 }
 
+/* Text from a file, as messages show it: printable ASCII, other bytes as '?'. */
+static void shown(const char *s, size_t n, char *out, size_t cap) {
+    size_t k = 0;
+    for (size_t i = 0; i < n && k + 1 < cap; i++)
+        out[k++] = (s[i] >= 0x20 && s[i] < 0x7f) ? s[i] : '?';
+    out[k] = 0;
+}
+
 static const char *axis_name(int k) {
     static const char *const n[3] = {"x", "y", "z"};
     return n[k % 3];
@@ -224,8 +232,9 @@ int mdc_pose_parse_npz(const void *buf, size_t len, const char *what, const char
         for (int i = 0; i < n && k < sizeof list - 40; i++) {
             size_t L = strlen(es[i].name);
             if (L > 4 && !strcmp(es[i].name + L - 4, ".npy")) L -= 4;
-            k += (size_t) snprintf(list + k, sizeof list - k, "%s%.*s", i ? ", " : "", (int) L,
-                                   es[i].name);
+            char nm[64];
+            shown(es[i].name, L, nm, sizeof nm);
+            k += (size_t) snprintf(list + k, sizeof list - k, "%s%s", i ? ", " : "", nm);
         }
         if (k >= sizeof list - 40) snprintf(list + k, sizeof list - k, ", ...");
         rc = key ? mdc_error_set(err, MDC_ENOTFOUND, "%s: no member '%s'; it holds: %s", what,
@@ -241,8 +250,9 @@ int mdc_pose_parse_npz(const void *buf, size_t len, const char *what, const char
     size_t mlen = 0;
     rc = mdc_zip_extract(buf, len, what, &es[pick], MDC_NPZ_MAX_MEMBER, &mem, &mlen, err);
     if (rc == MDC_OK) {
-        char name[600];
-        snprintf(name, sizeof name, "%s[%s]", what, es[pick].name);
+        char name[600], nm[256];
+        shown(es[pick].name, strlen(es[pick].name), nm, sizeof nm);
+        snprintf(name, sizeof name, "%s[%s]", what, nm);
         rc = mdc_pose_parse_npy(mem, mlen, name, rate, out, err);
     }
     free(mem);
@@ -667,9 +677,11 @@ int mdc_pose_parse_csv(const char *text, size_t len, const char *what, double ra
                                    "%s: csv line %d field %d (%s): %s (NaN/Inf are refused)",
                                    what, line, k + 1, w, isnan(v) ? "NaN" : "Inf");
             } else if (!ok) {
+                char got[44];
+                shown(fs, L < 40 ? L : 40, got, sizeof got);
                 rc = mdc_error_set(err, MDC_EPARSE,
-                                   "%s: csv line %d field %d: expected a number, got '%.*s'", what,
-                                   line, k + 1, (int) (L < 40 ? L : 40), fs);
+                                   "%s: csv line %d field %d: expected a number, got '%s'", what,
+                                   line, k + 1, got);
             } else if (fabs(v) > 3.4e38) {
                 rc = mdc_error_set(err, MDC_ERANGE, "%s: csv line %d field %d: does not fit a float",
                                    what, line, k + 1);
