@@ -299,16 +299,29 @@ static int jpeek(jr_t *r) {
 }
 
 /* Strict JSON number. NaN/Infinity (as Python's json writes them) -> MDC_ENUMERIC naming
- * `what`. */
-static int jnum(jr_t *r, double *out, const char *what) {
+ * `name`, or when it is NULL "frame f joint j (name) axis" (built only on error: this is the
+ * inner loop of the reader). */
+static const char *label(char *buf, size_t cap, const char *name, size_t f, int j, int a) {
+    if (name)
+        snprintf(buf, cap, "%s", name);
+    else if (j < PJ)
+        snprintf(buf, cap, "frame %zu joint %d (%s) %s", f, j, mdc_h36m_names[j], axis_name(a));
+    else
+        snprintf(buf, cap, "frame %zu joint %d %s", f, j, axis_name(a));
+    return buf;
+}
+
+static int jnum(jr_t *r, double *out, const char *name, size_t f, int j, int a) {
+    char what[96];
+#define JNUM_WHAT() label(what, sizeof what, name, f, j, a)
     jws(r);
     const char *b = r->p, *q = r->p;
     if (q < r->end && (*q == 'N' || *q == 'I' || (*q == '-' && q + 1 < r->end && q[1] == 'I')))
-        return jfail(r, MDC_ENUMERIC, "%s is %s (NaN/Inf are refused)", what,
+        return jfail(r, MDC_ENUMERIC, "%s is %s (NaN/Inf are refused)", JNUM_WHAT(),
                      *q == 'N' ? "NaN" : "Inf");
     if (q < r->end && *q == '-') q++;
     if (q >= r->end || !isdigit((unsigned char) *q))
-        return jfail(r, MDC_EPARSE, "expected a number for %s", what);
+        return jfail(r, MDC_EPARSE, "expected a number for %s", JNUM_WHAT());
     if (*q == '0')
         q++;
     else
@@ -316,26 +329,27 @@ static int jnum(jr_t *r, double *out, const char *what) {
     if (q < r->end && *q == '.') {
         q++;
         if (q >= r->end || !isdigit((unsigned char) *q))
-            return jfail(r, MDC_EPARSE, "expected digits after '.' in %s", what);
+            return jfail(r, MDC_EPARSE, "expected digits after '.' in %s", JNUM_WHAT());
         while (q < r->end && isdigit((unsigned char) *q)) q++;
     }
     if (q < r->end && (*q == 'e' || *q == 'E')) {
         q++;
         if (q < r->end && (*q == '+' || *q == '-')) q++;
         if (q >= r->end || !isdigit((unsigned char) *q))
-            return jfail(r, MDC_EPARSE, "expected an exponent in %s", what);
+            return jfail(r, MDC_EPARSE, "expected an exponent in %s", JNUM_WHAT());
         while (q < r->end && isdigit((unsigned char) *q)) q++;
     }
     char buf[64];
-    if ((size_t) (q - b) >= sizeof buf) return jfail(r, MDC_EPARSE, "number too long (%s)", what);
+    if ((size_t) (q - b) >= sizeof buf) return jfail(r, MDC_EPARSE, "number too long (%s)", JNUM_WHAT());
     memcpy(buf, b, (size_t) (q - b));
     buf[q - b] = 0;
     double v = strtod(buf, NULL);
     if (!isfinite(v) || fabs(v) > 3.4e38)
-        return jfail(r, MDC_ERANGE, "%s does not fit a float", what);
+        return jfail(r, MDC_ERANGE, "%s does not fit a float", JNUM_WHAT());
     r->p = q;
     *out = v;
     return 0;
+#undef JNUM_WHAT
 }
 
 /* A string; escapes are kept as the escaped character (keys are compared, never shown). */
@@ -397,7 +411,7 @@ static int jskip(jr_t *r, int depth) {
             return 0;
         }
     }
-    return jnum(r, &d, "a value");
+    return jnum(r, &d, "a value", 0, 0, 0);
 }
 
 /* [[[x,y,z] x 17] x N] or [[51 numbers] x N] into b. */
@@ -407,7 +421,6 @@ static int jframes(jr_t *r, fbuf_t *b, size_t *n_frames) {
     if (jpeek(r) == ']') return jfail(r, MDC_ESHAPE, "the frames array is empty (no frames)");
     int mode = 0; /* 1 nested [x, y, z] joints, 2 flat rows of 51 */
     size_t f = 0;
-    char what[96];
     while (1) {
         if (f >= (size_t) MAX_FRAMES) return jfail(r, MDC_ERANGE, "more than %ld frames", MAX_FRAMES);
         if (jpeek(r) != '[') return jfail(r, MDC_EPARSE, "expected '[' to open frame %zu", f);
@@ -437,12 +450,7 @@ static int jframes(jr_t *r, fbuf_t *b, size_t *n_frames) {
                                      "frame %zu joint %d has more than 3 values, expected 3 "
                                      "(x, y, z)",
                                      f, j);
-                    if (j < PJ)
-                        snprintf(what, sizeof what, "frame %zu joint %d (%s) %s", f, j,
-                                 mdc_h36m_names[j], axis_name(a));
-                    else
-                        snprintf(what, sizeof what, "frame %zu joint %d %s", f, j, axis_name(a));
-                    int rc = jnum(r, &v, what);
+                    int rc = jnum(r, &v, NULL, f, j, a);
                     if (rc < 0) return rc;
                     if (j < PJ && fbuf_push(b, (float) v) < 0)
                         return jfail(r, MDC_ENOMEM, "out of memory");
@@ -488,9 +496,7 @@ static int jframes(jr_t *r, fbuf_t *b, size_t *n_frames) {
                                  "frame %zu has more than 51 values, expected 51 (17 joints x 3, "
                                  "Human3.6M layout)",
                                  f);
-                snprintf(what, sizeof what, "frame %zu joint %d (%s) %s", f, k / 3,
-                         mdc_h36m_names[k / 3], axis_name(k));
-                int rc = jnum(r, &v, what);
+                int rc = jnum(r, &v, NULL, f, k / 3, k % 3);
                 if (rc < 0) return rc;
                 if (fbuf_push(b, (float) v) < 0) return jfail(r, MDC_ENOMEM, "out of memory");
                 k++;
@@ -592,7 +598,7 @@ int mdc_pose_parse_json(const char *text, size_t len, const char *what, double r
                         rc = jfail(r, MDC_EPARSE, "a second rate (\"%s\")", key);
                         break;
                     }
-                    if ((rc = jnum(r, &file_rate, key)) < 0) break;
+                    if ((rc = jnum(r, &file_rate, key, 0, 0, 0)) < 0) break;
                     if (!(file_rate > 0 && file_rate <= 10000)) {
                         rc = jfail(r, MDC_ERANGE, "\"%s\" %g Hz is outside (0, 10000]", key,
                                    file_rate);
