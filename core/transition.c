@@ -210,6 +210,7 @@ mdc_transition_params_t mdc_transition_default_params(void) {
     p.pad = MDC_PAD_BOTH_ENDS;
     p.sample = mdc_sample_default_params();
     p.seam_blend = 1;
+    p.bone_fix = 1;
     return p;
 }
 
@@ -492,6 +493,34 @@ static void blend_seam(float *gen, int n, const double r[3][3 * MDC_H36M_JOINTS]
     }
 }
 
+/* Bone j's length (to its parent) in a pose. */
+static double bone_len(const float *pose, int j) {
+    const float *c = pose + 3 * j, *p = pose + 3 * mdc_h36m_parents[j];
+    double dx = c[0] - p[0], dy = c[1] - p[1], dz = c[2] - p[2];
+    return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+/* Gives generated frames [first, first + n) of the gap the bone lengths interpolated between
+ * A's last and B's first frame; parents precede children in the Human3.6M order. */
+static void fix_bones(const mdc_transition_t *tr, float *gen, int first, int n) {
+    const float *pa = mdc_motion_at(tr->a, tr->a->n_frames - 1, 0), *pb = tr->b->pos;
+    for (int i = 0; i < n; i++) {
+        double u = (double) (first + i + 1) / (tr->gap + 1);
+        float *pose = gen + (size_t) (first + i) * 3 * MDC_H36M_JOINTS;
+        float old[3 * MDC_H36M_JOINTS];
+        memcpy(old, pose, sizeof old);
+        for (int j = 1; j < MDC_H36M_JOINTS; j++) {
+            int par = mdc_h36m_parents[j];
+            double want = (1 - u) * bone_len(pa, j) + u * bone_len(pb, j);
+            double d[3] = {old[3 * j] - old[3 * par], old[3 * j + 1] - old[3 * par + 1],
+                           old[3 * j + 2] - old[3 * par + 2]};
+            double n2 = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            double k = n2 > 1e-9 ? want / n2 : 0.0;
+            for (int a = 0; a < 3; a++) pose[3 * j + a] = (float) (pose[3 * par + a] + k * d[a]);
+        }
+    }
+}
+
 /* Appends the committed frames of sample s's finished job to its generated sequence. */
 static int commit_stage(mdc_transition_t *tr, int s, float *win, mdc_error_t *err) {
     const mdc_model_config_t *cfg = mdc_model_get_config(tr->eng->model);
@@ -507,8 +536,8 @@ static int commit_stage(mdc_transition_t *tr, int s, float *win, mdc_error_t *er
         features_to_pose(win + (size_t) (tr->ctx + i) * F, cfg->layout, &st->canon, root, pose);
         st->n_gen++;
     }
-    if (!tr->p.seam_blend) return MDC_OK;
     float *gen = st->gen + (size_t) first * 3 * MDC_H36M_JOINTS;
+    if (!tr->p.seam_blend) goto bones;
     double r[3][3 * MDC_H36M_JOINTS];
     if (tr->ctx >= 3) {
         /* rows ctx-1, ctx-2, ctx-3 hold sequence frames seq_before-1, -2, -3 */
@@ -527,6 +556,8 @@ static int commit_stage(mdc_transition_t *tr, int s, float *win, mdc_error_t *er
         }
         blend_seam(gen, tr->commit, r, 1);
     }
+bones:
+    if (tr->p.bone_fix) fix_bones(tr, st->gen, first, tr->commit);
     return MDC_OK;
 }
 

@@ -40,6 +40,13 @@
  * and the middle of a long gap is the network's own. Every stage of a chained transition
  * blends into the frames before it, the last one also into B.
  *
+ * Bone lengths. A generated frame is a set of joint positions, so the network's bones
+ * stretch a little. With bone_fix on, each generated frame is walked from the pelvis outwards
+ * and every joint is put on its bone's direction at the length interpolated between A's last
+ * and B's first frame (the directions stay the network's). This runs after seam blending;
+ * next to a seam the blended frames already have the known frames' lengths, so it moves them
+ * little there.
+ *
  * Threads: an engine is shared by all threads; a transition belongs to one at a time.
  */
 #ifndef MDC_TRANSITION_H
@@ -76,6 +83,7 @@ typedef struct mdc_transition_params {
     mdc_sample_params_t sample; /* sampler, steps, eta, seed, ... */
     int seam_blend;   /* 1 (default): blend the generated frames into the known ones at each
                        * seam (below); 0: the network's frames as they are */
+    int bone_fix;     /* 1 (default): give generated frames the clips' bone lengths (below) */
 } mdc_transition_params_t;
 
 mdc_transition_params_t mdc_transition_default_params(void);

@@ -35,6 +35,7 @@ static void usage(FILE *f) {
             "  --fut F          frames of B in the output (default: the model's t_fut)\n"
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --no-blend       the network's frames without seam blending\n"
+            "  --no-bone-fix    the network's bone lengths (default: the clips')\n"
             "  --quiet          no progress line\n");
 }
 
@@ -81,6 +82,10 @@ static int run(int argc, char **argv) {
         }
         if (!strcmp(a, "--no-blend")) {
             p.seam_blend = 0;
+            continue;
+        }
+        if (!strcmp(a, "--no-bone-fix")) {
+            p.bone_fix = 0;
             continue;
         }
         if (i + 1 >= argc) {

@@ -54,6 +54,7 @@ static void usage(FILE *f) {
             "  --plot FILE.svg  IMU plot with the generated junctions shaded\n"
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --no-blend       the network's frames without seam blending\n"
+            "  --no-bone-fix    the network's bone lengths (default: the clips')\n"
             "  --quiet          no progress line\n"
             "Input flags below apply to the clips listed after them (give them again to\n"
             "change them for later clips).\n" MDC_CLI_READ_OPTS_USAGE);
@@ -218,6 +219,10 @@ static int run(int argc, char **argv) {
         }
         if (!strcmp(a, "--no-blend")) {
             tp.seam_blend = 0;
+            continue;
+        }
+        if (!strcmp(a, "--no-bone-fix")) {
+            tp.bone_fix = 0;
             continue;
         }
         if (a[0] != '-' || a[1] == 0) {

@@ -70,6 +70,7 @@ static void usage(FILE *f) {
             "  --json           one JSON object per method instead of the tables\n"
             "  --list           print the clips of the split (key, frames) and exit\n"
             "  --no-blend       the network's frames without seam blending (core/transition.h)\n"
+            "  --no-bone-fix    the network's bone lengths (default: the clips', transition.h)\n"
             "  --quiet          no progress on stderr\n",
             MDC_TRANSITION_MAX_GAP);
 }
@@ -406,7 +407,7 @@ typedef struct opts {
     int split; /* MDC_SPLIT_TRAIN, MDC_SPLIT_VAL, or 2 = all */
     const char *split_name;
     int json;
-    int no_blend;
+    int no_blend, no_bone_fix;
     int list;
 } opts_t;
 
@@ -430,6 +431,10 @@ static int parse(int argc, char **argv, opts_t *o) {
         }
         if (!strcmp(a, "--no-blend")) {
             o->no_blend = 1;
+            continue;
+        }
+        if (!strcmp(a, "--no-bone-fix")) {
+            o->no_bone_fix = 1;
             continue;
         }
         if (!strcmp(a, "--list")) {
@@ -660,6 +665,7 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
     tp.sample.eta = o->eta;
     tp.sample.seed = (uint64_t) o->seed;
     tp.seam_blend = !o->no_blend;
+    tp.bone_fix = !o->no_bone_fix;
     int group = (int) (4 * S->batch / e.K);
     if (group < 1) group = 1;
     if (run_net(&e, &e.sc[M_ZERO], S->zeng, S->zctx, &tp, group, &err) < 0 ||
