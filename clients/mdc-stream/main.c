@@ -1,8 +1,9 @@
 /*
- * mdc-stream - one transition from a running mdcd, streamed to files.
+ * mdc-stream - one transition (or one composition) from a running mdcd, streamed to files.
  *
  *   mdc-stream --from A.bvh --to B.bvh --gap 90 --out T.bvh [--imu-out T_imu.csv
  *              --sensor l_wrist --sensor pelvis:bmi160] [--server 127.0.0.1:8700]
+ *   mdc-stream --compose A.bvh B.bvh C.bvh --gaps 30,60 --out SHOW.bvh [--place align]
  *
  * Design: one libwebsockets client connection on a libuv loop this program owns (the
  * daemon's stack, so the client exercises the same code paths a front end would). The flow
@@ -12,7 +13,13 @@
  * head that the model uses (keeps the message far below max_message_bytes even for long
  * 120 fps captures) -> accepted -> progress -> frames/imu chunks (checked: in order, no
  * gaps, finite) -> done -> write the files with core's writers. Every message goes through
- * proto/ (encoders and the strict server parser); nothing of the wire format is hand-made.
+ * proto/ (encoders and the strict server parser); nothing of the wire format is hand-made,
+ * except the optional compose "place" field, which proto's request encoder does not write and
+ * which is appended to its output when it is not the default.
+ *
+ * --compose sends a `compose` instead: every clip whole (at the model rate), one gap per
+ * junction, and writes the whole composed sequence (clip, gap, clip, ...) the server streams
+ * part by part; the layout is printed from `done`.
  *
  * Failures are classified into exit codes a script can act on (see usage()): the server is
  * down (the TCP connect is probed first so "connection refused" is reported as such, not
@@ -55,6 +62,7 @@ enum {
 };
 
 #define MAX_SENSORS 16
+#define MAX_CLIPS   1024 /* core/compose.h MDC_COMPOSE_MAX_CLIPS */
 
 typedef struct opts {
     char host[256];
@@ -67,6 +75,11 @@ typedef struct opts {
     int n_sensors;
     mdc_proto_imu_spec_t sensors[MAX_SENSORS];
     const char *id;
+    int n_clips;         /* --compose: clips (0 = a `complete` from --from/--to) */
+    const char **clips;  /* (n_clips) paths */
+    const char *gaps;    /* --gaps: "N" or "N,M,..." (default: --gap for every junction) */
+    int *gap_list;       /* (n_clips - 1) parsed from --gaps or --gap */
+    const char *place;   /* --place: align | translate | none (NULL: the server's default) */
 } opts_t;
 
 typedef struct txmsg {
@@ -133,15 +146,24 @@ static void usage(FILE *f) {
     fprintf(
         f,
         "usage: mdc-stream --from A --to B --gap N --out OUT [options]\n"
+        "       mdc-stream --compose A B C ... --gaps N[,M,...] --out OUT [options]\n"
         "\n"
         "Asks a running mdcd for one transition from the end of clip A to the start of clip B\n"
         "and writes A's tail, the generated frames and B's head, plus the virtual IMU readings.\n"
+        "With --compose, asks for one sequence of all the clips with every junction generated\n"
+        "(clip 0, gap 0, clip 1, ...), streamed part by part, and writes the whole of it.\n"
         "\n"
         "  --from FILE        clip A (.bvh, .json or .csv, 17-joint layout via core's mapping)\n"
         "  --to FILE          clip B\n"
         "  --gap N            frames to generate at the model rate\n"
         "  --out FILE         result, format by extension: .bvh, .json or .csv; sample k > 0\n"
         "                     goes to NAME_sK.EXT\n"
+        "  --compose CLIP...  instead of --from/--to: two or more clips, in order (every\n"
+        "                     argument up to the next option)\n"
+        "  --gaps LIST        with --compose: frames per junction, one number for all or a\n"
+        "                     comma-separated list with one per junction (default: --gap)\n"
+        "  --place MODE       with --compose: align (server default: turn and move each clip\n"
+        "                     to continue the last) | translate | none\n"
         "options:\n"
         "  --server HOST:PORT mdcd address (default $MDC_SERVER or 127.0.0.1:8700); a\n"
         "                     ws://HOST:PORT/ URL is accepted too\n"
@@ -243,7 +265,13 @@ static int read_clip(const char *path, double rate, mdc_motion_t **out) {
 /* Reads both clips at the model rate and queues the `complete`: only A's last and B's first
  * context frames travel (what the model conditions on), with the canonical-frame anchor
  * (A's last frame) among them. */
+static void send_compose(void);
+
 static void send_request(void) {
+    if (g.o.n_clips) {
+        send_compose();
+        return;
+    }
     double rate = g.hello.rate;
     mdc_motion_t *a = NULL, *b = NULL;
     if (read_clip(g.o.from, rate, &a) < 0) return;
@@ -309,6 +337,111 @@ static void send_request(void) {
     g.sent = 1;
     g.t_sent = now_s();
     tx_flush_request();
+}
+
+
+/* Appends ,"place":"..." to the encoded request in b (proto's encoder has no such field). */
+static int add_place(mdc_proto_buf_t *b, const char *place) {
+    size_t extra = strlen(place) + 12, n = b->len + extra;
+    char *alloc = malloc(LWS_PRE + n + 1);
+    if (!alloc || b->len < 2 || b->data[b->len - 1] != '}') {
+        free(alloc);
+        return -1;
+    }
+    char *d = alloc + LWS_PRE;
+    int len = snprintf(d, n + 1, "%.*s,\"place\":\"%s\"}", (int) b->len - 1, b->data, place);
+    mdc_proto_buf_free(b);
+    b->data = d;
+    b->len = (size_t) len;
+    b->cap = n + 1;
+    b->headroom = LWS_PRE;
+    b->failed = 0;
+    return 0;
+}
+
+/* Reads every clip at the model rate and queues the `compose`: whole clips (every frame of a
+ * clip body is in the output), the gaps, the shared options. */
+static void send_compose(void) {
+    const double rate = g.hello.rate;
+    const int n = g.o.n_clips;
+    mdc_motion_t **m = calloc((size_t) n, sizeof *m);
+    mdc_proto_clip_t *clips = calloc((size_t) n, sizeof *clips);
+    int *gaps = calloc((size_t) n, sizeof *gaps);
+    if (!m || !clips || !gaps) {
+        free(m), free(clips), free(gaps);
+        die_later(EX_FAILED, "out of memory");
+        return;
+    }
+    int ok = 1, total = 0;
+    for (int k = 0; k < n && ok; k++) {
+        if (read_clip(g.o.clips[k], rate, &m[k]) < 0) {
+            ok = 0;
+            break;
+        }
+        clips[k].n_frames = m[k]->n_frames;
+        clips[k].frames = m[k]->pos;
+        clips[k].rate = rate;
+        clips[k].trim_count = m[k]->n_frames;
+        total += m[k]->n_frames;
+    }
+    for (int k = 0; ok && k < n - 1; k++) {
+        gaps[k] = g.o.gap_list[k];
+        total += gaps[k];
+    }
+    int rc = 0;
+    txmsg_t *t = NULL;
+    if (ok) {
+        mdc_proto_request_t r = mdc_proto_request_defaults(&g.hello.limits);
+        r.n_clips = n;
+        r.clips = clips;
+        r.n_gaps = n - 1;
+        r.gaps = gaps;
+        r.samples = g.o.samples;
+        if (g.o.steps) r.steps = g.o.steps;
+        r.eta = g.o.eta;
+        r.has_seed = g.o.has_seed;
+        r.seed = g.o.seed;
+        r.sampler = g.o.sampler;
+        r.padding = g.o.padding;
+        r.context_a = g.o.context_a;
+        r.context_b = g.o.context_b;
+        r.deadline_ms = g.o.deadline_ms;
+        r.encoding = g.o.binary ? MDC_PROTO_ENC_BINARY : MDC_PROTO_ENC_JSON;
+        r.chunk = g.o.chunk;
+        for (int i = 0; i < g.o.n_sensors; i++) {
+            g.o.sensors[i].rate = g.o.imu_rate;
+            g.o.sensors[i].mag = g.o.mag;
+        }
+        r.n_imu = g.o.n_sensors;
+        r.imu = g.o.n_sensors ? g.o.sensors : NULL;
+        t = tx_push();
+        rc = t ? mdc_proto_encode_request(&t->b, MDC_PROTO_T_COMPOSE, g.o.id, &r)
+               : MDC_PROTO_EINTERNAL;
+        if (rc == 0 && g.o.place && add_place(&t->b, g.o.place) < 0) rc = MDC_PROTO_EINTERNAL;
+        if (rc < 0)
+            die_later(EX_LOCAL,
+                      "cannot encode the request (%s): the clips hold values the protocol "
+                      "cannot carry",
+                      mdc_proto_code_name(rc));
+        else if (g.hello.limits.max_message_bytes &&
+                 t->b.len > g.hello.limits.max_message_bytes)
+            die_later(EX_LOCAL,
+                      "the compose request is %zu bytes, more than the server's "
+                      "max_message_bytes (%zu): use fewer or shorter clips",
+                      t->b.len, g.hello.limits.max_message_bytes);
+        else {
+            if (!g.o.quiet)
+                fprintf(stderr,
+                        "mdc-stream: sending a compose of %d clips (%d frames with the gaps) at "
+                        "%g Hz, %zu bytes\n",
+                        n, total, rate, t->b.len);
+            g.sent = 1;
+            g.t_sent = now_s();
+            tx_flush_request();
+        }
+    }
+    for (int k = 0; k < n; k++) mdc_motion_free(m[k]);
+    free(m), free(clips), free(gaps);
 }
 
 /* ------------------------------------------------------------------ results */
@@ -564,6 +697,12 @@ static void on_text(const char *data, size_t len) {
                     "frame %.1f ms, compute %.1f ms, total %.1f ms\n",
                     m.done.samples, m.done.frames, m.done.queue_ms, m.done.first_frame_ms,
                     m.done.compute_ms, m.done.total_ms);
+            if (g.o.n_clips && m.done.n_layout > 0) {
+                fprintf(stderr, "mdc-stream: layout (clip, gap, clip, ...) ");
+                for (int i = 0; i < m.done.n_layout; i++)
+                    fprintf(stderr, "%s%d", i ? "," : "", m.done.layout[i]);
+                fputc('\n', stderr);
+            }
         }
         if (write_results(&m.done) == 0) finish(g.interrupted ? EX_FAILED : EX_OK);
         break;
@@ -888,6 +1027,25 @@ static int parse_args(int argc, char **argv, opts_t *o) {
             o->quiet = 1;
             continue;
         }
+        if (!strcmp(a, "--compose")) {
+            if (o->n_clips) {
+                fprintf(stderr, "mdc-stream: --compose given twice\n");
+                return -1;
+            }
+            o->clips = (const char **) argv + i + 1;
+            while (i + 1 < argc && strncmp(argv[i + 1], "--", 2) != 0) {
+                if (++o->n_clips > MAX_CLIPS) {
+                    fprintf(stderr, "mdc-stream: --compose: at most %d clips\n", MAX_CLIPS);
+                    return -1;
+                }
+                i++;
+            }
+            if (o->n_clips < 2) {
+                fprintf(stderr, "mdc-stream: --compose needs at least two clips\n");
+                return -1;
+            }
+            continue;
+        }
         if (strncmp(a, "--", 2) != 0 || i + 1 >= argc) {
             fprintf(stderr, "mdc-stream: %s: %s (see --help)\n", a,
                     strncmp(a, "--", 2) ? "unexpected argument" : "needs a value");
@@ -929,6 +1087,16 @@ static int parse_args(int argc, char **argv, opts_t *o) {
             rc = parse_sensor(v, o);
         else if (!strcmp(a, "--id"))
             o->id = v;
+        else if (!strcmp(a, "--gaps"))
+            o->gaps = v;
+        else if (!strcmp(a, "--place")) {
+            if (strcmp(v, "align") && strcmp(v, "translate") && strcmp(v, "none")) {
+                fprintf(stderr, "mdc-stream: --place: expected align, translate or none, got "
+                                "'%s'\n", v);
+                return -1;
+            }
+            o->place = v;
+        }
         else if (!strcmp(a, "--seed")) {
             char *end;
             errno = 0;
@@ -965,7 +1133,45 @@ static int parse_args(int argc, char **argv, opts_t *o) {
         }
         if (rc < 0) return -1;
     }
-    if (!o->from || !o->to || !o->out || !o->gap) {
+    if (o->n_clips) {
+        if (o->from || o->to) {
+            fprintf(stderr, "mdc-stream: --compose replaces --from and --to\n");
+            return -1;
+        }
+        if (!o->out || (!o->gap && !o->gaps)) {
+            fprintf(stderr, "mdc-stream: --compose needs --out and --gaps (or --gap)\n");
+            return -1;
+        }
+        o->gap_list = calloc((size_t) o->n_clips, sizeof *o->gap_list);
+        if (!o->gap_list) return -1;
+        /* --gaps: one value for all junctions, or exactly one per junction */
+        int got = 0;
+        for (const char *p = o->gaps; p && *p;) {
+            char *end;
+            errno = 0;
+            long v = strtol(p, &end, 10);
+            if (end == p || errno || v < 1 || v > 1000000 || (*end && *end != ',') ||
+                got == o->n_clips - 1) {
+                fprintf(stderr,
+                        "mdc-stream: --gaps '%s': expected 1 or %d gap lengths (frames >= 1), "
+                        "comma-separated\n",
+                        o->gaps, o->n_clips - 1);
+                return -1;
+            }
+            o->gap_list[got++] = (int) v;
+            p = *end ? end + 1 : end;
+        }
+        if (got > 1 && got != o->n_clips - 1) {
+            fprintf(stderr, "mdc-stream: --gaps '%s': %d values for %d junctions\n", o->gaps, got,
+                    o->n_clips - 1);
+            return -1;
+        }
+        for (int k = got == 1 ? 1 : got ? o->n_clips : 0; k < o->n_clips - 1; k++)
+            o->gap_list[k] = got == 1 ? o->gap_list[0] : o->gap;
+    } else if (o->gaps || o->place) {
+        fprintf(stderr, "mdc-stream: --gaps and --place go with --compose\n");
+        return -1;
+    } else if (!o->from || !o->to || !o->out || !o->gap) {
         fprintf(stderr, "mdc-stream: --from, --to, --gap and --out are required (see --help)\n");
         return -1;
     }
@@ -981,8 +1187,8 @@ static int parse_args(int argc, char **argv, opts_t *o) {
 int main(int argc, char **argv) {
     if (parse_args(argc, argv, &g.o) < 0) return EX_USAGE;
     /* Fail fast on unreadable inputs, before talking to anyone. */
-    for (int k = 0; k < 2; k++) {
-        const char *p = k ? g.o.to : g.o.from;
+    for (int k = 0; k < (g.o.n_clips ? g.o.n_clips : 2); k++) {
+        const char *p = g.o.n_clips ? g.o.clips[k] : k ? g.o.to : g.o.from;
         if (access(p, R_OK) != 0) {
             fprintf(stderr, "mdc-stream: %s: %s\n", p, strerror(errno));
             return EX_LOCAL;
@@ -1059,7 +1265,7 @@ int main(int argc, char **argv) {
     for (int i = 0; i < g.o.samples; i++) free(g.frames[i]);
     for (int i = 0; i < g.o.samples * g.o.n_sensors; i++) free(g.imu[i]);
     free(g.frames), free(g.next_frame), free(g.imu), free(g.imu_rows), free(g.imu_cap);
-    free(g.imu_channels), free(g.imu_rate), free(g.rx);
+    free(g.imu_channels), free(g.imu_rate), free(g.rx), free(g.o.gap_list);
     for (int i = 0; i < 4; i++)
         if (g.tx[i].used) mdc_proto_buf_free(&g.tx[i].b);
     return g.exit_code;

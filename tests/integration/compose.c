@@ -621,6 +621,7 @@ static void test_cancel_deadline(void) {
     printf("  cancel: %d frames streamed before, ended `cancelled` %.0f ms after cancel, %d "
            "messages after\n", next0, dt * 1e3, late);
     free(json);
+    cres_free(&r);
 
     sp.deadline_ms = 400;
     json = compose_json("late", &sp, NULL);
