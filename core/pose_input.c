@@ -765,7 +765,7 @@ static int csv_is_headerless(const char *t, size_t len) {
     return i < len && (isdigit((unsigned char) t[i]) || strchr("+-.", t[i]));
 }
 
-/* Lowest ankle of the clip to y = 0. */
+/* Lowest ankle of the clip to y = MDC_GROUND_ANKLE_M. */
 static void ground(mdc_motion_t *m) {
     double lo = INFINITY;
     for (int f = 0; f < m->n_frames; f++) {
@@ -773,6 +773,7 @@ static void ground(mdc_motion_t *m) {
         if (l < lo) lo = l;
         if (r < lo) lo = r;
     }
+    lo -= MDC_GROUND_ANKLE_M;
     size_t n = (size_t) m->n_frames * m->n_joints;
     for (size_t i = 0; i < n; i++) m->pos[3 * i + 1] = (float) (m->pos[3 * i + 1] - lo);
 }

@@ -35,8 +35,10 @@
  *                                  then faces +Z with their left at +X, our canonical frame.
  * Camera-frame clips have no floor and are often root-relative, so by default (ground = 0)
  * they are also shifted vertically to put the lowest ankle of the whole clip (the minimum over
- * frames of both ankle heights) at y = 0; nothing is subtracted for the ankle's height above
- * the sole. center = 1 moves the first frame's pelvis to x = z = 0 (any input).
+ * frames of both ankle heights) at y = MDC_GROUND_ANKLE_M, the ankle joint's height above the
+ * floor when a foot is flat in the mocap data (Bandai 0.116 m, CMU 0.081 m), so such clips
+ * stand on the same floor as the training data and BVH clips they are composed with.
+ * center = 1 moves the first frame's pelvis to x = z = 0 (any input).
  *
  * Errors name the file and what is wrong: "X.npy: has 25 joints per frame, expected 17
  * (Human3.6M layout)", "frame 12 joint 3 (r_ankle) y is NaN", "unknown rate: ... pass
@@ -64,6 +66,9 @@ enum mdc_axes {
 #define MDC_GROUND_AUTO 0  /* on for MDC_AXES_CAMERA, off otherwise */
 #define MDC_GROUND_ON 1
 #define MDC_GROUND_OFF -1
+
+/* Height of the lowest ankle after the ground shift (metres). */
+#define MDC_GROUND_ANKLE_M 0.10
 
 typedef struct mdc_read_opts {
     double rate;     /* Hz of files that carry no rate; 0 = unknown (those files are refused) */

@@ -35,12 +35,12 @@ int mdc_cli_read_opt(int argc, char **argv, int *i, mdc_read_opts_t *o);
     "  --rate HZ / --in-rate HZ  frame rate of a file that carries none (required for them)\n" \
     "  --units m|cm|mm|F  file units (F: metres per unit); default m\n"                        \
     "  --axes yup|zup|camera  file axes: yup (ours), zup (world Z up: x,z,-y), camera\n"        \
-    "                   (x right, y down, z forward: x,-y,-z; lowest ankle put at y = 0)\n"   \
+    "                   (x right, y down, z forward: x,-y,-z; lowest ankle to 0.1 m)\n"     \
     "  --key NAME       .npz member; default: the only one, else positions_3d, pose, poses,\n" \
     "                   keypoints, kpts or arr_0\n"                                            \
     "  --smooth HZ      zero-phase low-pass at HZ (-3 dB; no lag): 6 for everyday motion,\n"   \
     "                   4 smooths harder, 8-10 for sport; default off\n"                        \
     "  --center         first frame's pelvis at x = z = 0\n"                                   \
-    "  --ground / --no-ground  lowest ankle to y = 0 (default: on for --axes camera only)\n"
+    "  --ground / --no-ground  lowest ankle to y = 0.1 m (default: on for --axes camera)\n"
 
 #endif

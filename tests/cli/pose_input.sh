@@ -67,7 +67,7 @@ np.save(d + "/nan.npy", bad)
 EOF
 check "fixtures written with numpy" test -f "$tmp/vp3d.npy" -a -f "$tmp/poses.npz"
 
-# compare OUT.json EXPECT: expected = clean with the lowest ankle at y = 0 (ground) and/or
+# compare OUT.json EXPECT: expected = clean with the lowest ankle at y = 0.1 m (ground) and/or
 # the first pelvis at x = z = 0 (center); prints the worst difference.
 compare() {
     $PY - "$tmp/clean.json" "$1" "$2" "$3" <<'EOF'
@@ -76,7 +76,7 @@ clean = np.array(json.load(open(sys.argv[1]))["frames"], np.float64)
 out = json.load(open(sys.argv[2])); got = np.array(out["frames"], np.float64)
 mode, tol = sys.argv[3], float(sys.argv[4])
 want = clean.copy()
-if "ground" in mode: want[..., 1] -= min(clean[:, 3, 1].min(), clean[:, 6, 1].min())
+if "ground" in mode: want[..., 1] -= min(clean[:, 3, 1].min(), clean[:, 6, 1].min()) - 0.10
 if "center" in mode: want[..., 0] -= clean[0, 0, 0]; want[..., 2] -= clean[0, 0, 2]
 if "camoff" in mode: want[..., 0] += 0.2; want[..., 2] -= 3.5
 if got.shape != want.shape:

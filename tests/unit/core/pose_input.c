@@ -609,7 +609,8 @@ static void test_real_clip_axes(void) {
     int64_t shape[3] = {m->n_frames, 17, 3};
     T_CHECK(mdc_npy_write_f32(tmp("cam.npy"), cam, shape, 3, &err) == MDC_OK, "%s", err.msg);
     T_CHECK(mdc_npy_write_f32(tmp("zup.npy"), zup, shape, 3, &err) == MDC_OK, "%s", err.msg);
-    /* Expected: the clip with the lowest ankle at y = 0 and the first pelvis at x = z = 0. */
+    /* Expected: the clip with the lowest ankle at y = MDC_GROUND_ANKLE_M and the first pelvis
+     * at x = z = 0. */
     double lo = INFINITY;
     for (int fr = 0; fr < m->n_frames; fr++)
         lo = fmin(lo, fmin(mdc_motion_at(m, fr, MDC_J_L_ANKLE)[1], mdc_motion_at(m, fr, MDC_J_R_ANKLE)[1]));
@@ -622,7 +623,8 @@ static void test_real_clip_axes(void) {
     double worst = 0, lo_back = INFINITY;
     if (rc == MDC_OK) {
         for (size_t i = 0; i < nv; i++) {
-            double want = m->pos[i] - (i % 3 == 0 ? x0 : i % 3 == 1 ? lo : z0);
+            double want =
+                m->pos[i] - (i % 3 == 0 ? x0 : i % 3 == 1 ? lo - MDC_GROUND_ANKLE_M : z0);
             worst = fmax(worst, fabs(back->pos[i] - want));
         }
         for (int fr = 0; fr < back->n_frames; fr++)
@@ -636,7 +638,8 @@ static void test_real_clip_axes(void) {
            "(was %.3f m), walk dz %+.2f m\n",
            m->n_frames, worst, lo_back, lo, dz);
     T_CHECK(worst < 2e-6, "camera round trip worst %g m", worst);
-    T_CHECK(fabs(lo_back) < 1e-6, "lowest ankle at %g m, expected 0", lo_back);
+    T_CHECK(fabs(lo_back - MDC_GROUND_ANKLE_M) < 1e-6, "lowest ankle at %g m, expected %g",
+            lo_back, MDC_GROUND_ANKLE_M);
     mdc_motion_free(back), back = NULL;
     o = opts_rate(120);
     o.axes = MDC_AXES_ZUP;
