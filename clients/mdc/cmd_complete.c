@@ -1,7 +1,8 @@
 /*
  * cmd_complete.c - `mdc complete`: generate the frames that join clip A to clip B.
  *
- * Reads both clips (BVH through the skeleton mapping table, or 17-joint JSON/CSV), resamples
+ * Reads both clips (BVH through the skeleton mapping table, 17-joint JSON/CSV, or the video
+ * pose formats of core/pose_input.h with the shared input flags), resamples
  * them to the model rate, runs the masked-completion sampler and writes A's tail, the
  * generated transition and B's head in the format of the output's extension. With several
  * samples, sample k > 0 goes to NAME_sK.EXT beside OUT.
@@ -14,6 +15,7 @@
 #include "cmd.h"
 #include "diffusion.h"
 #include "motion.h"
+#include "readopts.h"
 #include "transition.h"
 
 static void usage(FILE *f) {
@@ -36,7 +38,7 @@ static void usage(FILE *f) {
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --no-blend       the network's frames without seam blending\n"
             "  --no-bone-fix    the network's bone lengths (default: the clips')\n"
-            "  --quiet          no progress line\n");
+            "  --quiet          no progress line\n" MDC_CLI_READ_OPTS_USAGE);
 }
 
 static int quiet;
@@ -70,8 +72,12 @@ static int run(int argc, char **argv) {
     long gap = -1, v;
     double d;
     int threads = 0;
+    mdc_read_opts_t ro = mdc_read_opts_default();
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
+        int r = mdc_cli_read_opt(argc, argv, &i, &ro);
+        if (r < 0) return 2;
+        if (r > 0) continue;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             usage(stdout);
             return 0;
@@ -169,11 +175,11 @@ static int run(int argc, char **argv) {
         fprintf(stderr, "mdc complete: %s: %s\n", model, err.msg);
         goto done;
     }
-    if (mdc_motion_read_rate(from, mdc_model_get_config(eng->model)->rate_hz, &a, &err) < 0) {
+    if (mdc_motion_read_opts(from, &ro, mdc_model_get_config(eng->model)->rate_hz, &a, &err) < 0) {
         fprintf(stderr, "mdc complete: %s\n", err.msg);
         goto done;
     }
-    if (mdc_motion_read_rate(to, mdc_model_get_config(eng->model)->rate_hz, &b, &err) < 0) {
+    if (mdc_motion_read_opts(to, &ro, mdc_model_get_config(eng->model)->rate_hz, &b, &err) < 0) {
         fprintf(stderr, "mdc complete: %s\n", err.msg);
         goto done;
     }
