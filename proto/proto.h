@@ -56,7 +56,8 @@ extern "C" {
 
 #define MDC_PROTO_SUBPROTOCOL "mdc.v1" /* Sec-WebSocket-Protocol name */
 #define MDC_PROTO_VERSION     1        /* major: bumps only for incompatible changes */
-#define MDC_PROTO_MINOR       0        /* minor: new optional fields / messages */
+#define MDC_PROTO_MINOR       1        /* minor: new optional fields / messages (1: compose
+                                        * served, its "place" field) */
 
 #define MDC_PROTO_JOINTS   17 /* Human3.6M layout, names below */
 #define MDC_PROTO_ID_MAX   64 /* request id: 1..64 chars of [A-Za-z0-9_.:-] */
