@@ -70,6 +70,7 @@ typedef struct inflight {
     int position;
     int step, total;
     double t_accepted;
+    int is_compose; /* its frames stream while it still computes (not "streaming" then) */
 } inflight_t;
 
 /* Per-connection data (lws allocates it zeroed, per_session_data_size). HTTP requests use
@@ -335,9 +336,12 @@ static void on_wake(uv_async_t *h) {
                 f->state = MDC_PROTO_STATE_RUNNING;
                 f->step = m->step;
                 f->total = m->total;
-            } else if (m->kind == SRV_KIND_FRAMES || m->kind == SRV_KIND_IMU) {
+            } else if ((m->kind == SRV_KIND_FRAMES || m->kind == SRV_KIND_IMU) &&
+                       (!f->is_compose || (f->total > 0 && f->step >= f->total))) {
                 f->state = MDC_PROTO_STATE_STREAMING;
                 f->step = f->total;
+            } else if (m->kind == SRV_KIND_FRAMES || m->kind == SRV_KIND_IMU) {
+                f->state = MDC_PROTO_STATE_RUNNING; /* a compose's early parts */
             }
             if (m->flags & SRV_MSG_FINAL) {
                 *f = ss->inf[--ss->n_inf];
@@ -519,6 +523,7 @@ static void on_complete(srv_t *s, sess_t *ss, mdc_proto_msg_t *msg, double t_rec
     f->state = MDC_PROTO_STATE_QUEUED;
     f->position = pos;
     f->t_accepted = t_recv;
+    f->is_compose = compose;
     s->inflight_total++;
     sess_send(s, ss, srv_wire_accepted(ss->id, id, handle, seed, pos, frames, rate));
 }

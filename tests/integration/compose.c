@@ -603,6 +603,27 @@ static void test_cancel_deadline(void) {
     }
     T_CHECK(r.next[0] == 20 && r.n_progress >= 2, "clip 0 streamed (%d frames) before the "
             "junctions finished, %d progress", r.next[0], r.n_progress);
+    /* status while clip 0 is out and the junctions run: "running", with its progress */
+    wsc_send_text(&c, "{\"type\":\"status\",\"id\":\"long\"}", -1);
+    int st_state = -1, st_step = -1, st_total = -1;
+    end = itest_now() + 5.0 * itest_scale();
+    while (itest_now() < end && st_state < 0) {
+        wsc_msg_t m;
+        if (wsc_recv(&c, 2000, &m) < 0) break;
+        mdc_proto_smsg_t sm;
+        mdc_proto_err_t e;
+        if (m.opcode == WSC_TEXT && mdc_proto_parse_server(m.data, m.len, NULL, &sm, &e) == 0) {
+            if (sm.type == MDC_PROTO_T_STATUS && sm.status.n_requests == 1)
+                st_state = sm.status.requests[0].state, st_step = sm.status.requests[0].step,
+                st_total = sm.status.requests[0].total;
+            mdc_proto_smsg_free(&sm);
+        }
+        feed(&r, "long", &m);
+        wsc_msg_free(&m);
+    }
+    T_CHECK(st_state == MDC_PROTO_STATE_RUNNING && st_step > 0 && st_step < st_total,
+            "status of a compose with clip 0 out: state %d, step %d of %d", st_state, st_step,
+            st_total);
     double t0 = itest_now();
     wsc_send_text(&c, "{\"type\":\"cancel\",\"id\":\"long\"}", -1);
     int next0 = r.next[0];
@@ -618,8 +639,9 @@ static void test_cancel_deadline(void) {
     T_CHECK(dt < 2.0 * itest_scale(), "cancel took %.2f s", dt);
     int late = count_late(&c, "long", r.handle, 300);
     T_CHECK(late == 0, "%d messages after the cancel's error", late);
-    printf("  cancel: %d frames streamed before, ended `cancelled` %.0f ms after cancel, %d "
-           "messages after\n", next0, dt * 1e3, late);
+    printf("  cancel: status 'running' at step %d/%d with clip 0 out; %d frames streamed "
+           "before, ended `cancelled` %.0f ms after cancel, %d messages after\n",
+           st_step, st_total, next0, dt * 1e3, late);
     free(json);
     cres_free(&r);
 
