@@ -17,7 +17,9 @@
  *   - 50 clips finish within a bounded time; cancel and deadline mid-stream; bad inputs
  *     answered with errors naming the clip, connection still usable; duplicate_id;
  *   - a compose bigger than max_batch and a complete from another connection at once: both
- *     finish, the complete first (the compose yields rows).
+ *     finish, the complete first (the compose yields rows);
+ *   - on a second daemon (one queue slot, max_batch 1, max_frames 20): `busy` for a compose
+ *     while one runs and one waits, and max_frames applied to each clip.
  */
 #include <cjson/cJSON.h>
 
@@ -790,6 +792,53 @@ static void test_with_complete(void) {
     wsc_close(&b);
 }
 
+/* A second daemon with one queue slot and one row per batch: a running compose, a queued one,
+ * then `busy`; and its max_frames (20) applied to every clip of a compose. */
+static void test_busy_and_max_frames(void) {
+    mdcd_t d;
+    const char *extra[] = {"--workers", "1", "--queue_size", "1", "--max_batch", "1",
+                           "--max_samples", "1", "--max_frames", "20", NULL};
+    T_CHECK(mdcd_start(&d, g_dir, g_model, extra) == 0, "second mdcd");
+    wsc_t c;
+    T_CHECK(wsc_connect(&c, d.port, MDC_PROTO_SUBPROTOCOL, 2000) == 0, "connect");
+    cspec_t sp = spec_default(3, 12, 8);
+    sp.steps = 1000;
+    char *a = compose_json("q-1", &sp, NULL), *b = compose_json("q-2", &sp, NULL),
+         *x = compose_json("q-3", &sp, NULL);
+    cspec_t big = spec_default(3, 12, 8);
+    big.frames[1] = 25;
+    char *y = compose_json("q-4", &big, NULL);
+    wsc_send_text(&c, a, -1);
+    /* q-1 must be running (admitted) before q-2 takes the one queue slot */
+    cres_t r1;
+    memset(&r1, 0, sizeof r1);
+    double end = itest_now() + 5.0 * itest_scale();
+    while (itest_now() < end && r1.next[0] == 0) {
+        wsc_msg_t m;
+        if (wsc_recv(&c, 2000, &m) < 0) break;
+        feed(&r1, "q-1", &m);
+        wsc_msg_free(&m);
+    }
+    T_CHECK(r1.accepted && r1.next[0] > 0, "q-1 running (clip 0 streamed: %d frames)", r1.next[0]);
+    wsc_send_text(&c, b, -1);
+    cres_t r3, r4;
+    T_CHECK(run_on(&c, "q-3", x, 5000, &r3) == 0 && r3.error && strcmp(r3.code, "busy") == 0,
+            "third compose -> %s (%s)", r3.code, r3.message);
+    T_CHECK(run_on(&c, "q-4", y, 5000, &r4) == 0 && r4.error &&
+                strcmp(r4.code, "too_large") == 0 && strstr(r4.message, "clips[1]"),
+            "a 25-frame clip over max_frames 20 -> %s (%s)", r4.code, r4.message);
+    printf("  busy: %s; max_frames: %s\n", r3.message, r4.message);
+    wsc_send_text(&c, "{\"type\":\"cancel\",\"id\":\"q-1\"}", -1);
+    wsc_send_text(&c, "{\"type\":\"cancel\",\"id\":\"q-2\"}", -1);
+    cres_free(&r1);
+    cres_free(&r3);
+    cres_free(&r4);
+    free(a), free(b), free(x), free(y);
+    wsc_close(&c);
+    int code = -1;
+    T_CHECK(mdcd_stop(&d, SIGTERM, 15000, &code) == 0 && code == 0, "exit code %d", code);
+}
+
 int main(void) {
     signal(SIGPIPE, SIG_IGN);
     if (itest_tmpdir(g_dir, sizeof g_dir) < 0) T_SKIP("no temp dir");
@@ -806,6 +855,7 @@ int main(void) {
     T_RUN(test_cancel_deadline);
     T_RUN(test_bad_inputs);
     T_RUN(test_with_complete);
+    T_RUN(test_busy_and_max_frames);
     int code = -1;
     T_CHECK(mdcd_stop(&g_d, SIGTERM, 15000, &code) == 0 && code == 0, "exit code %d", code);
     return T_DONE();
