@@ -5,7 +5,7 @@
  * memory is measured and bounded (issue 5: at most 50 MB for 1000 idle connections).
  *
  * Then a daemon with tight limits: max_connections, max_inflight (`limit`), more workers x
- * threads than cores (clamped, logged, still serving), `compose` answered `unsupported`.
+ * threads than cores (clamped, logged, still serving), `compose` accepted (issue 8).
  *
  * The soft open-files limit is raised for this process (the daemon inherits it); the test
  * skips when the hard limit is too low.
@@ -148,7 +148,7 @@ static void test_limits_and_cpu_budget(void) {
     T_CHECK(r[0].done && r[1].done, "the first two complete: %d %d", r[0].done, r[1].done);
     T_CHECK(r[2].error && strcmp(r[2].code, "limit") == 0, "the third: '%s'", r[2].code);
     for (int i = 0; i < 3; i++) itest_result_free(&r[i]);
-    /* compose is parsed but not served yet */
+    /* compose is served (tests/integration/compose.c covers it): accepted here */
     mdc_proto_smsg_t s;
     char *req = itest_request_json("cmp", &o);
     char *p = strstr(req, "\"type\":\"complete\"");
@@ -165,9 +165,8 @@ static void test_limits_and_cpu_budget(void) {
             snprintf(cmp + k, n - (size_t) k, "%s", rest ? rest : "}");
         }
     }
-    T_CHECK(cmp && itest_roundtrip(&c[1], cmp, -1, &s, 5000) == 0 && s.type == MDC_PROTO_T_ERROR &&
-                s.error.code == MDC_PROTO_EUNSUPPORTED,
-            "compose -> %s (%s)", cmp ? mdc_proto_code_name(s.error.code) : "?", cmp ? s.error.msg : "");
+    T_CHECK(cmp && itest_roundtrip(&c[1], cmp, -1, &s, 5000) == 0 && s.type == MDC_PROTO_T_ACCEPTED,
+            "compose -> type %d (%s)", s.type, s.type == MDC_PROTO_T_ERROR ? s.error.msg : "");
     mdc_proto_smsg_free(&s);
     free(cmp);
     free(req);
