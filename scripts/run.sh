@@ -1,11 +1,10 @@
 #!/usr/bin/env bash
 # Installs dependencies, builds, and runs the main job.
 #
-# With a bundled model (models/default.safetensors) and the daemon built, this starts mdcd on
-# 127.0.0.1:8080 in the foreground (Ctrl-C drains and stops it). Until the bundled model
-# exists it prints the paper configuration (`mdc info`) and runs a completion demo between
-# two real clips from ../shared/data with an untrained model (the pipeline end to end; the
-# motion quality comes with the trained model).
+# Starts mdcd with the bundled model (models/default.safetensors) on 127.0.0.1:${MDC_PORT:-8080}
+# in the foreground (Ctrl-C drains and stops it); extra arguments go to mdcd. Should the model
+# file be missing (a checkout without it), it prints the paper configuration (`mdc info`) and
+# runs a completion demo between two real clips from ../shared/data with an untrained model.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
