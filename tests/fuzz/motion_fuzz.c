@@ -15,6 +15,7 @@
 
 #include "fuzz_util.h"
 #include "motion.h"
+#include "pose_input.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
@@ -39,5 +40,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     m = NULL;
     rc = mdc_motion_parse_csv((const char *) data, size, &m, &err2);
     check(rc, m, &err2);
+    /* The pose readers with a rate given (files without one are refused before parsing). */
+    mdc_error_t e[4] = {{{0}}};
+    int has_rate = 0;
+    m = NULL;
+    check(mdc_pose_parse_npy(data, size, "fuzz", 50, &m, &e[0]), m, &e[0]);
+    m = NULL;
+    check(mdc_pose_parse_npz(data, size, "fuzz", NULL, 50, &m, &e[1]), m, &e[1]);
+    m = NULL;
+    check(mdc_pose_parse_json((const char *) data, size, "fuzz", 50, &m, &has_rate, &e[2]), m,
+          &e[2]);
+    m = NULL;
+    check(mdc_pose_parse_csv((const char *) data, size, "fuzz", 50, &m, &e[3]), m, &e[3]);
     return 0;
 }
