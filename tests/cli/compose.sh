@@ -133,7 +133,8 @@ else
 fi
 
 # Seam quality with the bundled model, on validation clips of five different actions.
-model=${MDC_MODEL:-models/default.safetensors}
+src=$(cd "$(dirname "$0")/../.." && pwd)
+model=${MDC_MODEL:-$src/models/default.safetensors}
 if [[ -f $model ]]; then
     v=(
         "$d2/dataset-2_wave-right-hand_normal_009.bvh"
