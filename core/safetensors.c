@@ -708,6 +708,13 @@ static int write_all(int fd, const void *p, size_t n) {
 
 int mdc_safetensors_write(const char *path, const mdc_st_entry_t *tensors, int n_tensors,
                           const char *const *meta, int n_meta, mdc_error_t *err) {
+    /* The write goes to a temporary file renamed over path; over a device or fifo that would
+     * replace it with a regular file (as root, /dev/null), so those are refused. */
+    struct stat pst;
+    if (stat(path, &pst) == 0 && !S_ISREG(pst.st_mode))
+        return mdc_error_set(err, MDC_EINVAL, "%s: not a regular file (weights are written "
+                                              "atomically through a rename)",
+                             path);
     for (int i = 0; i < n_tensors; i++) {
         if (!tensors[i].name || !mdc_st_dtype_name(tensors[i].dtype) || tensors[i].ndim < 0 ||
             tensors[i].ndim > MDC_ST_MAX_DIMS || !strcmp(tensors[i].name, "__metadata__"))

@@ -12,6 +12,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <strings.h>
 
 #include "bench.h"
@@ -87,7 +88,10 @@ static int parse_list(const char *s, double *v, int min, int max) {
 
 static int write_json(const mdc_imu_output_t *o, const char *path, mdc_error_t *err) {
     char tmp[4096];
-    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    /* A device or fifo is written in place: a rename over it would replace it. */
+    struct stat st;
+    int in_place = stat(path, &st) == 0 && !S_ISREG(st.st_mode);
+    snprintf(tmp, sizeof tmp, in_place ? "%s" : "%s.tmp", path);
     FILE *f = fopen(tmp, "w");
     if (!f) return mdc_error_set(err, MDC_EIO, "cannot write %s", tmp);
     fprintf(f, "{\"rate\":%.9g,\"samples\":%d,\"seed\":%llu,\"accel\":\"%s\",", o->rate,
@@ -123,8 +127,8 @@ static int write_json(const mdc_imu_output_t *o, const char *path, mdc_error_t *
     }
     fputs("]}\n", f);
     int bad = ferror(f);
-    if (fclose(f) != 0 || bad || rename(tmp, path) != 0) {
-        remove(tmp);
+    if (fclose(f) != 0 || bad || (!in_place && rename(tmp, path) != 0)) {
+        if (!in_place) remove(tmp);
         return mdc_error_set(err, MDC_EIO, "write to %s failed", path);
     }
     return MDC_OK;

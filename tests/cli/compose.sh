@@ -77,6 +77,16 @@ rc=$?
 wait
 check "fifo outputs written in place" "[[ $rc == 0 && -p $tmp/fifo.csv && -p $tmp/fifo_imu.csv ]]"
 check "fifo readers got the data" "[[ -s $tmp/fifo.out && -s $tmp/fifo_imu.out ]]"
+mkfifo "$tmp/fifo.json" "$tmp/fifo.safetensors"
+cat "$tmp/fifo.json" >"$tmp/fifo_json.out" &
+timeout 60 mdc imu --in "$walk" --sensor l_wrist --out "$tmp/fifo.json" --quiet >/dev/null 2>&1
+rc=$?
+wait
+check "mdc imu JSON into a fifo, in place" "[[ $rc == 0 && -p $tmp/fifo.json && -s $tmp/fifo_json.out ]]"
+timeout 60 mdc init --config tiny --out "$tmp/fifo.safetensors" >/dev/null 2>"$tmp/ferr"
+rc=$?
+check "model weights into a fifo refused, fifo kept" \
+    "[[ $rc != 0 && -p $tmp/fifo.safetensors ]] && grep -q 'not a regular file' $tmp/ferr"
 
 # 50 clips: every junction in one batch.
 args=()
