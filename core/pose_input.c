@@ -301,6 +301,16 @@ static int jpeek(jr_t *r) {
 /* Strict JSON number. NaN/Infinity (as Python's json writes them) -> MDC_ENUMERIC naming
  * `name`, or when it is NULL "frame f joint j (name) axis" (built only on error: this is the
  * inner loop of the reader). */
+/* After a value inside an array or object: consumes ',' (returns 1: another value follows)
+ * or `close` (returns 0: the container ended); anything else is left for the caller's error
+ * (returns -1). */
+static int jsep(jr_t *r, int close) {
+    int e = jpeek(r);
+    if (e != ',' && e != close) return -1;
+    r->p++;
+    return e == ',';
+}
+
 static const char *label(char *buf, size_t cap, const char *name, size_t f, int j, int a) {
     if (name)
         snprintf(buf, cap, "%s", name);
@@ -391,15 +401,9 @@ static int jskip(jr_t *r, int depth) {
                 r->p++;
             }
             if ((rc = jskip(r, depth + 1)) < 0) return rc;
-            int e = jpeek(r);
-            if (e == ',') {
-                r->p++;
-                continue;
-            }
-            if (e == close) {
-                r->p++;
-                return 0;
-            }
+            int sep = jsep(r, close);
+            if (sep == 1) continue;
+            if (sep == 0) return 0;
             return jfail(r, MDC_EPARSE, "expected ',' or '%c'", close);
         }
     }
@@ -455,15 +459,9 @@ static int jframes(jr_t *r, fbuf_t *b, size_t *n_frames) {
                     if (j < PJ && fbuf_push(b, (float) v) < 0)
                         return jfail(r, MDC_ENOMEM, "out of memory");
                     a++;
-                    int e = jpeek(r);
-                    if (e == ',') {
-                        r->p++;
-                        continue;
-                    }
-                    if (e == ']') {
-                        r->p++;
-                        break;
-                    }
+                    int sep = jsep(r, ']');
+                    if (sep == 1) continue;
+                    if (sep == 0) break;
                     return jfail(r, MDC_EPARSE, "expected ',' or ']' in joint %d of frame %zu", j,
                                  f);
                 }
@@ -472,15 +470,9 @@ static int jframes(jr_t *r, fbuf_t *b, size_t *n_frames) {
                                  "frame %zu joint %d has %d values, expected 3 (x, y, z)%s", f, j,
                                  a, a == 2 ? ": 2D keypoints cannot be used" : "");
                 j++;
-                int e = jpeek(r);
-                if (e == ',') {
-                    r->p++;
-                    continue;
-                }
-                if (e == ']') {
-                    r->p++;
-                    break;
-                }
+                int sep = jsep(r, ']');
+                if (sep == 1) continue;
+                if (sep == 0) break;
                 return jfail(r, MDC_EPARSE, "expected ',' or ']' after joint %d of frame %zu",
                              j - 1, f);
             }
@@ -500,15 +492,9 @@ static int jframes(jr_t *r, fbuf_t *b, size_t *n_frames) {
                 if (rc < 0) return rc;
                 if (fbuf_push(b, (float) v) < 0) return jfail(r, MDC_ENOMEM, "out of memory");
                 k++;
-                int e = jpeek(r);
-                if (e == ',') {
-                    r->p++;
-                    continue;
-                }
-                if (e == ']') {
-                    r->p++;
-                    break;
-                }
+                int sep = jsep(r, ']');
+                if (sep == 1) continue;
+                if (sep == 0) break;
                 return jfail(r, MDC_EPARSE, "expected ',' or ']' in frame %zu", f);
             }
             if (k != PV)
@@ -518,15 +504,9 @@ static int jframes(jr_t *r, fbuf_t *b, size_t *n_frames) {
                              f, k);
         }
         f++;
-        int e = jpeek(r);
-        if (e == ',') {
-            r->p++;
-            continue;
-        }
-        if (e == ']') {
-            r->p++;
-            break;
-        }
+        int sep = jsep(r, ']');
+        if (sep == 1) continue;
+        if (sep == 0) break;
         return jfail(r, MDC_EPARSE, "expected ',' or ']' after frame %zu", f - 1);
     }
     *n_frames = f;
@@ -607,15 +587,9 @@ int mdc_pose_parse_json(const char *text, size_t len, const char *what, double r
                 } else if ((rc = jskip(r, 1)) < 0) {
                     break;
                 }
-                int e = jpeek(r);
-                if (e == ',') {
-                    r->p++;
-                    continue;
-                }
-                if (e == '}') {
-                    r->p++;
-                    break;
-                }
+                int sep = jsep(r, '}');
+                if (sep == 1) continue;
+                if (sep == 0) break;
                 rc = jfail(r, MDC_EPARSE, "expected ',' or '}' in the object");
             }
         if (rc == 0 && !have_arr)
