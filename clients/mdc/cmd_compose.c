@@ -20,6 +20,7 @@
 #include "compose.h"
 #include "diffusion.h"
 #include "imu.h"
+#include "imu_plot.h"
 #include "metrics.h"
 #include "motion.h"
 #include "readopts.h"
@@ -137,30 +138,15 @@ static int parse_trim(const char *spec, const mdc_motion_t *m, int *first, int *
 
 static int write_plot(const mdc_imu_output_t *o, const int *parts, int n_parts, double rate,
                       const char *path, mdc_error_t *err) {
-    static const char *colors[3] = {"#d62728", "#2ca02c", "#1f77b4"};
-    static const char *axes[3] = {"x", "y", "z"};
-    int np = o->n_sensors * 2;
-    mdc_svg_panel_t *pan = calloc((size_t) np, sizeof *pan);
+    mdc_svg_panel_t *pan;
+    int np;
+    int rc0 = mdc_cli_imu_panels(o, &pan, &np, err);
+    if (rc0 < 0) return rc0;
     double *shades = malloc(sizeof(double) * (size_t) n_parts);
-    if (!pan || !shades) {
+    if (!shades) {
         free(pan);
-        free(shades);
         return mdc_error_set(err, MDC_ENOMEM, "plot: out of memory");
     }
-    for (int s = 0; s < o->n_sensors; s++)
-        for (int g = 0; g < 2; g++) {
-            mdc_svg_panel_t *p = &pan[s * 2 + g];
-            snprintf(p->title, sizeof p->title, "%s [%s]: %s", o->names[s], o->presets[s],
-                     g == 0 ? (o->free_accel ? "free acceleration (world frame)"
-                                             : "accelerometer (sensor frame)")
-                            : "gyroscope (body frame)");
-            snprintf(p->y_label, sizeof p->y_label, "%s",
-                     g == 0 ? "acceleration (m/s²)" : "angular velocity (rad/s)");
-            p->n_series = 3;
-            for (int a = 0; a < 3; a++)
-                p->series[a] = (mdc_svg_series_t){
-                    axes[a], colors[a], mdc_imu_at(o, s, 0) + 3 * g + a, MDC_IMU_CHANNELS};
-        }
     int n_shades = 0, at = 0;
     for (int i = 0; i < n_parts; i++) {
         if (i % 2 == 1) {

@@ -22,6 +22,7 @@
 #include "pose_input.h"
 #include "readopts.h"
 #include "skeleton.h"
+#include "imu_plot.h"
 #include "svg_plot.h"
 
 #define MAX_SENSORS 32
@@ -136,28 +137,10 @@ static int write_json(const mdc_imu_output_t *o, const char *path, mdc_error_t *
 
 static int write_plot(const mdc_imu_output_t *o, const char *in, const char *path,
                       mdc_error_t *err) {
-    static const char *colors[3] = {"#d62728", "#2ca02c", "#1f77b4"};
-    static const char *axes[3] = {"x", "y", "z"};
-    int per = o->magnetometer ? 3 : 2, np = o->n_sensors * per;
-    mdc_svg_panel_t *pan = calloc((size_t) np, sizeof *pan);
-    if (!pan) return mdc_error_set(err, MDC_ENOMEM, "plot: out of memory");
-    for (int s = 0; s < o->n_sensors; s++)
-        for (int g = 0; g < per; g++) {
-            mdc_svg_panel_t *p = &pan[s * per + g];
-            const char *what = g == 0   ? (o->free_accel ? "free acceleration (world frame)"
-                                                         : "accelerometer (sensor frame)")
-                               : g == 1 ? "gyroscope (body frame)"
-                                        : "magnetometer (sensor frame)";
-            snprintf(p->title, sizeof p->title, "%s [%s]: %s", o->names[s], o->presets[s], what);
-            snprintf(p->y_label, sizeof p->y_label, "%s",
-                     g == 0   ? "acceleration (m/s²)"
-                     : g == 1 ? "angular velocity (rad/s)"
-                              : "magnetic field (µT)");
-            p->n_series = 3;
-            for (int a = 0; a < 3; a++)
-                p->series[a] = (mdc_svg_series_t){
-                    axes[a], colors[a], mdc_imu_at(o, s, 0) + 3 * g + a, MDC_IMU_CHANNELS};
-        }
+    mdc_svg_panel_t *pan;
+    int np;
+    int rc0 = mdc_cli_imu_panels(o, &pan, &np, err);
+    if (rc0 < 0) return rc0;
     mdc_svg_plot_t plot = {.t0 = 0,
                            .dt = 1.0 / o->rate,
                            .n = o->n_samples,
