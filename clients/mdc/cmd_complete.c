@@ -16,6 +16,7 @@
 #include "diffusion.h"
 #include "motion.h"
 #include "readopts.h"
+#include "sampleopts.h"
 #include "transition.h"
 
 static void usage(FILE *f) {
@@ -28,16 +29,9 @@ static void usage(FILE *f) {
             "  --out FILE       result: .bvh, .json or .csv (A tail + transition + B head)\n"
             "options:\n"
             "  --samples K      independent samples (default 1)\n"
-            "  --steps S        sampler steps (default 100)\n"
-            "  --sampler NAME   ddim (default) | ddpm\n"
-            "  --eta E          DDIM eta in [0, 1] (default 0)\n"
-            "  --seed S         seed (default 0)\n"
-            "  --pad NAME       both (default) | last | repeat | zero | linear\n"
-            "  --his H          frames of A in the output (default: the model's t_his)\n"
-            "  --fut F          frames of B in the output (default: the model's t_fut)\n"
+            MDC_CLI_TRANSITION_OPTS_USAGE
+            "                   (--his / --fut: also the frames of A / B in the output)\n"
             "  --threads T      BLAS threads (default: all cores)\n"
-            "  --no-blend       the network's frames without seam blending\n"
-            "  --no-bone-fix    the network's bone lengths (default: the clips')\n"
             "  --quiet          no progress line\n" MDC_CLI_READ_OPTS_USAGE);
 }
 
@@ -70,12 +64,12 @@ static int run(int argc, char **argv) {
     const char *model = NULL, *from = NULL, *to = NULL, *out = NULL;
     mdc_transition_params_t p = mdc_transition_default_params();
     long gap = -1, v;
-    double d;
     int threads = 0;
     mdc_read_opts_t ro = mdc_read_opts_default();
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int r = mdc_cli_read_opt(argc, argv, &i, &ro);
+        if (r == 0) r = mdc_cli_transition_opt("complete", argc, argv, &i, &p, 1024);
         if (r < 0) return 2;
         if (r > 0) continue;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
@@ -84,14 +78,6 @@ static int run(int argc, char **argv) {
         }
         if (!strcmp(a, "--quiet")) {
             quiet = 1;
-            continue;
-        }
-        if (!strcmp(a, "--no-blend")) {
-            p.seam_blend = 0;
-            continue;
-        }
-        if (!strcmp(a, "--no-bone-fix")) {
-            p.bone_fix = 0;
             continue;
         }
         if (i + 1 >= argc) {
@@ -109,44 +95,6 @@ static int run(int argc, char **argv) {
             out = val;
         else if (!strcmp(a, "--gap")) {
             if (mdc_cli_int("complete", a, val, 1, 100000, &gap)) return 2;
-        } else if (!strcmp(a, "--samples")) {
-            if (mdc_cli_int("complete", a, val, 1, 1024, &v)) return 2;
-            p.n_samples = (int) v;
-        } else if (!strcmp(a, "--steps")) {
-            if (mdc_cli_int("complete", a, val, 1, 100000, &v)) return 2;
-            p.sample.steps = (int) v;
-        } else if (!strcmp(a, "--seed")) {
-            if (mdc_cli_int("complete", a, val, 0, 0x7fffffffL, &v)) return 2;
-            p.sample.seed = (uint64_t) v;
-        } else if (!strcmp(a, "--eta")) {
-            if (mdc_cli_double("complete", a, val, 0, 1, &d)) return 2;
-            p.sample.eta = d;
-        } else if (!strcmp(a, "--sampler")) {
-            if (!strcmp(val, "ddim"))
-                p.sample.sampler = MDC_SAMPLER_DDIM;
-            else if (!strcmp(val, "ddpm"))
-                p.sample.sampler = MDC_SAMPLER_DDPM;
-            else {
-                fprintf(stderr, "mdc complete: --sampler: expected ddim or ddpm, got '%s'\n",
-                        val);
-                return 2;
-            }
-        } else if (!strcmp(a, "--pad")) {
-            int pad = mdc_pad_parse(val);
-            if (pad < 0) {
-                fprintf(stderr,
-                        "mdc complete: --pad: expected both, last, repeat, zero or linear, "
-                        "got '%s'\n",
-                        val);
-                return 2;
-            }
-            p.pad = pad;
-        } else if (!strcmp(a, "--his")) {
-            if (mdc_cli_int("complete", a, val, 1, 100000, &v)) return 2;
-            p.his = (int) v;
-        } else if (!strcmp(a, "--fut")) {
-            if (mdc_cli_int("complete", a, val, 1, 100000, &v)) return 2;
-            p.fut = (int) v;
         } else if (!strcmp(a, "--threads")) {
             if (mdc_cli_int("complete", a, val, 1, 256, &v)) return 2;
             threads = (int) v;

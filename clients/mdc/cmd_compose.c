@@ -24,6 +24,7 @@
 #include "metrics.h"
 #include "motion.h"
 #include "readopts.h"
+#include "sampleopts.h"
 #include "svg_plot.h"
 
 #define MAX_SENSORS 16
@@ -43,19 +44,14 @@ static void usage(FILE *f) {
             "  --place MODE     align (default: turn and move each clip to continue the last)\n"
             "                   | translate (move only) | none (clips stay where they are)\n"
             "  --samples K      independent samples (sample k > 0 goes to NAME_sK.EXT)\n"
-            "  --steps S        sampler steps (default 100)\n"
-            "  --sampler NAME   ddim (default) | ddpm;  --eta E  DDIM eta (default 0)\n"
-            "  --seed S         seed (default 0); junction k uses a seed derived from it\n"
-            "  --pad NAME       both (default) | last | repeat | zero | linear\n"
-            "  --his H, --fut F context frames before / after each gap (model default)\n"
+            MDC_CLI_TRANSITION_OPTS_USAGE
+            "                   (junction k draws from a seed derived from --seed)\n"
             "  --sensor SPEC    virtual IMU over the whole sequence (repeatable; grammar of\n"
             "                   `mdc imu --help`), e.g. --sensor l_wrist:bmi160\n"
             "  --imu-out FILE   IMU output .csv (default OUT stem + _imu.csv)\n"
             "  --imu-rate HZ    sensor rate (default 100)\n"
             "  --plot FILE.svg  IMU plot with the generated junctions shaded\n"
             "  --threads T      BLAS threads (default: all cores)\n"
-            "  --no-blend       the network's frames without seam blending\n"
-            "  --no-bone-fix    the network's bone lengths (default: the clips')\n"
             "  --quiet          no progress line\n"
             "Input flags below apply to the clips listed after them (give them again to\n"
             "change them for later clips).\n" MDC_CLI_READ_OPTS_USAGE);
@@ -181,7 +177,6 @@ static int run(int argc, char **argv) {
     int n_specs = 0, threads = 0, place = MDC_PLACE_ALIGN;
     double imu_rate = 100.0;
     long default_gap = 60, v;
-    double d;
     mdc_transition_params_t tp = mdc_transition_default_params();
     clip_arg_t *ca = calloc((size_t) argc, sizeof *ca);
     int n_clips = 0;
@@ -203,14 +198,6 @@ static int run(int argc, char **argv) {
             quiet = 1;
             continue;
         }
-        if (!strcmp(a, "--no-blend")) {
-            tp.seam_blend = 0;
-            continue;
-        }
-        if (!strcmp(a, "--no-bone-fix")) {
-            tp.bone_fix = 0;
-            continue;
-        }
         if (a[0] != '-' || a[1] == 0) {
             if (n_clips == MDC_COMPOSE_MAX_CLIPS) {
                 fprintf(stderr, "mdc compose: at most %d clips\n", MDC_COMPOSE_MAX_CLIPS);
@@ -220,6 +207,7 @@ static int run(int argc, char **argv) {
             continue;
         }
         int r = mdc_cli_read_opt(argc, argv, &i, &ro);
+        if (r == 0) r = mdc_cli_transition_opt("compose", argc, argv, &i, &tp, 64);
         if (r < 0) FAIL2();
         if (r > 0) continue;
         if (i + 1 >= argc) {
@@ -253,42 +241,6 @@ static int run(int argc, char **argv) {
                         val);
                 FAIL2();
             }
-        } else if (!strcmp(a, "--samples")) {
-            if (mdc_cli_int("compose", a, val, 1, 64, &v)) FAIL2();
-            tp.n_samples = (int) v;
-        } else if (!strcmp(a, "--steps")) {
-            if (mdc_cli_int("compose", a, val, 1, 100000, &v)) FAIL2();
-            tp.sample.steps = (int) v;
-        } else if (!strcmp(a, "--seed")) {
-            if (mdc_cli_int("compose", a, val, 0, 0x7fffffffL, &v)) FAIL2();
-            tp.sample.seed = (uint64_t) v;
-        } else if (!strcmp(a, "--eta")) {
-            if (mdc_cli_double("compose", a, val, 0, 1, &d)) FAIL2();
-            tp.sample.eta = d;
-        } else if (!strcmp(a, "--sampler")) {
-            if (!strcmp(val, "ddim"))
-                tp.sample.sampler = MDC_SAMPLER_DDIM;
-            else if (!strcmp(val, "ddpm"))
-                tp.sample.sampler = MDC_SAMPLER_DDPM;
-            else {
-                fprintf(stderr, "mdc compose: --sampler: expected ddim or ddpm, got '%s'\n", val);
-                FAIL2();
-            }
-        } else if (!strcmp(a, "--pad")) {
-            int pad = mdc_pad_parse(val);
-            if (pad < 0) {
-                fprintf(stderr, "mdc compose: --pad: expected both, last, repeat, zero or "
-                                "linear, got '%s'\n",
-                        val);
-                FAIL2();
-            }
-            tp.pad = pad;
-        } else if (!strcmp(a, "--his")) {
-            if (mdc_cli_int("compose", a, val, 1, 100000, &v)) FAIL2();
-            tp.his = (int) v;
-        } else if (!strcmp(a, "--fut")) {
-            if (mdc_cli_int("compose", a, val, 1, 100000, &v)) FAIL2();
-            tp.fut = (int) v;
         } else if (!strcmp(a, "--sensor")) {
             if (n_specs == MAX_SENSORS) {
                 fprintf(stderr, "mdc compose: at most %d sensors\n", MAX_SENSORS);
