@@ -130,7 +130,8 @@ void mdc_model_init(mdc_model_t *m, uint64_t seed);
 
 /* Weights as safetensors (safetensors.h): config in __metadata__, every tensor F32.
  * Load refuses truncation, wrong dtype/shape, missing or extra tensors and config mismatch
- * with a message naming the tensor and what was expected. Save is atomic. */
+ * with a message naming the tensor and what was expected, and a NaN or Inf anywhere in the
+ * weights (MDC_ENUMERIC, naming the tensor and element). Save is atomic. */
 int mdc_model_load(const char *path, mdc_model_t **out, mdc_error_t *err);
 int mdc_model_save(const mdc_model_t *m, const char *path, mdc_error_t *err);
 

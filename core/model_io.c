@@ -12,6 +12,7 @@
  * names the tensor and says what was expected; shape and membership errors also print the
  * config from __metadata__, since a mismatch usually means that config is wrong.
  */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -105,6 +106,16 @@ int mdc_model_load(const char *path, mdc_model_t **out, mdc_error_t *err) {
             goto fail;
         }
         mdc_safetensors_read_f32(st, ft, t.data);
+        /* One NaN or Inf poisons every output of the network (a sampler step could never
+         * succeed), so such a file is refused here, where the message can name the tensor. */
+        for (size_t e = 0; e < t.numel; e++)
+            if (!isfinite(t.data[e])) {
+                rc = mdc_error_set(err, MDC_ENUMERIC,
+                                   "tensor '%s' element %zu is %s; a model's weights must all "
+                                   "be finite (a diverged training run or a corrupt file)",
+                                   t.name, e, isnan(t.data[e]) ? "NaN" : "infinite");
+                goto fail;
+            }
     }
     for (int i = 0; i < st->n_tensors; i++)
         if (mdc_model_find_tensor(m, st->tensors[i].name, NULL) < 0) {

@@ -56,8 +56,8 @@ extern "C" {
 
 #define MDC_PROTO_SUBPROTOCOL "mdc.v1" /* Sec-WebSocket-Protocol name */
 #define MDC_PROTO_VERSION     1        /* major: bumps only for incompatible changes */
-#define MDC_PROTO_MINOR       1        /* minor: new optional fields / messages (1: compose
-                                        * served, its "place" field) */
+#define MDC_PROTO_MINOR       2        /* minor: new optional fields / messages (1: compose
+                                        * served, its "place" field; 2: model_fault) */
 
 #define MDC_PROTO_JOINTS   17 /* Human3.6M layout, names below */
 #define MDC_PROTO_ID_MAX   64 /* request id: 1..64 chars of [A-Za-z0-9_.:-] */
@@ -103,7 +103,8 @@ int mdc_proto_segment_index(const char *name);
     X(EDUP_ID, -16, "duplicate_id", "a request with that id is still running")                     \
     X(EINTERNAL, -17, "internal", "server-side failure (out of memory, model error)")              \
     X(EBAD_BINARY, -18, "bad_binary", "a binary message is malformed")                             \
-    X(ELIMIT, -19, "limit", "per-connection limit reached (requests in flight, output)")
+    X(ELIMIT, -19, "limit", "per-connection limit reached (requests in flight, output)")           \
+    X(EMODEL_FAULT, -20, "model_fault", "the model produced NaN or Inf while sampling")
 
 typedef enum mdc_proto_code {
 #define MDC_PROTO_CODE_ENUM_(name, value, wire, msg) MDC_PROTO_##name = value,

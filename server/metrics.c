@@ -42,7 +42,8 @@ static atomic_uint_fast64_t g_hist_buckets[SRV_H_COUNT][MAX_BUCKETS + 1];
 static atomic_uint_fast64_t g_hist_sum[SRV_H_COUNT];
 
 static const char *const outcome_names[SRV_OUT_COUNT] = {
-    "done", "busy", "invalid", "cancelled", "disconnected", "deadline", "shutting_down", "failed"};
+    "done", "busy", "invalid", "cancelled", "disconnected", "deadline", "shutting_down", "failed",
+    "model_fault"};
 
 const char *srv_outcome_name(int o) { return o >= 0 && o < SRV_OUT_COUNT ? outcome_names[o] : "?"; }
 

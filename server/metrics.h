@@ -27,6 +27,7 @@ typedef enum srv_outcome {
     SRV_OUT_DEADLINE,      /* the request's deadline passed */
     SRV_OUT_SHUTDOWN,      /* refused or ended by a drain */
     SRV_OUT_FAILED,        /* internal error */
+    SRV_OUT_MODEL_FAULT,   /* the network produced NaN/Inf at a sampler step */
     SRV_OUT_COUNT
 } srv_outcome_t;
 

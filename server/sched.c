@@ -151,7 +151,9 @@ static void end_request_code(srv_sched_t *s, srv_request_t *r, int outcome, int 
     srv_metrics_request_outcome(outcome);
     srv_metrics_observe(SRV_H_TOTAL, srv_now() - r->t_recv);
     char q[96];
-    srv_log(outcome == SRV_OUT_FAILED ? SRV_LOG_ERROR : SRV_LOG_INFO, "request ended",
+    srv_log(outcome == SRV_OUT_FAILED || outcome == SRV_OUT_MODEL_FAULT ? SRV_LOG_ERROR
+                                                                        : SRV_LOG_INFO,
+            "request ended",
             "conn=%llu req=%s outcome=%s reason=%s", (unsigned long long) r->conn_id,
             srv_log_quote(q, sizeof q, r->id, strlen(r->id), 60), srv_outcome_name(outcome),
             srv_log_quote((char[256]){0}, 256, message, strlen(message), 200));
@@ -168,6 +170,9 @@ static const char *outcome_message(int outcome) {
     case SRV_OUT_DEADLINE: return "the request's deadline passed before it finished";
     case SRV_OUT_SHUTDOWN: return "the server is shutting down; retry on another instance";
     case SRV_OUT_DISCONNECTED: return "connection closed";
+    case SRV_OUT_MODEL_FAULT:
+        return "the model produced a non-finite value (NaN or Inf) at a sampler step; the "
+               "request was ended, and retrying will not help until the model is replaced";
     default: return "internal error";
     }
 }
@@ -294,6 +299,7 @@ typedef struct group {
     int *t;
     unsigned char *has_cond;
     mdc_job_t **jobs;
+    srv_request_t **owner; /* the request of each row of jobs */
 } group_t;
 
 #define MAX_GROUPS 4
@@ -315,6 +321,7 @@ static void group_close(group_t *g) {
     free(g->t);
     free(g->has_cond);
     free(g->jobs);
+    free(g->owner);
     srv_model_release(g->model);
     memset(g, 0, sizeof *g);
 }
@@ -343,8 +350,10 @@ static group_t *group_for(worker_t *w, srv_model_t *m) {
         g->t = malloc(sizeof(int) * (size_t) B);
         g->has_cond = malloc((size_t) B);
         g->jobs = malloc(sizeof(mdc_job_t *) * (size_t) B);
+        g->owner = malloc(sizeof(srv_request_t *) * (size_t) B);
         g->model = srv_model_retain(m);
-        if (!g->ctx || !g->x || !g->cond || !g->eps || !g->t || !g->has_cond || !g->jobs) {
+        if (!g->ctx || !g->x || !g->cond || !g->eps || !g->t || !g->has_cond || !g->jobs ||
+            !g->owner) {
             group_close(g);
             return NULL;
         }
@@ -648,14 +657,18 @@ static void step_group(worker_t *w, srv_model_t *m) {
         mdc_job_t **jobs = NULL;
         int n = mdc_transition_jobs(r->tr, &jobs);
         for (int j = 0; j < n && B < maxb; j++)
-            if (!mdc_job_done(jobs[j])) g->jobs[B++] = jobs[j];
+            if (!mdc_job_done(jobs[j])) g->owner[B] = r, g->jobs[B++] = jobs[j];
     }
     for (int k = 0; k < w->n_act; k++) {
         srv_request_t *r = w->act[k];
         if (r->model != m || !r->is_compose) continue;
         reserve -= srv_compose_min_rows(r);
         int limit = maxb - reserve;
-        if (limit > B) B = srv_compose_gather(r, g->jobs, B, limit);
+        if (limit > B) {
+            int b0 = B;
+            B = srv_compose_gather(r, g->jobs, B, limit);
+            for (int b = b0; b < B; b++) g->owner[b] = r;
+        }
     }
     for (int b = 0; b < B; b++) {
         mdc_job_t *job = g->jobs[b];
@@ -679,7 +692,17 @@ static void step_group(worker_t *w, srv_model_t *m) {
             }
         return;
     }
-    for (int b = 0; b < B; b++) mdc_job_step(g->jobs[b], g->eps + (size_t) b * (size_t) g->kf);
+    /* A non-finite eps leaves the job's state as it was, and the network is deterministic:
+     * the same rows would give the same NaN at every later step, so the request ends now
+     * with model_fault instead of repeating the step forever. Load refuses non-finite
+     * weights, so this takes weights that overflow on some input. */
+    for (int b = 0; b < B; b++) {
+        int src = mdc_job_step(g->jobs[b], g->eps + (size_t) b * (size_t) g->kf);
+        if (src >= 0) continue;
+        int zero = 0;
+        atomic_compare_exchange_strong(&g->owner[b]->stop, &zero,
+                                       src == MDC_ENUMERIC ? SRV_OUT_MODEL_FAULT : SRV_OUT_FAILED);
+    }
     double dt = srv_now() - t0;
     srv_metrics_observe(SRV_H_STEP, dt);
     srv_metrics_observe(SRV_H_BATCH, B);

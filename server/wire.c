@@ -36,6 +36,7 @@ int srv_wire_outcome_code(int outcome) {
     case SRV_OUT_CANCELLED: return MDC_PROTO_ECANCELLED;
     case SRV_OUT_DEADLINE: return MDC_PROTO_EDEADLINE;
     case SRV_OUT_SHUTDOWN: return MDC_PROTO_ESHUTDOWN;
+    case SRV_OUT_MODEL_FAULT: return MDC_PROTO_EMODEL_FAULT;
     default: return MDC_PROTO_EINTERNAL;
     }
 }

@@ -1,0 +1,156 @@
+/*
+ * faults.c - mdcd against the faults an operator and a hostile client found (docs/RELIABILITY.md,
+ * "Faults found by probing"). Each case failed before its fix:
+ *
+ * nan_model: a model file with one NaN in out.bias is refused at start (exit 1, the log names
+ *   the tensor) and on SIGHUP (the old model keeps serving and a request still completes).
+ * overflow_model: finite weights so large that the network overflows to Inf/NaN on every input.
+ *   The request ends with model_fault within seconds instead of repeating step 0 forever, and
+ *   the daemon keeps serving the next request (also ending it with model_fault).
+ */
+#include <math.h>
+#include <signal.h>
+#include <string.h>
+#include <sys/wait.h>
+
+#include "itest.h"
+#include "model.h"
+#include "testutil.h"
+
+static char g_dir[512];
+static char g_tiny[600];
+
+/* The tiny model with its tensor `name` changed by edit(); saved as dir/file. */
+static int make_edited_model(const char *name, void (*edit)(float *, size_t), const char *file,
+                             char *path, size_t n) {
+    mdc_model_config_t cfg;
+    mdc_error_t err = {{0}};
+    mdc_model_t *m = NULL;
+    if (mdc_model_config_named("tiny", &cfg, &err) < 0 || mdc_model_new(&cfg, &m, &err) < 0)
+        return -1;
+    mdc_model_init(m, 5);
+    mdc_tensor_t t;
+    int rc = mdc_model_find_tensor(m, name, &t);
+    if (rc >= 0) {
+        edit(t.data, t.numel);
+        snprintf(path, n, "%s/%s", g_dir, file);
+        rc = mdc_model_save(m, path, &err);
+    }
+    if (rc < 0) fprintf(stderr, "edited model %s: %s\n", file, err.msg);
+    mdc_model_free(m);
+    return rc < 0 ? -1 : 0;
+}
+
+static void one_nan(float *p, size_t n) {
+    (void) n;
+    p[0] = NAN;
+}
+
+static void huge(float *p, size_t n) {
+    for (size_t i = 0; i < n; i++) p[i] = (i % 2 ? -3e38f : 3e38f);
+}
+
+static int copy_file(const char *src, const char *dst) {
+    char tmp[700];
+    snprintf(tmp, sizeof tmp, "%s.tmp", dst);
+    size_t n = 0;
+    char *b = itest_read_file(src, &n);
+    if (!b) return -1;
+    FILE *f = fopen(tmp, "wb");
+    if (!f) {
+        free(b);
+        return -1;
+    }
+    fwrite(b, 1, n, f);
+    fclose(f);
+    free(b);
+    return rename(tmp, dst);
+}
+
+/* One small request on a new connection: 0 when it ended, with res filled. */
+static int one_request(int port, const char *id, itest_result_t *res, int timeout_ms) {
+    wsc_t c;
+    itest_result_init(res);
+    if (wsc_connect(&c, port, MDC_PROTO_SUBPROTOCOL, 2000) < 0) return -1;
+    itest_opt_t o = itest_default_opt();
+    char *req = itest_request_json(id, &o);
+    int rc = wsc_send_text(&c, req, -1);
+    free(req);
+    if (rc == 0) rc = itest_collect(&c, id, timeout_ms, res);
+    wsc_close(&c);
+    return rc;
+}
+
+static void test_nan_model(void) {
+    char nan_path[600], live[600];
+    T_CHECK(make_edited_model("out.bias", one_nan, "nan.safetensors", nan_path, sizeof nan_path) == 0,
+            "make the NaN model");
+    /* at start: refused, exit 1, the tensor named */
+    mdcd_t d;
+    T_CHECK(mdcd_start(&d, g_dir, nan_path, NULL) < 0, "mdcd must not serve a NaN model");
+    T_CHECK(mdcd_log_count(&d, "msg=\"model load failed\"") == 1, "load failure logged");
+    T_CHECK(mdcd_log_count(&d, "tensor 'out.bias' element 0 is NaN") == 1,
+            "the log names the tensor and element");
+    T_CHECK(mdcd_log_count(&d, "status=ENUMERIC") == 1, "status ENUMERIC logged");
+
+    /* on SIGHUP: refused, the old model keeps serving */
+    snprintf(live, sizeof live, "%s/live.safetensors", g_dir);
+    T_CHECK(copy_file(g_tiny, live) == 0, "install the good model");
+    if (mdcd_start(&d, g_dir, live, NULL) < 0) {
+        T_CHECK(0, "daemon start");
+        return;
+    }
+    T_CHECK(copy_file(nan_path, live) == 0, "install the NaN model");
+    kill(d.pid, SIGHUP);
+    T_CHECK(mdcd_wait_log(&d, "model reload failed; keeping the old model", 1, 5000) == 0,
+            "failed reload logged");
+    T_CHECK(mdcd_log_count(&d, "tensor 'out.bias' element 0 is NaN") == 1, "reason logged");
+    T_CHECK(itest_get_metric(d.port, "mdcd_model_reloads_failed_total") == 1, "failure counted");
+    itest_result_t r;
+    int rc = one_request(d.port, "after-nan", &r, 10000);
+    T_CHECK(rc == 0 && r.done && r.frames_ok, "the old model still serves: rc %d done %d code '%s'",
+            rc, r.done, r.code);
+    itest_result_free(&r);
+    int code = -1;
+    T_CHECK(mdcd_stop(&d, SIGTERM, 15000, &code) == 0 && code == 0, "exit code %d", code);
+}
+
+static void test_overflow_model(void) {
+    char path[600];
+    /* The input projection: every activation after it is +-Inf, the norms make NaN of that. */
+    if (make_edited_model("joint_embed.weight", huge, "overflow.safetensors", path,
+                          sizeof path) < 0) {
+        T_CHECK(0, "make the overflowing model");
+        return;
+    }
+    mdcd_t d;
+    if (mdcd_start(&d, g_dir, path, (const char *[]){"--workers", "1", NULL}) < 0) {
+        T_CHECK(0, "daemon start (finite weights load)");
+        return;
+    }
+    for (int i = 0; i < 2; i++) {
+        itest_result_t r;
+        double t0 = itest_now();
+        char id[16];
+        snprintf(id, sizeof id, "nan-%d", i);
+        int rc = one_request(d.port, id, &r, 10000);
+        double dt = itest_now() - t0;
+        T_CHECK(rc == 0 && !r.done && strcmp(r.code, "model_fault") == 0,
+                "request %d ends with model_fault: rc %d done %d code '%s'", i, rc, r.done, r.code);
+        T_CHECK(dt < 5.0 * itest_scale(), "request %d ended after %.2f s", i, dt);
+        itest_result_free(&r);
+    }
+    T_CHECK(itest_get_metric(d.port, "mdcd_requests_total{outcome=\"model_fault\"}") == 2,
+            "outcome counted");
+    int code = -1;
+    T_CHECK(mdcd_stop(&d, SIGTERM, 15000, &code) == 0 && code == 0, "exit code %d", code);
+}
+
+int main(void) {
+    signal(SIGPIPE, SIG_IGN);
+    if (itest_tmpdir(g_dir, sizeof g_dir) < 0) T_SKIP("no temp dir");
+    if (itest_make_model(g_dir, "tiny", 3, "tiny.safetensors", g_tiny, sizeof g_tiny) < 0) return 1;
+    T_RUN(test_nan_model);
+    T_RUN(test_overflow_model);
+    return T_DONE();
+}
