@@ -30,6 +30,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bigbuf.h"
 #include "model_prof.h"
 #include "nn.h"
 #include "rng.h"
@@ -313,7 +314,8 @@ typedef struct block {
 
 struct mdc_model {
     mdc_model_config_t cfg;
-    float *params; /* n_params floats, table order */
+    float *params; /* n_params floats, table order (a bigbuf: a reload returns its pages) */
+    size_t params_bytes;
     size_t n_params;
     tdef_t *tensors;
     int n_tensors, cap_tensors;
@@ -440,14 +442,14 @@ int mdc_model_new(const mdc_model_config_t *cfg, mdc_model_t **out, mdc_error_t 
     MDC_ASSERT(m->n_params == mdc_model_config_n_params(cfg));
     /* 64-byte alignment keeps every GEMM operand on cache lines (all sizes are even). */
     size_t bytes = (m->n_params * sizeof(float) + 63) / 64 * 64;
-    m->params = aligned_alloc(64, bytes);
+    m->params = mdc_bigbuf_alloc(bytes);
     if (!m->params) {
         size_t n = m->n_params;
         mdc_model_free(m);
         return mdc_error_set(err, MDC_ENOMEM, "out of memory for %zu parameters (%.1f MB)", n,
                              bytes / 1e6);
     }
-    memset(m->params, 0, bytes);
+    m->params_bytes = bytes;
     for (int i = 0; i < m->n_tensors; i++) *m->tensors[i].view = m->params + m->tensors[i].off;
     for (int i = 0; i < cfg->n_blocks; i++) {
         block_t *b = &m->blocks[i];
@@ -471,7 +473,7 @@ int mdc_model_new(const mdc_model_config_t *cfg, mdc_model_t **out, mdc_error_t 
 
 void mdc_model_free(mdc_model_t *m) {
     if (!m) return;
-    free(m->params);
+    mdc_bigbuf_free(m->params, m->params_bytes);
     free(m->tensors);
     free(m->blocks);
     free(m);
@@ -551,7 +553,8 @@ void mdc_model_init(mdc_model_t *m, uint64_t seed) {
 struct mdc_ctx {
     const mdc_model_t *m;
     int max_batch;
-    float *block;  /* one allocation for everything below */
+    float *block;  /* one allocation for everything below (a bigbuf) */
+    size_t block_bytes;
     float *tsin;   /* (Bm, D) sinusoidal timestep features */
     float *th;     /* (Bm, D) time MLP hidden */
     float *emb;    /* (Bm, D) time MLP + cond_embed */
@@ -585,12 +588,12 @@ mdc_ctx_t *mdc_ctx_new(const mdc_model_t *m, int max_batch) {
     for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++) total += sizes[i];
     mdc_ctx_t *ctx = calloc(1, sizeof *ctx);
     if (!ctx) return NULL;
-    ctx->block = aligned_alloc(64, total * sizeof(float));
+    ctx->block_bytes = total * sizeof(float);
+    ctx->block = mdc_bigbuf_alloc(ctx->block_bytes);
     if (!ctx->block) {
         free(ctx);
         return NULL;
     }
-    memset(ctx->block, 0, total * sizeof(float));
     ctx->m = m;
     ctx->max_batch = max_batch;
     float **ptrs[] = {&ctx->tsin, &ctx->th, &ctx->emb, &ctx->cemb, &ctx->semb,
@@ -606,7 +609,7 @@ mdc_ctx_t *mdc_ctx_new(const mdc_model_t *m, int max_batch) {
 
 void mdc_ctx_free(mdc_ctx_t *ctx) {
     if (!ctx) return;
-    free(ctx->block);
+    mdc_bigbuf_free(ctx->block, ctx->block_bytes);
     free(ctx);
 }
 

@@ -10,9 +10,13 @@
  * by the tensors; that single check catches truncation, overlap, holes and stray bytes.
  *
  * The whole file is read into memory: model files are tens of MB and the loader copies
- * every tensor anyway, so mmap would buy little and cost portability.
+ * every tensor anyway. It is read (not mapped: a file truncated while mapped would raise
+ * SIGBUS) into a bigbuf, an anonymous mapping that the free returns to the system, so a
+ * daemon that reloads its model does not keep the old file's pages (bigbuf.h).
  */
 #include "safetensors.h"
+
+#include "bigbuf.h"
 
 #include <errno.h>
 #include <stdarg.h>
@@ -529,20 +533,24 @@ void mdc_safetensors_free(mdc_safetensors_t *st) {
     for (int i = 0; i < st->n_meta; i++) free(st->meta_keys[i]), free(st->meta_values[i]);
     free(st->meta_keys);
     free(st->meta_values);
-    free(st->bytes);
+    if (st->bytes_big) mdc_bigbuf_free(st->bytes, st->size);
+    else free(st->bytes);
     free(st);
 }
 
-/* Takes ownership of bytes. */
-static int parse_owned(uint8_t *bytes, size_t size, mdc_safetensors_t **out, mdc_error_t *err) {
+/* Takes ownership of bytes (from malloc, or from mdc_bigbuf_alloc(size) when big). */
+static int parse_owned(uint8_t *bytes, size_t size, int big, mdc_safetensors_t **out,
+                       mdc_error_t *err) {
     *out = NULL;
     mdc_safetensors_t *st = calloc(1, sizeof *st);
     if (!st) {
-        free(bytes);
+        if (big) mdc_bigbuf_free(bytes, size);
+        else free(bytes);
         return mdc_error_set(err, MDC_ENOMEM, "out of memory");
     }
     st->bytes = bytes;
     st->size = size;
+    st->bytes_big = big;
     if (size < 8) {
         mdc_safetensors_free(st);
         return mdc_error_set(err, MDC_EFORMAT,
@@ -584,7 +592,7 @@ int mdc_safetensors_parse(const void *bytes, size_t size, mdc_safetensors_t **ou
     uint8_t *copy = malloc(size ? size : 1);
     if (!copy) return mdc_error_set(err, MDC_ENOMEM, "out of memory for %zu bytes", size);
     if (size) memcpy(copy, bytes, size);
-    return parse_owned(copy, size, out, err);
+    return parse_owned(copy, size, 0, out, err);
 }
 
 int mdc_safetensors_open(const char *path, mdc_safetensors_t **out, mdc_error_t *err) {
@@ -599,7 +607,8 @@ int mdc_safetensors_open(const char *path, mdc_safetensors_t **out, mdc_error_t 
                              S_ISREG(sb.st_mode) ? strerror(e) : "not a regular file");
     }
     size_t size = (size_t) sb.st_size;
-    uint8_t *buf = malloc(size ? size : 1);
+    /* A bigbuf, so that a daemon reloading its model gets these pages back at the free. */
+    uint8_t *buf = mdc_bigbuf_alloc(size);
     if (!buf) {
         close(fd);
         return mdc_error_set(err, MDC_ENOMEM, "%s: out of memory for %zu bytes", path, size);
@@ -611,14 +620,14 @@ int mdc_safetensors_open(const char *path, mdc_safetensors_t **out, mdc_error_t 
         if (r <= 0) {
             int e = errno;
             close(fd);
-            free(buf);
+            mdc_bigbuf_free(buf, size);
             return mdc_error_set(err, MDC_EIO, "%s: read failed: %s", path,
                                  r < 0 ? strerror(e) : "file shrank while reading");
         }
         got_n += (size_t) r;
     }
     close(fd);
-    int rc = parse_owned(buf, size, out, err);
+    int rc = parse_owned(buf, size, 1, out, err);
     if (rc < 0) mdc_error_prefix(err, rc, "%s", path);
     return rc;
 }

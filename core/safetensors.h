@@ -76,6 +76,7 @@ typedef struct mdc_safetensors {
     mdc_st_tensor_t *tensors; /* in header order */
     int n_meta;
     char **meta_keys, **meta_values;
+    int bytes_big;         /* bytes came from mdc_bigbuf_alloc (files), else malloc */
 } mdc_safetensors_t;
 
 /* Reads and validates a file. MDC_EIO (cannot read), MDC_EFORMAT (any violation above, with
