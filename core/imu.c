@@ -42,6 +42,7 @@
 #include <time.h>
 
 #include "skeleton.h"
+#include "smooth.h"
 #include "spline.h"
 
 /* ---------------------------------------------------------------- small vector helpers */
@@ -482,6 +483,19 @@ void mdc_imu_output_close(mdc_imu_output_t *out) {
     memset(out, 0, sizeof *out);
 }
 
+double mdc_imu_auto_cutoff(double motion_rate) {
+    double c = motion_rate / 3.0;
+    return c < MDC_IMU_HUMAN_BAND_HZ ? c : MDC_IMU_HUMAN_BAND_HZ;
+}
+
+int mdc_imu_min_frames(const mdc_imu_params_t *p, double motion_rate) {
+    if (p->raw) return MDC_SPLINE_MIN_SAMPLES;
+    double fc = p->cutoff_hz > 0 ? p->cutoff_hz : mdc_imu_auto_cutoff(motion_rate);
+    int h = mdc_smooth_fir_half_width(motion_rate, fc);
+    if (h == 0) return 0;
+    return h + 1 > MDC_SPLINE_MIN_SAMPLES ? h + 1 : MDC_SPLINE_MIN_SAMPLES;
+}
+
 #define TRACK 7 /* channels per sensor in the spline: position xyz, quaternion wxyz */
 
 int mdc_imu_synth(const mdc_motion_t *m, const mdc_imu_sensor_t *sensors, int n, double rate,
@@ -508,9 +522,19 @@ int mdc_imu_synth(const mdc_motion_t *m, const mdc_imu_sensor_t *sensors, int n,
             sensors[i].segment >= MDC_SEG_COUNT)
             return mdc_error_set(err, MDC_EINVAL, "imu: sensor %d has joint %d, segment %d", i,
                                  sensors[i].joint, sensors[i].segment);
-    if (p->lowpass_hz < 0 || (p->lowpass_hz > 0 && !(p->lowpass_hz < 0.5 * m->rate)))
-        return mdc_error_set(err, MDC_EINVAL, "imu: low-pass %g Hz must be in (0, %g)",
-                             p->lowpass_hz, 0.5 * m->rate);
+    double fc = p->raw ? 0.0 : p->cutoff_hz > 0 ? p->cutoff_hz : mdc_imu_auto_cutoff(m->rate);
+    if (!p->raw && !(fc > 0 && fc < 0.5 * m->rate))
+        return mdc_error_set(err, MDC_EINVAL,
+                             "imu: estimator cut-off %g Hz must be above 0 and below half the "
+                             "motion's frame rate (%g Hz at %g Hz)",
+                             p->cutoff_hz, 0.5 * m->rate, m->rate);
+    if (m->n_frames < mdc_imu_min_frames(p, m->rate))
+        return mdc_error_set(err, MDC_EINVAL,
+                             "imu: motion has %d frames (%.3g s); the derivative estimator at "
+                             "%g Hz needs at least %d frames at %g Hz (raise the cut-off or "
+                             "use the raw derivatives)",
+                             m->n_frames, m->n_frames / m->rate, fc, mdc_imu_min_frames(p, m->rate),
+                             m->rate);
     const mdc_imu_band_t *b = &p->band;
     if (b->n_coef < 0 ||
         (b->n_coef > 0 &&
@@ -546,8 +570,8 @@ int mdc_imu_synth(const mdc_motion_t *m, const mdc_imu_sensor_t *sensors, int n,
     out->n_sensors = n; /* mdc_imu_at needs the shape from here on */
     out->n_samples = ns;
     for (size_t i = 0; i < npos; i++) P[i] = m->pos[i];
-    if (p->lowpass_hz > 0) {
-        rc = mdc_lowpass_zero_phase(P, nf, nj * 3, m->rate, p->lowpass_hz, err);
+    if (fc > 0) {
+        rc = mdc_smooth_fir_zero_phase(P, nf, nj * 3, m->rate, fc, err);
         if (rc < 0) goto done;
     }
 
@@ -664,6 +688,7 @@ int mdc_imu_synth(const mdc_motion_t *m, const mdc_imu_sensor_t *sensors, int n,
     out->free_accel = p->free_accel != 0;
     out->orientation = p->orientation != 0;
     out->seed = p->seed;
+    out->cutoff_hz = fc;
     for (int s = 0; s < n; s++) {
         /* unique column prefixes: a repeated name gets _2, _3, ... */
         int dup = 1;
@@ -717,6 +742,11 @@ int mdc_imu_write_csv(const mdc_imu_output_t *o, const char *path, mdc_error_t *
             o->orientation ? "; *_q unit quaternion w,x,y,z, sensor to world (+Y up)" : "");
     for (int s = 0; s < o->n_sensors; s++)
         fprintf(f, "# sensor %s preset=%s\n", o->names[s], o->presets[s]);
+    if (o->cutoff_hz > 0)
+        fprintf(f, "# estimator=fir cutoff_hz=%.4g (zero-phase low-pass of the joints before "
+                   "differentiation)\n", o->cutoff_hz);
+    else
+        fprintf(f, "# estimator=raw (the motion differentiated as given)\n");
     if (o->band_limit_hz > 0)
         fprintf(f,
                 "# band_limit_hz=%.4g generated_s=%.4f..%.4f (content above this frequency "
@@ -819,7 +849,10 @@ double mdc_imu_bench(int n_sensors, double seconds, double motion_rate, double s
     mdc_motion_t m = {.n_frames = (int) (seconds * motion_rate) + 1,
                       .n_joints = MDC_H36M_JOINTS,
                       .rate = motion_rate};
-    if (m.n_frames < MDC_SPLINE_MIN_SAMPLES) m.n_frames = MDC_SPLINE_MIN_SAMPLES;
+    mdc_imu_params_t p = mdc_imu_default_params();
+    p.magnetometer = 1;
+    int need = mdc_imu_min_frames(&p, motion_rate);
+    if (m.n_frames < need) m.n_frames = need;
     m.pos = malloc(sizeof(float) * m.n_frames * MDC_H36M_JOINTS * 3);
     if (!m.pos) return mdc_error_set(err, MDC_ENOMEM, "imu bench: out of memory");
     bench_motion(&m);
@@ -830,8 +863,6 @@ double mdc_imu_bench(int n_sensors, double seconds, double motion_rate, double s
         if (rc == MDC_OK && preset) rc = mdc_imu_hw_preset(preset, &s[i].hw, err);
     }
     double best = INFINITY;
-    mdc_imu_params_t p = mdc_imu_default_params();
-    p.magnetometer = 1;
     for (int r = 0; r < reps && rc == MDC_OK; r++) {
         mdc_imu_output_t o;
         double t0 = now_s();

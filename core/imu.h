@@ -166,13 +166,28 @@ typedef struct mdc_imu_params {
     int magnetometer;    /* compute the magnetometer channels (else they are 0) */
     int free_accel;      /* world-frame free acceleration instead of specific force */
     double mag_field[3]; /* µT, world frame; default (0, -36, 30): north = +Z, 50 deg dip */
-    double lowpass_hz;   /* zero-phase low-pass of the joints before fitting; 0 = none */
+    /* Derivative estimator (docs/IMU.md "Derivatives of measured motion"): a zero-phase
+     * finite-support low-pass of the joint positions (smooth.h mdc_smooth_fir_zero_phase)
+     * before the segment frames and the spline, so acceleration and angular rate come from
+     * one smoothed skeleton. On by default; raw = 1 differentiates the motion as given
+     * (analytic motions, already smooth inputs). */
+    int raw;
+    double cutoff_hz;    /* estimator cut-off (half gain); 0 = mdc_imu_auto_cutoff(rate) */
     int orientation;     /* also write the orientation quaternion to CSV (out.quat is
                           * always filled) */
     mdc_imu_band_t band; /* optional, reported in the output */
 } mdc_imu_params_t;
 
 mdc_imu_params_t mdc_imu_default_params(void);
+
+/* The human-motion band, Hz: the estimator's automatic cut-off where the frame rate allows. */
+#define MDC_IMU_HUMAN_BAND_HZ 6.0
+/* The automatic cut-off for a motion at `motion_rate` Hz: min(6 Hz, motion_rate / 3), so that
+ * the estimator's stop band (from 1.5 x cut-off) ends below half the frame rate. */
+double mdc_imu_auto_cutoff(double motion_rate);
+/* Frames a motion at motion_rate needs for synth with these parameters (the estimator's
+ * support, at least the spline's 6); 0 when the cut-off is invalid for that rate. */
+int mdc_imu_min_frames(const mdc_imu_params_t *p, double motion_rate);
 
 typedef struct mdc_imu_output {
     int n_sensors;
@@ -183,13 +198,14 @@ typedef struct mdc_imu_output {
     float *quat;                     /* (n_sensors, n_samples, 4): w x y z, sensor -> world */
     char (*names)[MDC_IMU_NAME_MAX]; /* (n_sensors) column prefixes */
     char (*presets)[MDC_IMU_NAME_MAX];
+    double cutoff_hz;      /* estimator cut-off used; 0 when raw */
     double band_limit_hz;  /* 0 when unknown */
     double gen_t0, gen_t1; /* seconds: first and last generated frame (0, 0 when unknown) */
     uint64_t seed;
 } mdc_imu_output_t;
 
-/* Synthesises n sensors at `rate` Hz over the whole motion (17 joints, >= 6 frames, finite).
- * params may be NULL (defaults). The output spans floor((frames-1) * rate / motion rate) + 1
+/* Synthesises n sensors at `rate` Hz over the whole motion (17 joints, finite, at least
+ * mdc_imu_min_frames frames). params may be NULL (defaults). The output spans floor((frames-1) * rate / motion rate) + 1
  * samples. On failure *out is left closed. */
 int mdc_imu_synth(const mdc_motion_t *m, const mdc_imu_sensor_t *sensors, int n, double rate,
                   const mdc_imu_params_t *params, mdc_imu_output_t *out, mdc_error_t *err);

@@ -49,6 +49,32 @@ int mdc_motion_smooth(mdc_motion_t *m, const mdc_smooth_params_t *p, mdc_error_t
 int mdc_smooth_zero_phase(double *x, int n, int n_chan, double rate, double cutoff_hz,
                           mdc_error_t *err);
 
+/* ---------------------------------------------------------------- finite-support estimator
+ *
+ * The derivative estimator of the virtual IMU (imu.h): a zero-phase FIR low-pass, the ideal
+ * low-pass sin(2 pi fc t) / (pi t) cut to |t| <= H frames by a Blackman window and scaled to
+ * unit DC gain, H = ceil(3 rate / fc). Its gain is 1 within 1e-3 up to 0.6 fc, 0.5 at fc, and
+ * under 2e-3 from 1.4 fc on (tests/unit/core/imu_est.c measures it at 30, 50 and 120 Hz), so
+ * applied twice it is nearly the same as once. A frame's output depends only on the input
+ * H frames either side of it: appending frames to a clip changes nothing more than H frames
+ * before the old end (the daemon streams the IMU of growing compositions on that property).
+ *
+ * Ends: the clip is extended by H frames at each end, x(-i) = 2 x(0) - x(i) + 2 c i^2, with
+ * c the quadratic coefficient of a least-squares parabola through the first H + 1 frames
+ * (likewise at the end). The extension passes through the end sample with the clip's slope and
+ * its curvature, so constant, linear and quadratic motions (rest, uniform motion, free fall)
+ * come out unchanged at the ends, and the end acceleration is the clip's average over the
+ * last H / rate seconds instead of a free end.
+ */
+
+/* H for this rate and cut-off; 0 when the cut-off is not in (0, rate / 2). */
+int mdc_smooth_fir_half_width(double rate, double cutoff_hz);
+
+/* Filters n samples of n_chan interleaved channels in place. MDC_EINVAL (with a message
+ * saying what is allowed) when the cut-off is not in (0, rate / 2) or n < H + 1. */
+int mdc_smooth_fir_zero_phase(double *x, int n, int n_chan, double rate, double cutoff_hz,
+                              mdc_error_t *err);
+
 #ifdef __cplusplus
 }
 #endif

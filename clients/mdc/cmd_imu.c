@@ -44,8 +44,10 @@ static void usage(FILE *f) {
                "  --free-accel     world-frame free acceleration (DIP/TransPose) instead of\n"
                "                   specific force in the sensor frame\n"
                "  --orientation    also write each sensor's orientation quaternion (w,x,y,z)\n"
-               "  --lowpass HZ     zero-phase low-pass of the joints first (raw mocap jitter;\n"
-               "                   e.g. 8 for 120 fps captures of everyday motion)\n"
+               "  --imu-cutoff HZ  derivative estimator cut-off (default: min(6, motion rate/3);\n"
+               "                   above 0, below half the motion's frame rate; --lowpass is\n"
+               "                   the old name)\n"
+               "  --imu-raw        no estimator: differentiate the motion as given\n"
                "  --skip N         drop the first N frames (CMU BVH: 1, a synthetic T-pose)\n"
                "  --band K,W[,FIRST,COUNT]  the motion's generated part: K DCT coefficients over\n"
                "                   W frames, frames [FIRST, FIRST+COUNT); reported as band limit\n"
@@ -197,6 +199,10 @@ static int run_imu(int argc, char **argv) {
             p.orientation = 1;
             continue;
         }
+        if (!strcmp(a, "--imu-raw")) {
+            p.raw = 1;
+            continue;
+        }
         if (!strcmp(a, "--bench")) {
             bench = 1;
             continue;
@@ -229,8 +235,8 @@ static int run_imu(int argc, char **argv) {
             if (mdc_cli_int("imu", a, val, 0, 0x7fffffffL, &seed)) return 2;
         } else if (!strcmp(a, "--skip")) {
             if (mdc_cli_int("imu", a, val, 0, 100000000L, &skip)) return 2;
-        } else if (!strcmp(a, "--lowpass")) {
-            if (mdc_cli_double("imu", a, val, 0.01, 10000.0, &p.lowpass_hz)) return 2;
+        } else if (!strcmp(a, "--imu-cutoff") || !strcmp(a, "--lowpass")) {
+            if (mdc_cli_imu_cutoff("imu", a, val, &p.cutoff_hz)) return 2;
         } else if (!strcmp(a, "--mag-field")) {
             if (parse_list(val, p.mag_field, 3, 3) != 3) {
                 fprintf(stderr, "mdc imu: --mag-field: expected X,Y,Z in uT, got '%s'\n", val);
@@ -296,10 +302,15 @@ static int run_imu(int argc, char **argv) {
         mdc_motion_free(m);
         m = cut;
     }
-    const char *dot = strrchr(in, '.');
-    if (!quiet && p.lowpass_hz == 0 && dot && !strcasecmp(dot, ".bvh"))
-        fprintf(stderr, "mdc imu: note: motion capture jitter is amplified by differentiation; "
-                        "consider --lowpass 8 (docs/IMU.md)\n");
+    if (p.raw && p.cutoff_hz > 0) {
+        fprintf(stderr, "mdc imu: --imu-raw and --imu-cutoff exclude each other\n");
+        mdc_motion_free(m);
+        return 2;
+    }
+    if (mdc_cli_imu_check("imu", &p, m) < 0) {
+        mdc_motion_free(m);
+        return 2;
+    }
     mdc_imu_output_t o;
     double t0 = mdc_cli_now();
     rc = mdc_imu_synth(m, sensors, n_specs, rate, &p, &o, &err);

@@ -3,6 +3,7 @@
  */
 #include "imu_plot.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -33,4 +34,41 @@ int mdc_cli_imu_panels(const mdc_imu_output_t *o, mdc_svg_panel_t **pan_out, int
                     axes[a], colors[a], mdc_imu_at(o, s, 0) + 3 * g + a, MDC_IMU_CHANNELS};
         }
     return MDC_OK;
+}
+
+int mdc_cli_imu_cutoff(const char *cmd, const char *flag, const char *val, double *hz) {
+    char *end;
+    double v = strtod(val, &end);
+    if (end == val || *end || !isfinite(v) || !(v > 0)) {
+        fprintf(stderr,
+                "mdc %s: %s: the derivative estimator cut-off must be a number of Hz above 0 and "
+                "below half the motion's frame rate (e.g. 8), got '%s'; --imu-raw turns the "
+                "estimator off\n",
+                cmd, flag, val);
+        return -1;
+    }
+    *hz = v;
+    return 0;
+}
+
+int mdc_cli_imu_check(const char *cmd, const mdc_imu_params_t *p, const mdc_motion_t *m) {
+    if (p->raw) return 0;
+    double fc = p->cutoff_hz > 0 ? p->cutoff_hz : mdc_imu_auto_cutoff(m->rate);
+    if (!(fc < 0.5 * m->rate)) {
+        fprintf(stderr,
+                "mdc %s: --imu-cutoff %g Hz is not below half the motion's frame rate: allowed "
+                "is above 0 and below %g Hz for %g Hz motion\n",
+                cmd, fc, 0.5 * m->rate, m->rate);
+        return -1;
+    }
+    int need = mdc_imu_min_frames(p, m->rate);
+    if (m->n_frames < need) {
+        fprintf(stderr,
+                "mdc %s: the motion has %d frames (%.3g s), too short for the derivative "
+                "estimator at %g Hz: it needs at least %d frames (%.3g s) at %g Hz; raise "
+                "--imu-cutoff or use --imu-raw\n",
+                cmd, m->n_frames, m->n_frames / m->rate, fc, need, need / m->rate, m->rate);
+        return -1;
+    }
+    return 0;
 }

@@ -21,4 +21,12 @@
 int mdc_cli_imu_panels(const mdc_imu_output_t *o, mdc_svg_panel_t **pan, int *n_panels,
                        mdc_error_t *err);
 
+/* The IMU estimator flags shared by `mdc imu` and `mdc compose` (core/imu.h params.raw,
+ * params.cutoff_hz): --imu-cutoff HZ parses into *hz, refusing zero, negative and non-numbers
+ * with a message on stderr (returns -1; the caller exits 2). */
+int mdc_cli_imu_cutoff(const char *cmd, const char *flag, const char *val, double *hz);
+/* Once the motion is read: the cut-off against its frame rate and its length against the
+ * estimator's support, with a message saying what is allowed. 0 or -1 (exit 2). */
+int mdc_cli_imu_check(const char *cmd, const mdc_imu_params_t *p, const mdc_motion_t *m);
+
 #endif

@@ -99,13 +99,27 @@ static void track_g(double *interior, double e, int end) {
     }
 }
 
+/* The analytic cases are exact motions: they run with the derivative estimator off
+ * (params.raw), so what they measure is the spline and the frames, not a low-pass. The
+ * estimator has its own tests (imu_est.c). */
+static mdc_imu_params_t raw_params(void) {
+    mdc_imu_params_t p = mdc_imu_default_params();
+    p.raw = 1;
+    return p;
+}
+static const mdc_imu_params_t *raw_ptr(void) {
+    static mdc_imu_params_t p;
+    p = raw_params();
+    return &p;
+}
+
 /* ---------------------------------------------------------------- rest */
 
 static void test_rest(void) {
     mdc_motion_t m = make_motion(2.0, 50.0, pose_rest, NULL);
     mdc_imu_sensor_t s[NJ];
     int n = all_sensors(s);
-    mdc_imu_params_t p = mdc_imu_default_params();
+    mdc_imu_params_t p = raw_params();
     p.magnetometer = 1;
     mdc_imu_output_t o;
     mdc_error_t err = {0};
@@ -133,7 +147,7 @@ static void test_rest(void) {
     /* a mounting rotation of 90 degrees about z puts the sensor's x axis up */
     mdc_imu_sensor_t r;
     T_CHECK(mdc_imu_sensor_parse("l_wrist@rot=0,0,90", &r, &err) == MDC_OK, "%s", err.msg);
-    T_CHECK(mdc_imu_synth(&m, &r, 1, 100.0, NULL, &o, &err) == MDC_OK, "%s", err.msg);
+    T_CHECK(mdc_imu_synth(&m, &r, 1, 100.0, raw_ptr(), &o, &err) == MDC_OK, "%s", err.msg);
     const float *v = mdc_imu_at(&o, 0, 50);
     printf("  rest, rot=0,0,90: a = (%.5f, %.5f, %.5f)\n", v[0], v[1], v[2]);
     T_CLOSE(v[0], G, 1e-3);
@@ -165,7 +179,7 @@ static void test_rest_tilted(void) {
     int n = all_sensors(s);
     mdc_imu_output_t o;
     mdc_error_t err = {0};
-    T_CHECK(mdc_imu_synth(&m, s, n, 100.0, NULL, &o, &err) == MDC_OK, "%s", err.msg);
+    T_CHECK(mdc_imu_synth(&m, s, n, 100.0, raw_ptr(), &o, &err) == MDC_OK, "%s", err.msg);
     double ea = 0, eg = 0;
     for (int i = 0; i < n; i++)
         for (int k = 0; k < o.n_samples; k++) {
@@ -212,7 +226,7 @@ static void check_circle(double rate) {
     T_CHECK(mdc_imu_sensor_parse("l_wrist@offset=0,0.1,0@name=mid", &s[1], &err) == MDC_OK, "%s",
             err.msg);
     mdc_imu_output_t o;
-    T_CHECK(mdc_imu_synth(&m, s, 2, rate, NULL, &o, &err) == MDC_OK, "%s", err.msg);
+    T_CHECK(mdc_imu_synth(&m, s, 2, rate, raw_ptr(), &o, &err) == MDC_OK, "%s", err.msg);
     /* forearm frame: y = elbow - wrist (radial, inwards), x = hinge (horizontal), z = up;
      * the frame turns about -Y, so w_body = (0, 0, -w); f = (0, w^2 r', g) */
     double ea = 0, eg = 0;
@@ -276,7 +290,7 @@ static void test_rotation_axes(void) {
         int n = all_sensors(s);
         mdc_imu_output_t o;
         mdc_error_t err = {0};
-        T_CHECK(mdc_imu_synth(&m, s, n, 100.0, NULL, &o, &err) == MDC_OK, "%s", err.msg);
+        T_CHECK(mdc_imu_synth(&m, s, n, 100.0, raw_ptr(), &o, &err) == MDC_OK, "%s", err.msg);
         double B[NJ][3];
         bent_pose(B);
         double ea = 0, eg = 0, ep = 0;
@@ -344,7 +358,7 @@ static void test_free_fall(void) {
     mdc_motion_t m = make_motion(0.6, 50.0, pose_fall, NULL);
     mdc_imu_sensor_t s[NJ];
     int n = all_sensors(s);
-    mdc_imu_params_t p = mdc_imu_default_params();
+    mdc_imu_params_t p = raw_params();
     mdc_imu_output_t o, of;
     mdc_error_t err = {0};
     T_CHECK(mdc_imu_synth(&m, s, n, 100.0, &p, &o, &err) == MDC_OK, "%s", err.msg);
@@ -395,7 +409,7 @@ static void test_straight_elbow(void) {
     mdc_imu_sensor_init(&s, MDC_J_L_WRIST, NULL);
     mdc_imu_output_t o;
     mdc_error_t err = {0};
-    T_CHECK(mdc_imu_synth(&m, &s, 1, 100.0, NULL, &o, &err) == MDC_OK, "%s", err.msg);
+    T_CHECK(mdc_imu_synth(&m, &s, 1, 100.0, raw_ptr(), &o, &err) == MDC_OK, "%s", err.msg);
     /* R = Rx(-th): y = (0, cos th, -sin th), z = (0, sin th, cos th); w_body = (-th', 0, 0) */
     double ea = 0, eg = 0, L = 0.24;
     for (int k = 0; k < o.n_samples; k++) {
@@ -432,7 +446,7 @@ static void test_rate_independence(void) {
     mdc_motion_t m = make_motion(3.0, 50.0, pose_spin, &sp);
     mdc_imu_sensor_t s[NJ];
     int n = all_sensors(s);
-    mdc_imu_params_t p = mdc_imu_default_params();
+    mdc_imu_params_t p = raw_params();
     p.magnetometer = 1;
     mdc_imu_output_t o50, o100, o200;
     mdc_error_t err = {0};
@@ -476,7 +490,7 @@ static void test_band_basis(void) {
     mdc_imu_sensor_t s;
     mdc_imu_sensor_init(&s, MDC_J_L_WRIST, NULL);
     s.segment = MDC_SEG_CHEST; /* a frame that does not turn: the wrist's pure translation */
-    mdc_imu_params_t p = mdc_imu_default_params();
+    mdc_imu_params_t p = raw_params();
     p.free_accel = 1;
     p.band = (mdc_imu_band_t){.n_coef = 20, .n_window = 125};
     mdc_imu_output_t o;
@@ -507,7 +521,7 @@ static void test_band_and_csv(void) {
     mdc_error_t err = {0};
     T_CHECK(mdc_imu_sensor_parse("l_wrist:bmi160", &s[0], &err) == MDC_OK, "%s", err.msg);
     T_CHECK(mdc_imu_sensor_parse("l_wrist:icm20948", &s[1], &err) == MDC_OK, "%s", err.msg);
-    mdc_imu_params_t p = mdc_imu_default_params();
+    mdc_imu_params_t p = raw_params();
     p.magnetometer = 1;
     p.orientation = 1;
     p.seed = 5;
@@ -593,15 +607,15 @@ static void test_bad_inputs(void) {
     mdc_imu_sensor_init(&s, MDC_J_HEAD, NULL);
     mdc_imu_output_t o;
     mdc_error_t err = {0};
-    T_CHECK(mdc_imu_synth(&m, &s, 1, 100, NULL, &o, &err) == MDC_EINVAL, "5 frames accepted");
+    T_CHECK(mdc_imu_synth(&m, &s, 1, 100, raw_ptr(), &o, &err) == MDC_EINVAL, "5 frames accepted");
     T_CHECK(strstr(err.msg, "at least 6") != NULL, "%s", err.msg);
     free(m.pos);
     m = make_motion(1.0, 50.0, pose_rest, NULL);
     m.pos[7 * 3 + 1] = NAN;
-    T_CHECK(mdc_imu_synth(&m, &s, 1, 100, NULL, &o, &err) == MDC_ENUMERIC, "NaN accepted");
+    T_CHECK(mdc_imu_synth(&m, &s, 1, 100, raw_ptr(), &o, &err) == MDC_ENUMERIC, "NaN accepted");
     printf("  NaN: %s\n", err.msg);
     m.pos[7 * 3 + 1] = 0;
-    mdc_imu_params_t p = mdc_imu_default_params();
+    mdc_imu_params_t p = raw_params();
     p.band = (mdc_imu_band_t){.n_coef = 20, .n_window = 125, .gen_first = 40, .gen_count = 90};
     T_CHECK(mdc_imu_synth(&m, &s, 1, 100, &p, &o, &err) == MDC_EINVAL, "band past the end");
     printf("  band: %s\n", err.msg);
