@@ -42,6 +42,7 @@
 
 #include "bvh.h"
 #include "motion_internal.h"
+#include "rig.h"
 #include "skeleton.h"
 
 mdc_bvh_write_params_t mdc_bvh_write_default_params(void) {
@@ -300,6 +301,11 @@ static void euler_continuous(const double q[4], const int ax[3], const double *p
         if (cost < best) best = cost, memcpy(out, d, sizeof d);
         if (!prev) break;
     }
+}
+
+void mdc__euler_continuous(const double q[4], const int ax[3], const double *prev,
+                           double out[3]) {
+    euler_continuous(q, ax, prev, out);
 }
 
 /* The six rotation orders, the default (ZXY, what CMU-style files use) first. */

@@ -1,0 +1,1082 @@
+/*
+ * rig.c - sequences written on a full BVH rig: copied clip rows, solved generated frames.
+ *
+ * Design. A pose of the rig is a local rotation q (unit quaternion) and a local translation t
+ * (the OFFSET, or the position channels) per joint; a BVH row is the same pose as channel
+ * values. Rows of clips that share the rig are copied; every other frame is solved from 17
+ * target positions starting from a base pose:
+ *
+ *   - Drivers. For each bone of the 17-joint skeleton (parent p -> child j) the driver is the
+ *     deepest rig joint D with three rotation channels such that every rig joint p's rule
+ *     reads lies in D's subtree (D included) and every joint j's rule reads lies strictly
+ *     below D (or is D itself for an offset rule, which turns with D). Rotating D then turns
+ *     the bone vector rigidly about D's position. Hip -> knee is driven by the thigh joint,
+ *     knee -> ankle by the shin; the three bones out of the pelvis share the root (or hips)
+ *     joint, the shoulders the chest joint. mdc_rig_new computes this once per rig.
+ *   - Solve. Top-down over the drivers (file order, parents first): a driver with one bone
+ *     gets the minimal world rotation (swing) that turns its current bone vector onto the
+ *     target direction, so the twist about the bone is the base pose's; a driver with several
+ *     bones gets the rotation that best aligns all of them (Horn's quaternion method, weighted
+ *     by bone length, with a small pull towards no change so two nearly opposite vectors such
+ *     as the shoulders leave the roll about their line to the base pose). A child's solve can
+ *     move a parent's bone only where a rule mixes joints of both (the spine point between
+ *     abdomen and chest), so a second sweep (params.passes) settles those; limbs are exact
+ *     after the last sweep. After each sweep the joint that carries the pelvis (the deepest
+ *     joint with position channels above the pelvis rule's joints) is shifted so the pelvis
+ *     point is on its target.
+ *   - Base pose of a generated frame: per joint, slerp from the previous clip's last local
+ *     rotation to the next clip's first with weight smoothstep(u), u the fraction of the gap,
+ *     each end first carried on with its own angular velocity for a damped time
+ *     carry (1 - exp(-tau / carry)), so angular velocity runs on across both seams. Joints
+ *     without a driver (fingers, toes, collars, extra spine and neck links, the hand itself)
+ *     keep that base rotation; drivers keep its twist.
+ *   - Base pose of a clip solved onto a rig it does not share: the rig's reference pose (its
+ *     first frame after the table's drop).
+ *   - Euler angles: each joint's own channel order, the solution nearest the previous row,
+ *     unwrapped, so curves in animation tools run on from the clip rows without jumps.
+ * Known limits: joints with one or two rotation channels are refused; a bone whose vector
+ * no rig joint can turn rigidly (a rule mixing joints of two branches) has no driver and
+ * follows the base pose (mdc_rig_driver says which); the rig's bones keep their own lengths,
+ * so when proportions differ only directions follow the motion.
+ */
+#include "rig.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "motion_internal.h"
+#include "skeleton.h"
+
+#define MAX_BONES 8 /* bones per driver */
+
+typedef struct rule {
+    int kind, n;
+    int src[MDC_SKELMAP_MAX_SRC];
+    double vec[3];
+} rule_t;
+
+typedef struct driver {
+    int joint;
+    int n_bones;
+    int bone[MAX_BONES]; /* 17-joint child j of each bone */
+} driver_t;
+
+struct mdc_rig {
+    char name[256];
+    int nj;
+    mdc_bvh_joint_t *joints; /* (nj) */
+    int n_channels;
+    int translation;
+    double rate;
+    double axes_m[9];  /* out = axes_m file (signed permutation), then x scale */
+    double scale;
+    rule_t rule[MDC_H36M_JOINTS];
+    int driver_of[MDC_H36M_JOINTS];
+    int n_drivers;
+    driver_t drv[MDC_H36M_JOINTS];
+    int mover;          /* joint whose translation carries the pelvis */
+    int *rot_ax;        /* (nj, 3) rotation axes in channel order */
+    int *rot_col;       /* (nj, 3) columns of those channels in a row */
+    unsigned char *mapped;
+    double *ref_row;    /* (n_channels) reference pose */
+    double *ref_q, *ref_t;
+    double size;        /* sum of |OFFSET|, file units */
+    double leg;         /* metres */
+};
+
+mdc_rig_params_t mdc_rig_default_params(void) {
+    mdc_rig_params_t p = {0};
+    p.passes = 2;
+    p.carry_s = 0.1;
+    return p;
+}
+
+/* ======================================================================= pose helpers ===== */
+
+static void row_to_pose(const mdc_rig_t *rig, const double *row, double *q, double *t) {
+    for (int i = 0; i < rig->nj; i++) {
+        const mdc_bvh_joint_t *j = &rig->joints[i];
+        double *ti = t + 3 * i, *qi = q + 4 * i;
+        memcpy(ti, j->offset, 3 * sizeof(double));
+        mdc__q_identity(qi);
+        for (int c = 0; c < j->n_channels; c++) {
+            double v = row[j->first_channel + c];
+            int k = j->channel[c];
+            if (k < 3) {
+                ti[k] = rig->translation == MDC_BVH_TRANSLATION_ADD ? ti[k] + v : v;
+            } else {
+                double r[4];
+                mdc__q_axis(r, k - 3, v * (MDC__PI / 180.0));
+                mdc__q_mul(qi, qi, r);
+            }
+        }
+        mdc__q_normalize(qi);
+    }
+}
+
+/* Channel values of a pose; rotations nearest prev (a row, or NULL). */
+static void pose_to_row(const mdc_rig_t *rig, const double *q, const double *t,
+                        const double *prev, double *row) {
+    for (int i = 0; i < rig->nj; i++) {
+        const mdc_bvh_joint_t *j = &rig->joints[i];
+        for (int c = 0; c < j->n_channels; c++) {
+            int k = j->channel[c];
+            if (k < 3)
+                row[j->first_channel + c] =
+                    rig->translation == MDC_BVH_TRANSLATION_ADD ? t[3 * i + k] - j->offset[k]
+                                                                : t[3 * i + k];
+        }
+        const int *col = rig->rot_col + 3 * i;
+        if (col[0] < 0) continue;
+        double pv[3], out[3];
+        if (prev)
+            for (int a = 0; a < 3; a++) pv[a] = prev[col[a]];
+        mdc__euler_continuous(q + 4 * i, rig->rot_ax + 3 * i, prev ? pv : NULL, out);
+        for (int a = 0; a < 3; a++) row[col[a]] = out[a];
+    }
+}
+
+static void fk(const mdc_rig_t *rig, const double *q, const double *t, double *wp, double *wq) {
+    for (int i = 0; i < rig->nj; i++) {
+        int p = rig->joints[i].parent;
+        if (p < 0) {
+            memcpy(wp + 3 * i, t + 3 * i, 3 * sizeof(double));
+            memcpy(wq + 4 * i, q + 4 * i, 4 * sizeof(double));
+        } else {
+            double v[3];
+            mdc__q_rotate(v, wq + 4 * p, t + 3 * i);
+            for (int a = 0; a < 3; a++) wp[3 * i + a] = wp[3 * p + a] + v[a];
+            mdc__q_mul(wq + 4 * i, wq + 4 * p, q + 4 * i);
+        }
+    }
+}
+
+/* The 17 rule points in file space (file units, file axes). */
+static void rule_points(const mdc_rig_t *rig, const double *wp, const double *wq, double *X) {
+    for (int h = 0; h < MDC_H36M_JOINTS; h++) {
+        const rule_t *r = &rig->rule[h];
+        double *p = X + 3 * h;
+        const double *a = wp + 3 * r->src[0];
+        switch (r->kind) {
+        case MDC_SKELMAP_MEAN:
+            p[0] = p[1] = p[2] = 0;
+            for (int k = 0; k < r->n; k++)
+                for (int c = 0; c < 3; c++) p[c] += wp[3 * r->src[k] + c] / r->n;
+            break;
+        case MDC_SKELMAP_OFFSET: {
+            double v[3];
+            mdc__q_rotate(v, wq + 4 * r->src[0], r->vec);
+            for (int c = 0; c < 3; c++) p[c] = a[c] + v[c];
+            break;
+        }
+        case MDC_SKELMAP_LERP: {
+            const double *b = wp + 3 * r->src[1];
+            for (int c = 0; c < 3; c++) p[c] = a[c] + r->vec[0] * (b[c] - a[c]);
+            break;
+        }
+        default:
+            memcpy(p, a, 3 * sizeof(double));
+        }
+    }
+}
+
+/* out space (metres, +Y up) <-> file space, vectors (no scale) and points. */
+static void to_file_vec(const mdc_rig_t *rig, const double *o, double *f) {
+    for (int a = 0; a < 3; a++)
+        f[a] = rig->axes_m[a] * o[0] + rig->axes_m[3 + a] * o[1] + rig->axes_m[6 + a] * o[2];
+}
+static void to_out_vec(const mdc_rig_t *rig, const double *f, double *o) {
+    for (int k = 0; k < 3; k++)
+        o[k] = rig->axes_m[3 * k] * f[0] + rig->axes_m[3 * k + 1] * f[1] +
+               rig->axes_m[3 * k + 2] * f[2];
+}
+
+static void q_between(double q[4], const double a[3], const double b[3]) {
+    double c[3];
+    mdc__cross3(c, a, b);
+    double d = mdc__dot3(a, b);
+    if (d < -1 + 1e-12) {
+        double axis[3] = {0, -a[2], a[1]};
+        if (mdc__norm3(axis) < 1e-6) axis[0] = a[2], axis[1] = 0, axis[2] = -a[0];
+        double n = mdc__norm3(axis);
+        q[0] = 0, q[1] = axis[0] / n, q[2] = axis[1] / n, q[3] = axis[2] / n;
+        return;
+    }
+    q[0] = 1 + d, q[1] = c[0], q[2] = c[1], q[3] = c[2];
+    mdc__q_normalize(q);
+}
+
+/* Eigenvector of the largest eigenvalue of a symmetric 4x4 matrix (cyclic Jacobi). */
+static void sym4_top(double A[4][4], double v[4]) {
+    double V[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
+    for (int sweep = 0; sweep < 30; sweep++) {
+        double off = 0;
+        for (int i = 0; i < 4; i++)
+            for (int j = i + 1; j < 4; j++) off += A[i][j] * A[i][j];
+        if (off < 1e-30) break;
+        for (int p = 0; p < 4; p++)
+            for (int r = p + 1; r < 4; r++) {
+                if (fabs(A[p][r]) < 1e-300) continue;
+                double th = 0.5 * (A[r][r] - A[p][p]) / A[p][r];
+                double tt = (th >= 0 ? 1 : -1) / (fabs(th) + sqrt(th * th + 1));
+                double c = 1 / sqrt(tt * tt + 1), s = tt * c;
+                for (int k = 0; k < 4; k++) {
+                    double akp = A[k][p], akr = A[k][r];
+                    A[k][p] = c * akp - s * akr, A[k][r] = s * akp + c * akr;
+                }
+                for (int k = 0; k < 4; k++) {
+                    double apk = A[p][k], ark = A[r][k];
+                    A[p][k] = c * apk - s * ark, A[r][k] = s * apk + c * ark;
+                }
+                for (int k = 0; k < 4; k++) {
+                    double vkp = V[k][p], vkr = V[k][r];
+                    V[k][p] = c * vkp - s * vkr, V[k][r] = s * vkp + c * vkr;
+                }
+            }
+    }
+    int best = 0;
+    for (int i = 1; i < 4; i++)
+        if (A[i][i] > A[best][best]) best = i;
+    for (int k = 0; k < 4; k++) v[k] = V[k][best];
+}
+
+/* Rotation q that best turns vectors v[k] onto u[k] (Horn 1987, closed form by quaternions):
+ * maximises sum u . (q v q*). reg adds that much of the identity pairing (no change). */
+static void q_fit(double q[4], const double (*v)[3], const double (*u)[3], int n, double reg) {
+    double S[3][3] = {{reg, 0, 0}, {0, reg, 0}, {0, 0, reg}};
+    for (int k = 0; k < n; k++)
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++) S[a][b] += v[k][a] * u[k][b];
+    double N[4][4] = {
+        {S[0][0] + S[1][1] + S[2][2], S[1][2] - S[2][1], S[2][0] - S[0][2], S[0][1] - S[1][0]},
+        {S[1][2] - S[2][1], S[0][0] - S[1][1] - S[2][2], S[0][1] + S[1][0], S[2][0] + S[0][2]},
+        {S[2][0] - S[0][2], S[0][1] + S[1][0], -S[0][0] + S[1][1] - S[2][2], S[1][2] + S[2][1]},
+        {S[0][1] - S[1][0], S[2][0] + S[0][2], S[1][2] + S[2][1], -S[0][0] - S[1][1] + S[2][2]},
+    };
+    sym4_top(N, q);
+    if (q[0] < 0)
+        for (int k = 0; k < 4; k++) q[k] = -q[k];
+    mdc__q_normalize(q);
+}
+
+/* q^x for a unit quaternion (shorter arc). */
+static void q_pow(double out[4], const double q[4], double x) {
+    double w = q[0], s = 1;
+    if (w < 0) w = -w, s = -1;
+    if (w > 1) w = 1;
+    double th = acos(w), sn = sin(th);
+    if (sn < 1e-12) {
+        mdc__q_identity(out);
+        return;
+    }
+    double a = th * x;
+    out[0] = cos(a);
+    for (int k = 1; k < 4; k++) out[k] = s * q[k] / sn * sin(a);
+}
+
+/* Rotation vector (radians) of a unit quaternion, shorter arc. */
+static void q_log(double out[3], const double q[4]) {
+    double w = q[0], s = 1;
+    if (w < 0) w = -w, s = -1;
+    if (w > 1) w = 1;
+    double th = 2 * acos(w), sn = sqrt(fmax(0, 1 - w * w));
+    double f = sn < 1e-12 ? 2 : th / sn;
+    for (int k = 0; k < 3; k++) out[k] = s * q[k + 1] * f;
+}
+
+/* ================================================================================ rig ===== */
+
+static int is_anc_or_self(const mdc_rig_t *rig, int a, int b) {
+    for (int k = b; k >= 0; k = rig->joints[k].parent)
+        if (k == a) return 1;
+    return 0;
+}
+
+static int depth_of(const mdc_rig_t *rig, int k) {
+    int d = 0;
+    for (; k >= 0; k = rig->joints[k].parent) d++;
+    return d;
+}
+
+/* Driver of the bone parent(j) -> j, or -1 (see the design note). */
+static int find_driver(const mdc_rig_t *rig, int j) {
+    int p = mdc_h36m_parents[j];
+    const rule_t *rj = &rig->rule[j], *rp = &rig->rule[p];
+    int best = -1, best_depth = -1;
+    for (int D = 0; D < rig->nj; D++) {
+        if (rig->rot_col[3 * D] < 0) continue;
+        int ok = 1;
+        for (int k = 0; k < rp->n && ok; k++) ok = is_anc_or_self(rig, D, rp->src[k]);
+        for (int k = 0; k < rj->n && ok; k++) {
+            int s = rj->src[k];
+            if (s == D)
+                ok = rj->kind == MDC_SKELMAP_OFFSET;
+            else
+                ok = is_anc_or_self(rig, D, s);
+        }
+        if (!ok) continue;
+        int d = depth_of(rig, D);
+        if (d > best_depth) best = D, best_depth = d;
+    }
+    return best;
+}
+
+void mdc_rig_free(mdc_rig_t *rig) {
+    if (!rig) return;
+    free(rig->joints);
+    free(rig->rot_ax);
+    free(rig->rot_col);
+    free(rig->mapped);
+    free(rig->ref_row);
+    free(rig->ref_q);
+    free(rig->ref_t);
+    free(rig);
+}
+
+static double dist3(const double *a, const double *b) {
+    double d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+    return mdc__norm3(d);
+}
+
+/* Leg length (metres) of one 17-joint pose. */
+static double leg_of(const double *P) {
+    double r = dist3(P + 3 * MDC_J_R_HIP, P + 3 * MDC_J_R_KNEE) +
+               dist3(P + 3 * MDC_J_R_KNEE, P + 3 * MDC_J_R_ANKLE);
+    double l = dist3(P + 3 * MDC_J_L_HIP, P + 3 * MDC_J_L_KNEE) +
+               dist3(P + 3 * MDC_J_L_KNEE, P + 3 * MDC_J_L_ANKLE);
+    return 0.5 * (r + l);
+}
+
+static void points_out(const mdc_rig_t *rig, const double *X, double *P) {
+    for (int h = 0; h < MDC_H36M_JOINTS; h++) {
+        to_out_vec(rig, X + 3 * h, P + 3 * h);
+        for (int a = 0; a < 3; a++) P[3 * h + a] *= rig->scale;
+    }
+}
+
+int mdc_rig_new(const mdc_bvh_t *bvh, const mdc_skelmap_t *map, const char *name,
+                mdc_rig_t **out, mdc_error_t *err) {
+    if (!out) return mdc_error_set(err, MDC_EINVAL, "rig: no output pointer");
+    *out = NULL;
+    if (!bvh || !map) return mdc_error_set(err, MDC_EINVAL, "rig: no BVH or table");
+    if (!name) name = "BVH";
+    int rc = mdc_skelmap_check(map, bvh, err);
+    if (rc < 0)
+        return mdc_error_prefix(err, rc,
+                                "rig %s: its hierarchy lacks joints the table needs (%s); "
+                                "pass --rig a, --rig b or a BVH whose joints the table names",
+                                name, map->name);
+    mdc_rig_t *rig = calloc(1, sizeof *rig);
+    if (!rig) return mdc_error_set(err, MDC_ENOMEM, "rig: out of memory");
+    snprintf(rig->name, sizeof rig->name, "%s", name);
+    int nj = rig->nj = bvh->n_joints;
+    rig->n_channels = bvh->n_channels;
+    rig->translation = map->translation;
+    rig->rate = mdc_bvh_rate(bvh);
+    rig->scale = map->scale;
+    for (int k = 0; k < 3; k++) {
+        int ax = map->axes[k];
+        rig->axes_m[3 * k + abs(ax) - 1] = ax < 0 ? -1 : 1;
+    }
+    rig->joints = malloc((size_t) nj * sizeof *rig->joints);
+    rig->rot_ax = malloc((size_t) nj * 3 * sizeof(int));
+    rig->rot_col = malloc((size_t) nj * 3 * sizeof(int));
+    rig->mapped = calloc((size_t) nj, 1);
+    rig->ref_row = malloc((size_t) (bvh->n_channels ? bvh->n_channels : 1) * sizeof(double));
+    rig->ref_q = malloc((size_t) nj * 4 * sizeof(double));
+    rig->ref_t = malloc((size_t) nj * 3 * sizeof(double));
+    if (!rig->joints || !rig->rot_ax || !rig->rot_col || !rig->mapped || !rig->ref_row ||
+        !rig->ref_q || !rig->ref_t) {
+        mdc_rig_free(rig);
+        return mdc_error_set(err, MDC_ENOMEM, "rig: out of memory");
+    }
+    memcpy(rig->joints, bvh->joints, (size_t) nj * sizeof *rig->joints);
+    for (int i = 0; i < nj; i++) {
+        const mdc_bvh_joint_t *j = &bvh->joints[i];
+        rig->size += mdc__norm3(j->offset);
+        int n = 0;
+        for (int c = 0; c < j->n_channels; c++)
+            if (j->channel[c] >= 3) {
+                if (n < 3) {
+                    rig->rot_ax[3 * i + n] = j->channel[c] - 3;
+                    rig->rot_col[3 * i + n] = j->first_channel + c;
+                }
+                n++;
+            }
+        if (n != 0 && n != 3) {
+            mdc_rig_free(rig);
+            return mdc_error_set(err, MDC_EUNSUPPORTED,
+                                 "rig %s: joint '%s' has %d rotation channels; only 0 or 3 are "
+                                 "supported; pass --rig none for the 17-joint skeleton",
+                                 name, j->name, n);
+        }
+        if (n == 0)
+            for (int a = 0; a < 3; a++) rig->rot_ax[3 * i + a] = rig->rot_col[3 * i + a] = -1;
+    }
+    for (int h = 0; h < MDC_H36M_JOINTS; h++) {
+        const mdc_skelmap_rule_t *r = &map->rule[h];
+        rule_t *o = &rig->rule[h];
+        o->kind = r->kind, o->n = r->n_src;
+        memcpy(o->vec, r->vec, sizeof o->vec);
+        for (int k = 0; k < r->n_src; k++) {
+            o->src[k] = mdc_bvh_find(bvh, r->src[k]);
+            MDC_ASSERT(o->src[k] >= 0); /* mdc_skelmap_check passed */
+            rig->mapped[o->src[k]] = 1;
+        }
+    }
+    /* Drivers, grouped by rig joint in file order. */
+    rig->driver_of[0] = -1;
+    for (int j = 1; j < MDC_H36M_JOINTS; j++) {
+        int D = rig->driver_of[j] = find_driver(rig, j);
+        int required = j != MDC_J_HEAD && j != MDC_J_NECK; /* a head may be rigid */
+        if (D < 0 && required) {
+            int p = mdc_h36m_parents[j];
+            int rc2 = mdc_error_set(err, MDC_ENOTFOUND,
+                                    "rig %s: no joint of its hierarchy turns the chain %s -> %s "
+                                    "(table %s: %s from '%s', %s from '%s'); pass --rig a, "
+                                    "--rig b or a rig with that chain",
+                                    name, mdc_h36m_names[p], mdc_h36m_names[j], map->name,
+                                    mdc_h36m_names[p], map->rule[p].src[0], mdc_h36m_names[j],
+                                    map->rule[j].src[0]);
+            mdc_rig_free(rig);
+            return rc2;
+        }
+    }
+    for (int D = 0; D < nj; D++)
+        for (int j = 1; j < MDC_H36M_JOINTS; j++) {
+            if (rig->driver_of[j] != D) continue;
+            driver_t *dv = NULL;
+            for (int k = 0; k < rig->n_drivers; k++)
+                if (rig->drv[k].joint == D) dv = &rig->drv[k];
+            if (!dv) {
+                dv = &rig->drv[rig->n_drivers++];
+                dv->joint = D, dv->n_bones = 0;
+            }
+            if (dv->n_bones < MAX_BONES) dv->bone[dv->n_bones++] = j;
+        }
+    /* The joint that carries the pelvis: the deepest joint with position channels above
+     * (or at) every joint of the pelvis rule; the root when none has them. */
+    rig->mover = -1;
+    for (int k = rig->rule[0].src[0]; k >= 0; k = rig->joints[k].parent) {
+        int ok = 1, has_pos = 0;
+        for (int s = 0; s < rig->rule[0].n; s++) ok &= is_anc_or_self(rig, k, rig->rule[0].src[s]);
+        for (int c = 0; c < rig->joints[k].n_channels; c++) has_pos |= rig->joints[k].channel[c] < 3;
+        if (ok && has_pos) {
+            rig->mover = k;
+            break;
+        }
+    }
+    if (rig->mover < 0) {
+        int rc2 = mdc_error_set(err, MDC_EUNSUPPORTED,
+                                "rig %s: no joint at or above '%s' (the pelvis) has position "
+                                "channels, so the rig cannot move; pass --rig a, --rig b or a "
+                                "rig whose root has Xposition Yposition Zposition",
+                                name, map->rule[0].src[0]);
+        mdc_rig_free(rig);
+        return rc2;
+    }
+    /* Reference pose: the first frame after the table's drop. */
+    int f0 = map->drop_frames < bvh->n_frames ? map->drop_frames : bvh->n_frames - 1;
+    if (bvh->n_channels)
+        memcpy(rig->ref_row, bvh->values + (size_t) f0 * bvh->n_channels,
+               (size_t) bvh->n_channels * sizeof(double));
+    row_to_pose(rig, rig->ref_row, rig->ref_q, rig->ref_t);
+    double *wp = malloc((size_t) nj * 7 * sizeof(double));
+    if (!wp) {
+        mdc_rig_free(rig);
+        return mdc_error_set(err, MDC_ENOMEM, "rig: out of memory");
+    }
+    double X[3 * MDC_H36M_JOINTS], P[3 * MDC_H36M_JOINTS];
+    fk(rig, rig->ref_q, rig->ref_t, wp, wp + 3 * nj);
+    rule_points(rig, wp, wp + 3 * nj, X);
+    free(wp);
+    points_out(rig, X, P);
+    rig->leg = leg_of(P);
+    if (!(rig->leg > 1e-3)) {
+        mdc_rig_free(rig);
+        return mdc_error_set(err, MDC_EINVAL,
+                             "rig %s: its legs have no length in the reference pose (hip, knee "
+                             "and ankle coincide); pass --rig a, --rig b or another rig",
+                             name);
+    }
+    *out = rig;
+    return MDC_OK;
+}
+
+int mdc_rig_n_joints(const mdc_rig_t *rig) {
+    return rig->nj;
+}
+double mdc_rig_rate(const mdc_rig_t *rig) {
+    return rig->rate;
+}
+double mdc_rig_leg_length(const mdc_rig_t *rig) {
+    return rig->leg;
+}
+int mdc_rig_driver(const mdc_rig_t *rig, int j) {
+    return j > 0 && j < MDC_H36M_JOINTS ? rig->driver_of[j] : -1;
+}
+int mdc_rig_is_mapped(const mdc_rig_t *rig, int k) {
+    return k >= 0 && k < rig->nj && rig->mapped[k];
+}
+
+int mdc_rig_matches(const mdc_rig_t *rig, const mdc_bvh_t *bvh, const mdc_skelmap_t *map) {
+    if (!bvh || bvh->n_joints != rig->nj || bvh->n_channels != rig->n_channels) return 0;
+    if (map && map->translation != rig->translation) return 0;
+    double tol = 1e-6 * (rig->size > 0 ? rig->size : 1);
+    for (int i = 0; i < rig->nj; i++) {
+        const mdc_bvh_joint_t *a = &rig->joints[i], *b = &bvh->joints[i];
+        if (strcmp(a->name, b->name) || a->parent != b->parent ||
+            a->is_end_site != b->is_end_site || a->n_channels != b->n_channels ||
+            memcmp(a->channel, b->channel, (size_t) a->n_channels))
+            return 0;
+        for (int k = 0; k < 3; k++)
+            if (fabs(a->offset[k] - b->offset[k]) > tol) return 0;
+    }
+    return 1;
+}
+
+/* =============================================================================== solve ===== */
+
+typedef struct scratch {
+    double *q, *t, *wp, *wq; /* (nj, 4), (nj, 3), (nj, 3), (nj, 4) */
+} scratch_t;
+
+static void place_pelvis(const mdc_rig_t *rig, const double *target_f, scratch_t *s) {
+    double X[3 * MDC_H36M_JOINTS];
+    fk(rig, s->q, s->t, s->wp, s->wq);
+    rule_points(rig, s->wp, s->wq, X);
+    double d[3], dl[3], inv[4];
+    for (int a = 0; a < 3; a++) d[a] = target_f[a] - X[a];
+    int par = rig->joints[rig->mover].parent;
+    if (par >= 0) {
+        mdc__q_conj(inv, s->wq + 4 * par);
+        mdc__q_rotate(dl, inv, d);
+    } else {
+        memcpy(dl, d, sizeof dl);
+    }
+    for (int a = 0; a < 3; a++) s->t[3 * rig->mover + a] += dl[a];
+}
+
+/* Solves s->q / s->t (holding the base pose) so the rule points follow T (17 x 3, metres,
+ * output space). floor_w in [0, 1]: how much of the lower ankle's height error is removed by
+ * moving the pelvis (retargeted frames). */
+static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, double floor_w,
+                        scratch_t *s) {
+    double Tf[3 * MDC_H36M_JOINTS], X[3 * MDC_H36M_JOINTS];
+    for (int h = 0; h < MDC_H36M_JOINTS; h++) {
+        to_file_vec(rig, T + 3 * h, Tf + 3 * h);
+        for (int a = 0; a < 3; a++) Tf[3 * h + a] /= rig->scale;
+    }
+    place_pelvis(rig, Tf, s);
+    for (int pass = 0; pass < passes; pass++) {
+        for (int d = 0; d < rig->n_drivers; d++) {
+            const driver_t *dv = &rig->drv[d];
+            fk(rig, s->q, s->t, s->wp, s->wq);
+            rule_points(rig, s->wp, s->wq, X);
+            double v[MAX_BONES][3], u[MAX_BONES][3];
+            int n = 0;
+            double wsum = 0;
+            for (int b = 0; b < dv->n_bones; b++) {
+                int j = dv->bone[b], p = mdc_h36m_parents[j];
+                double vv[3], uu[3];
+                for (int a = 0; a < 3; a++)
+                    vv[a] = X[3 * j + a] - X[3 * p + a], uu[a] = Tf[3 * j + a] - Tf[3 * p + a];
+                double nv = mdc__norm3(vv), nu = mdc__norm3(uu);
+                if (nv < 1e-9 || nu < 1e-9) continue;
+                for (int a = 0; a < 3; a++) v[n][a] = vv[a], u[n][a] = uu[a] / nu * nv;
+                wsum += nv * nv;
+                n++;
+            }
+            if (n == 0) continue;
+            double dq[4];
+            if (n == 1) {
+                double a1[3], b1[3], nv = mdc__norm3(v[0]);
+                for (int a = 0; a < 3; a++) a1[a] = v[0][a] / nv, b1[a] = u[0][a] / nv;
+                q_between(dq, a1, b1);
+            } else {
+                q_fit(dq, (const double(*)[3]) v, (const double(*)[3]) u, n,
+                      (n == 2 ? 0.05 : 0.002) * wsum);
+            }
+            /* World rotation dq about the driver: local' = Rp^-1 dq Rp local. */
+            int D = dv->joint, par = rig->joints[D].parent;
+            double nq[4];
+            if (par >= 0) {
+                double inv[4], tmp[4];
+                mdc__q_conj(inv, s->wq + 4 * par);
+                mdc__q_mul(tmp, inv, dq);
+                mdc__q_mul(tmp, tmp, s->wq + 4 * par);
+                mdc__q_mul(nq, tmp, s->q + 4 * D);
+            } else {
+                mdc__q_mul(nq, dq, s->q + 4 * D);
+            }
+            mdc__q_normalize(nq);
+            memcpy(s->q + 4 * D, nq, sizeof nq);
+        }
+        place_pelvis(rig, Tf, s);
+    }
+    if (floor_w > 0) {
+        fk(rig, s->q, s->t, s->wp, s->wq);
+        rule_points(rig, s->wp, s->wq, X);
+        double P[3 * MDC_H36M_JOINTS];
+        points_out(rig, X, P);
+        double have = fmin(P[3 * MDC_J_R_ANKLE + 1], P[3 * MDC_J_L_ANKLE + 1]);
+        double want = fmin(T[3 * MDC_J_R_ANKLE + 1], T[3 * MDC_J_L_ANKLE + 1]);
+        double Tp[3 * MDC_H36M_JOINTS];
+        memcpy(Tp, Tf, sizeof Tp);
+        double up[3] = {0, floor_w * (want - have), 0}, upf[3];
+        to_file_vec(rig, up, upf);
+        /* Move the pelvis target up by the ankle error; place_pelvis applies it. */
+        for (int a = 0; a < 3; a++) Tp[a] = X[a] + upf[a] / rig->scale;
+        place_pelvis(rig, Tp, s);
+    }
+}
+
+/* ============================================================================ sequence ===== */
+
+static void smooth_chain_at(const double *chain, int n, double x, double *out) {
+    /* Uniform Catmull-Rom through n frames of 17 x 3 (doubles) at fractional index x. */
+    if (x <= 0) x = 0;
+    if (x >= n - 1) x = n - 1;
+    int i = (int) floor(x);
+    if (i >= n - 1) i = n - 2;
+    if (i < 0) i = 0;
+    double u = x - i;
+    if (n == 1) {
+        memcpy(out, chain, 3 * MDC_H36M_JOINTS * sizeof(double));
+        return;
+    }
+    int i0 = i > 0 ? i - 1 : i, i3 = i + 2 < n ? i + 2 : i + 1;
+    const double *p0 = chain + (size_t) i0 * 51, *p1 = chain + (size_t) i * 51,
+                 *p2 = chain + (size_t) (i + 1) * 51, *p3 = chain + (size_t) i3 * 51;
+    double u2 = u * u, u3 = u2 * u;
+    for (int k = 0; k < 51; k++)
+        out[k] = 0.5 * ((2 * p1[k]) + (-p0[k] + p2[k]) * u + (2 * p0[k] - 5 * p1[k] + 4 * p2[k] -
+                                                               p3[k]) * u2 +
+                        (-p0[k] + 3 * p1[k] - 3 * p2[k] + p3[k]) * u3);
+}
+
+static void motion_frame(const mdc_motion_t *m, int f, double *out) {
+    const float *p = mdc_motion_at(m, f, 0);
+    for (int k = 0; k < 51; k++) out[k] = p[k];
+}
+
+static void retarget(double *P, const double O[3], double s) {
+    for (int h = 0; h < MDC_H36M_JOINTS; h++) {
+        P[3 * h] = O[0] + s * (P[3 * h] - O[0]);
+        P[3 * h + 1] = s * P[3 * h + 1];
+        P[3 * h + 2] = O[2] + s * (P[3 * h + 2] - O[2]);
+    }
+}
+
+void mdc_rig_seq_free(mdc_rig_seq_t *seq) {
+    if (!seq) return;
+    mdc_bvh_free(seq->bvh);
+    free(seq->first);
+    free(seq->copied);
+    free(seq->scale);
+    free(seq);
+}
+
+/* Applies a ground-plane placement (yaw about output +Y, then dx, dz metres) to the root
+ * joint of a pose. */
+static void place_root(const mdc_rig_t *rig, double *q, double *t, double yaw, double dx,
+                       double dz) {
+    /* File-space rotation: A^T Ry A, A the signed permutation out <- file. */
+    double c = cos(yaw), sn = sin(yaw);
+    double Ry[9] = {c, 0, sn, 0, 1, 0, -sn, 0, c};
+    const double *A = rig->axes_m;
+    double M[9], R[9];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            M[3 * i + j] = 0;
+            for (int k = 0; k < 3; k++) M[3 * i + j] += Ry[3 * i + k] * A[3 * k + j];
+        }
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            R[3 * i + j] = 0;
+            for (int k = 0; k < 3; k++) R[3 * i + j] += A[3 * k + i] * M[3 * k + j];
+        }
+    double qr[4];
+    mdc__mat_to_q(qr, R);
+    for (int i = 0; i < rig->nj; i++) {
+        if (rig->joints[i].parent >= 0) continue;
+        double po[3], pr[3];
+        to_out_vec(rig, t + 3 * i, po);
+        for (int a = 0; a < 3; a++) po[a] *= rig->scale;
+        pr[0] = c * po[0] + sn * po[2] + dx, pr[1] = po[1], pr[2] = -sn * po[0] + c * po[2] + dz;
+        to_file_vec(rig, pr, t + 3 * i);
+        for (int a = 0; a < 3; a++) t[3 * i + a] /= rig->scale;
+        mdc__q_mul(q + 4 * i, qr, q + 4 * i);
+        mdc__q_normalize(q + 4 * i);
+    }
+}
+
+int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_parts,
+                     double model_rate, const mdc_rig_params_t *p_in, mdc_rig_seq_t **out,
+                     mdc_error_t *err) {
+    if (!out) return mdc_error_set(err, MDC_EINVAL, "rig: no output pointer");
+    *out = NULL;
+    mdc_rig_params_t p = p_in ? *p_in : mdc_rig_default_params();
+    if (!rig || !parts || n_parts < 1 || n_parts % 2 == 0 || !(model_rate > 0))
+        return mdc_error_set(err, MDC_EINVAL,
+                             "rig: a sequence needs an odd number of parts (clip, gap, clip)");
+    if (p.passes < 1) p.passes = 1;
+    for (int k = 0; k < n_parts; k++)
+        if (!parts[k].pos || parts[k].pos->n_joints != MDC_H36M_JOINTS ||
+            parts[k].pos->n_frames < 1)
+            return mdc_error_set(err, MDC_EINVAL, "rig: part %d has no 17-joint frames", k);
+    double r = rig->rate;
+    int nj = rig->nj, nc = rig->n_channels;
+    mdc_rig_seq_t *seq = calloc(1, sizeof *seq);
+    if (!seq) return mdc_error_set(err, MDC_ENOMEM, "rig: out of memory");
+    seq->n_parts = n_parts;
+    seq->first = calloc((size_t) n_parts + 1, sizeof(int));
+    seq->copied = calloc((size_t) n_parts, sizeof(int));
+    seq->scale = calloc((size_t) n_parts, sizeof(double));
+    int *i0 = calloc((size_t) n_parts, sizeof(int));
+    if (!seq->first || !seq->copied || !seq->scale || !i0) {
+        free(i0);
+        mdc_rig_seq_free(seq);
+        return mdc_error_set(err, MDC_ENOMEM, "rig: out of memory");
+    }
+    /* Frame counts. */
+    int total = 0;
+    for (int k = 0; k < n_parts; k++) {
+        const mdc_rig_part_t *pt = &parts[k];
+        int n;
+        if (k % 2 == 0) {
+            double dur = (pt->pos->n_frames - 1) / model_rate;
+            int same = pt->bvh && mdc_rig_matches(rig, pt->bvh, pt->map) &&
+                       fabs(mdc_bvh_rate(pt->bvh) - r) < 1e-6 * r;
+            seq->copied[k] = same;
+            if (same) {
+                int drop = pt->map ? pt->map->drop_frames : 0;
+                int a = (int) floor(pt->t0 * r + 0.5), b = (int) floor((pt->t0 + dur) * r + 0.5);
+                if (a + drop >= pt->bvh->n_frames) a = pt->bvh->n_frames - 1 - drop;
+                if (b + drop >= pt->bvh->n_frames) b = pt->bvh->n_frames - 1 - drop;
+                if (a < 0) a = 0;
+                if (b < a) b = a;
+                i0[k] = a + drop;
+                n = b - a + 1;
+            } else {
+                n = (int) floor(dur * r + 1e-6) + 1;
+            }
+        } else {
+            n = (int) floor((pt->pos->n_frames + 1) * r / model_rate + 0.5) - 1;
+            if (n < 1) n = 1;
+        }
+        seq->first[k] = total;
+        total += n;
+    }
+    seq->first[n_parts] = total;
+    double O[3] = {parts[0].pos->pos[0], 0, parts[0].pos->pos[2]};
+    mdc_bvh_t *bv = calloc(1, sizeof *bv);
+    double *work = malloc((size_t) nj * 14 * 4 * sizeof(double));
+    double *chain = NULL;
+    if (bv) {
+        bv->joints = malloc((size_t) nj * sizeof *bv->joints);
+        bv->values = malloc((size_t) total * (nc ? nc : 1) * sizeof(double));
+    }
+    if (!bv || !bv->joints || !bv->values || !work) {
+        if (bv) free(bv->joints), free(bv->values), free(bv);
+        free(work), free(i0);
+        mdc_rig_seq_free(seq);
+        return mdc_error_set(err, MDC_ENOMEM, "rig: out of memory for %d frames", total);
+    }
+    memcpy(bv->joints, rig->joints, (size_t) nj * sizeof *bv->joints);
+    bv->n_joints = nj, bv->n_channels = nc, bv->n_frames = total, bv->frame_time = 1.0 / r;
+    seq->bvh = bv;
+    scratch_t s = {work, work + 4 * nj, work + 7 * nj, work + 10 * nj};
+    double *qa = work + 14 * nj, *qa1 = qa + 4 * nj, *qb = qa1 + 4 * nj, *qb1 = qb + 4 * nj;
+    double *ta = qb1 + 4 * nj, *tb = ta + 3 * nj;
+    double *tmpq = tb + 3 * nj, *tmpt = tmpq + 4 * nj;
+    int rc = MDC_OK;
+    /* Clip parts first: the gaps start from their poses. */
+    for (int k = 0; k < n_parts; k += 2) {
+        const mdc_rig_part_t *pt = &parts[k];
+        int n = seq->first[k + 1] - seq->first[k];
+        double *rows = bv->values + (size_t) seq->first[k] * nc;
+        int placed = pt->yaw != 0 || pt->dx != 0 || pt->dz != 0;
+        if (seq->copied[k]) {
+            seq->scale[k] = 1;
+            memcpy(rows, pt->bvh->values + (size_t) i0[k] * nc, (size_t) n * nc * sizeof(double));
+            if (placed) {
+                /* Only the roots' channels change; they are rewritten from the placed pose. */
+                double *nr = malloc((size_t) nc * sizeof(double));
+                if (!nr) {
+                    rc = mdc_error_set(err, MDC_ENOMEM, "rig: out of memory");
+                    goto fail;
+                }
+                for (int f = 0; f < n; f++) {
+                    double *row = rows + (size_t) f * nc;
+                    row_to_pose(rig, row, s.q, s.t);
+                    place_root(rig, s.q, s.t, pt->yaw, pt->dx, pt->dz);
+                    memcpy(nr, row, (size_t) nc * sizeof(double));
+                    pose_to_row(rig, s.q, s.t, f > 0 ? row - nc : row, nr);
+                    for (int i = 0; i < nj; i++) {
+                        const mdc_bvh_joint_t *j = &rig->joints[i];
+                        if (j->parent >= 0) continue;
+                        for (int c = 0; c < j->n_channels; c++)
+                            row[j->first_channel + c] = nr[j->first_channel + c];
+                    }
+                }
+                free(nr);
+            }
+            continue;
+        }
+        /* Solved: interpolated own rows when the clip shares the hierarchy at another rate,
+         * else from the positions, retargeted. */
+        int shares = pt->bvh && mdc_rig_matches(rig, pt->bvh, pt->map);
+        double leg = 0;
+        {
+            double P0[51];
+            motion_frame(pt->pos, 0, P0);
+            leg = leg_of(P0);
+        }
+        double sc = shares || !(leg > 1e-3) ? 1 : rig->leg / leg;
+        seq->scale[k] = sc;
+        int nm = pt->pos->n_frames;
+        double *pc = malloc((size_t) nm * 51 * sizeof(double));
+        if (!pc) {
+            rc = mdc_error_set(err, MDC_ENOMEM, "rig: out of memory");
+            goto fail;
+        }
+        for (int f = 0; f < nm; f++) motion_frame(pt->pos, f, pc + (size_t) f * 51);
+        for (int f = 0; f < n; f++) {
+            double *row = rows + (size_t) f * nc;
+            double tm = f / r;
+            if (shares) {
+                int drop = pt->map ? pt->map->drop_frames : 0;
+                double x = (pt->t0 + tm) * mdc_bvh_rate(pt->bvh) + drop;
+                int nf = pt->bvh->n_frames;
+                if (x > nf - 1) x = nf - 1;
+                int a = (int) floor(x), b = a + 1 < nf ? a + 1 : a;
+                double u = x - a;
+                row_to_pose(rig, pt->bvh->values + (size_t) a * nc, s.q, s.t);
+                row_to_pose(rig, pt->bvh->values + (size_t) b * nc, tmpq, tmpt);
+                for (int i = 0; i < nj; i++) {
+                    mdc__q_slerp(s.q + 4 * i, s.q + 4 * i, tmpq + 4 * i, u);
+                    for (int c = 0; c < 3; c++)
+                        s.t[3 * i + c] += u * (tmpt[3 * i + c] - s.t[3 * i + c]);
+                }
+                if (placed) place_root(rig, s.q, s.t, pt->yaw, pt->dx, pt->dz);
+            } else {
+                double P[51];
+                smooth_chain_at(pc, nm, tm * model_rate, P);
+                retarget(P, O, sc);
+                memcpy(s.q, rig->ref_q, (size_t) nj * 4 * sizeof(double));
+                memcpy(s.t, rig->ref_t, (size_t) nj * 3 * sizeof(double));
+                solve_frame(rig, P, p.passes, 1.0, &s);
+            }
+            pose_to_row(rig, s.q, s.t, f > 0 ? row - nc : rig->ref_row, row);
+        }
+        free(pc);
+    }
+    /* Gaps. */
+    for (int k = 1; k < n_parts; k += 2) {
+        const mdc_motion_t *pa = parts[k - 1].pos, *pg = parts[k].pos, *pb = parts[k + 1].pos;
+        int n = seq->first[k + 1] - seq->first[k];
+        int fa = seq->first[k] - 1, fb = seq->first[k + 1];
+        int na = seq->first[k] - seq->first[k - 1];
+        int nb = seq->first[k + 2] - seq->first[k + 1];
+        const double *ra = bv->values + (size_t) fa * nc, *rb = bv->values + (size_t) fb * nc;
+        row_to_pose(rig, ra, qa, ta);
+        row_to_pose(rig, na > 1 ? ra - nc : ra, qa1, tmpt); /* the frame before A's last */
+        row_to_pose(rig, rb, qb, tb);
+        row_to_pose(rig, nb > 1 ? rb + nc : rb, qb1, tmpt); /* the frame after B's first */
+        /* Per-frame rotation at each end: dA = qa1^-1 qa, dB = qb^-1 qb1. */
+        for (int i = 0; i < nj; i++) {
+            double inv[4];
+            mdc__q_conj(inv, qa1 + 4 * i);
+            mdc__q_mul(qa1 + 4 * i, inv, qa + 4 * i);
+            mdc__q_conj(inv, qb + 4 * i);
+            mdc__q_mul(qb1 + 4 * i, inv, qb1 + 4 * i);
+        }
+        int ca = pa->n_frames >= 2 ? 2 : 1, cb = pb->n_frames >= 2 ? 2 : 1;
+        int g = pg->n_frames, nch = ca + g + cb;
+        chain = malloc((size_t) nch * 51 * sizeof(double));
+        if (!chain) {
+            rc = mdc_error_set(err, MDC_ENOMEM, "rig: out of memory");
+            goto fail;
+        }
+        for (int f = 0; f < ca; f++) motion_frame(pa, pa->n_frames - ca + f, chain + f * 51);
+        for (int f = 0; f < g; f++) motion_frame(pg, f, chain + (size_t) (ca + f) * 51);
+        for (int f = 0; f < cb; f++) motion_frame(pb, f, chain + (size_t) (ca + g + f) * 51);
+        double sa = seq->scale[k - 1], sb = seq->scale[k + 1];
+        double wa = seq->copied[k - 1] ? 0 : 1, wb = seq->copied[k + 1] ? 0 : 1;
+        double T = (n + 1) / r;
+        for (int f = 0; f < n; f++) {
+            double u = (f + 1.0) / (n + 1);
+            double w = u * u * (3 - 2 * u);
+            double tau_a = (f + 1) / r, tau_b = T - tau_a;
+            double ea = p.carry_s > 0 ? p.carry_s * (1 - exp(-tau_a / p.carry_s)) : 0;
+            double eb = p.carry_s > 0 ? p.carry_s * (1 - exp(-tau_b / p.carry_s)) : 0;
+            for (int i = 0; i < nj; i++) {
+                double d[4], x[4], y[4];
+                q_pow(d, qa1 + 4 * i, ea * r);
+                mdc__q_mul(x, qa + 4 * i, d);
+                q_pow(d, qb1 + 4 * i, -eb * r);
+                mdc__q_mul(y, qb + 4 * i, d);
+                mdc__q_slerp(s.q + 4 * i, x, y, w);
+                for (int c = 0; c < 3; c++)
+                    s.t[3 * i + c] = ta[3 * i + c] + w * (tb[3 * i + c] - ta[3 * i + c]);
+            }
+            double P[51];
+            smooth_chain_at(chain, nch, ca - 1 + u * (g + 1), P);
+            retarget(P, O, sa + w * (sb - sa));
+            solve_frame(rig, P, p.passes, wa + w * (wb - wa), &s);
+            double *row = bv->values + (size_t) (seq->first[k] + f) * nc;
+            pose_to_row(rig, s.q, s.t, row - nc, row);
+        }
+        free(chain);
+        chain = NULL;
+    }
+    free(work);
+    free(i0);
+    *out = seq;
+    return MDC_OK;
+fail:
+    free(chain);
+    free(work);
+    free(i0);
+    mdc_rig_seq_free(seq);
+    return rc;
+}
+
+/* ====================================================================== rotation seams ===== */
+
+static int cmp_double(const void *a, const void *b) {
+    double x = *(const double *) a, y = *(const double *) b;
+    return x < y ? -1 : x > y;
+}
+
+static double p95(double *v, int n) {
+    if (n <= 0) return 0;
+    qsort(v, (size_t) n, sizeof *v, cmp_double);
+    int i = (int) ceil(0.95 * n) - 1;
+    return v[i < 0 ? 0 : i];
+}
+
+/* Rotation vectors w (n - 1, 3, rad per frame) of joint k's local rotation in a bvh. */
+static void joint_omega(const mdc_bvh_t *b, int k, double *w) {
+    const mdc_bvh_joint_t *j = &b->joints[k];
+    double prev[4] = {1, 0, 0, 0};
+    for (int f = 0; f < b->n_frames; f++) {
+        double q[4];
+        mdc__q_identity(q);
+        const double *row = b->values + (size_t) f * b->n_channels;
+        for (int c = 0; c < j->n_channels; c++)
+            if (j->channel[c] >= 3) {
+                double r[4];
+                mdc__q_axis(r, j->channel[c] - 3, row[j->first_channel + c] * (MDC__PI / 180.0));
+                mdc__q_mul(q, q, r);
+            }
+        if (f > 0) {
+            double inv[4], d[4];
+            mdc__q_conj(inv, prev);
+            mdc__q_mul(d, inv, q);
+            q_log(w + 3 * (f - 1), d);
+        }
+        memcpy(prev, q, sizeof prev);
+    }
+}
+
+static int has_rot(const mdc_bvh_joint_t *j) {
+    for (int c = 0; c < j->n_channels; c++)
+        if (j->channel[c] >= 3) return 1;
+    return 0;
+}
+
+int mdc_rig_joint_rates(const mdc_bvh_t *bvh, int k, int translation, double *vel,
+                        double *acc) {
+    (void) translation;
+    if (!bvh || k < 0 || k >= bvh->n_joints || bvh->n_frames < 2) return MDC_EINVAL;
+    int n = bvh->n_frames;
+    double *w = malloc((size_t) (n - 1) * 3 * sizeof(double));
+    if (!w) return MDC_ENOMEM;
+    double r = 1.0 / bvh->frame_time, deg = 180.0 / MDC__PI;
+    joint_omega(bvh, k, w);
+    for (int f = 0; f < n - 1; f++) vel[f] = mdc__norm3(w + 3 * f) * r * deg;
+    for (int f = 0; f + 2 < n; f++) {
+        double d[3] = {w[3 * f + 3] - w[3 * f], w[3 * f + 4] - w[3 * f + 1],
+                       w[3 * f + 5] - w[3 * f + 2]};
+        acc[f] = mdc__norm3(d) * r * r * deg;
+    }
+    free(w);
+    return MDC_OK;
+}
+
+void mdc_rig_rot_stats_free(mdc_rig_rot_stats_t *rs) {
+    if (!rs) return;
+    free(rs->seam);
+    rs->seam = NULL;
+}
+
+int mdc_rig_seams(const mdc_rig_seq_t *seq, mdc_rig_rot_stats_t *out, mdc_error_t *err) {
+    if (!seq || !out) return mdc_error_set(err, MDC_EINVAL, "rig seams: no sequence");
+    memset(out, 0, sizeof *out);
+    const mdc_bvh_t *b = seq->bvh;
+    int n = b->n_frames, nj = b->n_joints;
+    int n_gaps = seq->n_parts / 2;
+    out->n_seams = 2 * n_gaps;
+    if (n < 3 || n_gaps == 0) return MDC_OK;
+    out->seam = calloc((size_t) out->n_seams, sizeof *out->seam);
+    double *vel = malloc((size_t) n * sizeof(double)), *acc = malloc((size_t) n * sizeof(double));
+    double *allv = malloc((size_t) n * nj * sizeof(double));
+    double *alla = malloc((size_t) n * nj * sizeof(double));
+    double *own = malloc((size_t) n * sizeof(double));
+    double *jp95 = calloc((size_t) nj, sizeof(double));
+    if (!out->seam || !vel || !acc || !allv || !alla || !own || !jp95) {
+        free(vel), free(acc), free(allv), free(alla), free(own), free(jp95);
+        mdc_rig_rot_stats_free(out);
+        return mdc_error_set(err, MDC_ENOMEM, "rig seams: out of memory");
+    }
+    int nv = 0, na = 0;
+    /* Inside the clip parts: velocity stencils f..f+1, acceleration f..f+2. */
+    for (int k = 0; k < nj; k++) {
+        if (!has_rot(&b->joints[k])) continue;
+        mdc_rig_joint_rates(b, k, 0, vel, acc);
+        int no = 0;
+        for (int c = 0; c < seq->n_parts; c += 2) {
+            int a = seq->first[c], e = seq->first[c + 1];
+            for (int f = a; f + 1 < e; f++) allv[nv++] = vel[f];
+            for (int f = a; f + 2 < e; f++) alla[na++] = acc[f], own[no++] = acc[f];
+        }
+        jp95[k] = p95(own, no);
+        for (int g = 0; g < n_gaps; g++)
+            for (int side = 0; side < 2; side++) {
+                mdc_rig_seam_t *sm = &out->seam[2 * g + side];
+                int sidx = side ? seq->first[2 * g + 2] : seq->first[2 * g + 1];
+                if (sidx - 1 >= 0 && sidx - 1 < n - 1) sm->vel = fmax(sm->vel, vel[sidx - 1]);
+                double am = 0;
+                for (int f = sidx - 2; f <= sidx - 1; f++)
+                    if (f >= 0 && f < n - 2) am = fmax(am, acc[f]);
+                sm->acc = fmax(sm->acc, am);
+            }
+    }
+    out->clip_vel_p95 = p95(allv, nv);
+    out->clip_acc_p95 = p95(alla, na);
+    /* Worst joint relative to its own p95 (floored at a tenth of the overall p95 so joints
+     * that hardly move in the clips do not dominate). */
+    double floor_p = 0.1 * out->clip_acc_p95;
+    for (int sidx = 0; sidx < out->n_seams; sidx++) out->seam[sidx].worst_joint = -1;
+    for (int k = 0; k < nj; k++) {
+        if (!has_rot(&b->joints[k])) continue;
+        mdc_rig_joint_rates(b, k, 0, vel, acc);
+        double ref = fmax(jp95[k], floor_p);
+        if (!(ref > 0)) continue;
+        for (int g = 0; g < n_gaps; g++)
+            for (int side = 0; side < 2; side++) {
+                mdc_rig_seam_t *sm = &out->seam[2 * g + side];
+                int sidx = side ? seq->first[2 * g + 2] : seq->first[2 * g + 1];
+                double am = 0;
+                for (int f = sidx - 2; f <= sidx - 1; f++)
+                    if (f >= 0 && f < n - 2) am = fmax(am, acc[f]);
+                if (am / ref > sm->worst_ratio) sm->worst_ratio = am / ref, sm->worst_joint = k;
+            }
+    }
+    free(vel), free(acc), free(allv), free(alla), free(own), free(jp95);
+    return MDC_OK;
+}

@@ -1,0 +1,236 @@
+/*
+ * tests/unit/core/rig.c - core/rig.c: output on a full BVH rig.
+ *
+ * On real clips from ../shared/data (skipped when absent):
+ *   - a clip's own frames, cut into A | gap | B, with the gap's true positions given as if
+ *     generated: copied rows are the file's rows bit for bit; the solved gap frames' limb
+ *     directions are exact and every mapped point is within 1 cm of the truth (printed);
+ *   - the rotation-space seams of that reconstruction stay within the clip's own p95;
+ *   - retargeting Bandai clips onto the CMU rig: the rig's bones, the limb directions of the
+ *     motion, and the lower ankle on the scaled motion's height;
+ *   - a rig lacking a mapped joint is refused, naming it.
+ */
+#include "rig.h"
+
+#include "skelmap.h"
+#include "skeleton.h"
+#include "testutil.h"
+
+static char path_walk[1024], path_bow[1024], path_cmu[1024];
+
+static int have_data(void) {
+    const char *sh = getenv("MDC_SHARED_DIR");
+    if (!sh) sh = "../shared";
+    const char *d1 = "data/bandai/Bandai-Namco-Research-Motiondataset-1/data";
+    snprintf(path_walk, sizeof path_walk, "%s/%s/dataset-1_walk_normal_001.bvh", sh, d1);
+    snprintf(path_bow, sizeof path_bow, "%s/%s/dataset-1_bow_normal_001.bvh", sh, d1);
+    snprintf(path_cmu, sizeof path_cmu, "%s/data/cmu/train/03/03_01.bvh", sh);
+    FILE *f = fopen(path_walk, "rb"), *g = fopen(path_cmu, "rb"), *h = fopen(path_bow, "rb");
+    int ok = f && g && h;
+    if (f) fclose(f);
+    if (g) fclose(g);
+    if (h) fclose(h);
+    return ok;
+}
+
+static mdc_motion_t *positions(const mdc_bvh_t *b, const mdc_skelmap_t *map, double rate) {
+    mdc_motion_t *m = NULL;
+    mdc_error_t err = {{0}};
+    if (mdc_bvh_to_motion(b, map, rate, &m, &err) < 0) fprintf(stderr, "%s\n", err.msg);
+    return m;
+}
+
+static double angle_deg(const float *a0, const float *a1, const float *b0, const float *b1) {
+    double u[3], v[3], nu = 0, nv = 0, d = 0;
+    for (int k = 0; k < 3; k++) u[k] = a1[k] - a0[k], v[k] = b1[k] - b0[k];
+    for (int k = 0; k < 3; k++) nu += u[k] * u[k], nv += v[k] * v[k], d += u[k] * v[k];
+    double c = d / sqrt(nu * nv);
+    c = c > 1 ? 1 : c < -1 ? -1 : c;
+    return acos(c) * 180 / 3.14159265358979;
+}
+
+static const int limbs[8] = {MDC_J_R_KNEE,  MDC_J_R_ANKLE, MDC_J_L_KNEE,  MDC_J_L_ANKLE,
+                             MDC_J_L_ELBOW, MDC_J_L_WRIST, MDC_J_R_ELBOW, MDC_J_R_WRIST};
+
+/* A | gap | B cut from one clip; the gap's true positions stand in for generated ones. */
+static void test_self_reconstruction(void) {
+    mdc_error_t err = {{0}};
+    mdc_bvh_t *b = NULL;
+    T_CHECK(mdc_bvh_load(path_walk, &b, &err) == 0, "%s", err.msg);
+    if (!b) return;
+    const mdc_skelmap_t *map = NULL;
+    T_CHECK(mdc_skelmap_detect(b, &map, &err) == 0, "%s", err.msg);
+    mdc_rig_t *rig = NULL;
+    T_CHECK(mdc_rig_new(b, map, "walk", &rig, &err) == 0, "%s", err.msg);
+    if (!rig) {
+        mdc_bvh_free(b);
+        return;
+    }
+    double rate = mdc_rig_rate(rig);
+    mdc_motion_t *m = positions(b, map, 0);
+    T_CHECK(m && m->n_frames > 120, "clip too short");
+    int na = 40, ng = 45, nb = 20, off = 30;
+    mdc_motion_t *pa = mdc_motion_slice(m, off, na), *pg = mdc_motion_slice(m, off + na, ng),
+                 *pb = mdc_motion_slice(m, off + na + ng, nb);
+    mdc_rig_part_t parts[3] = {
+        {.pos = pa, .bvh = b, .map = map, .t0 = off / rate},
+        {.pos = pg},
+        {.pos = pb, .bvh = b, .map = map, .t0 = (off + na + ng) / rate},
+    };
+    mdc_rig_seq_t *seq = NULL;
+    mdc_rig_params_t p = mdc_rig_default_params();
+    T_CHECK(mdc_rig_sequence(rig, parts, 3, rate, &p, &seq, &err) == 0, "%s", err.msg);
+    if (seq) {
+        int nc = b->n_channels;
+        T_CHECK(seq->bvh->n_frames == na + ng + nb, "%d frames, expected %d", seq->bvh->n_frames,
+                na + ng + nb);
+        T_CHECK(seq->copied[0] && seq->copied[2], "clip parts not copied");
+        T_CHECK(!memcmp(seq->bvh->values, b->values + (size_t) off * nc,
+                        (size_t) na * nc * sizeof(double)),
+                "A's rows differ from the file's");
+        T_CHECK(!memcmp(seq->bvh->values + (size_t) (na + ng) * nc,
+                        b->values + (size_t) (off + na + ng) * nc,
+                        (size_t) nb * nc * sizeof(double)),
+                "B's rows differ from the file's");
+        mdc_motion_t *o = positions(seq->bvh, map, 0);
+        double worst = 0, worst_dir = 0, sum = 0;
+        int worst_j = 0;
+        for (int f = na; f < na + ng; f++) {
+            for (int j = 0; j < MDC_H36M_JOINTS; j++) {
+                const float *x = mdc_motion_at(o, f, j), *y = mdc_motion_at(m, off + f, j);
+                double d = sqrt((x[0] - y[0]) * (x[0] - y[0]) + (x[1] - y[1]) * (x[1] - y[1]) +
+                                (x[2] - y[2]) * (x[2] - y[2]));
+                sum += d;
+                if (d > worst) worst = d, worst_j = j;
+            }
+            for (int k = 0; k < 8; k++) {
+                int j = limbs[k], pj = mdc_h36m_parents[j];
+                double a = angle_deg(mdc_motion_at(o, f, pj), mdc_motion_at(o, f, j),
+                                     mdc_motion_at(m, off + f, pj), mdc_motion_at(m, off + f, j));
+                if (a > worst_dir) worst_dir = a;
+            }
+        }
+        printf("self reconstruction on %s: %d solved frames, mapped points mean %.2f mm, worst "
+               "%.2f mm (%s); limb directions worst %.4f deg\n",
+               "the Bandai walk", ng, 1000 * sum / (ng * 17), 1000 * worst,
+               mdc_h36m_names[worst_j], worst_dir);
+        T_CHECK(worst < 0.01, "worst mapped point %.2f mm >= 10 mm", 1000 * worst);
+        T_CHECK(worst_dir < 0.05, "limb direction off by %.4f deg", worst_dir);
+        mdc_rig_rot_stats_t rs;
+        T_CHECK(mdc_rig_seams(seq, &rs, &err) == 0, "%s", err.msg);
+        printf("rotation seams: vel %.0f/%.0f deg/s acc %.0f/%.0f deg/s^2; clip p95 vel %.0f acc "
+               "%.0f\n",
+               rs.seam[0].vel, rs.seam[1].vel, rs.seam[0].acc, rs.seam[1].acc, rs.clip_vel_p95,
+               rs.clip_acc_p95);
+        T_CHECK(rs.n_seams == 2, "%d seams", rs.n_seams);
+        for (int s = 0; s < 2; s++)
+            T_CHECK(rs.seam[s].acc <= 2 * rs.clip_acc_p95, "seam %d acc %.0f > 2 x p95 %.0f", s,
+                    rs.seam[s].acc, rs.clip_acc_p95);
+        mdc_rig_rot_stats_free(&rs);
+        mdc_motion_free(o);
+    }
+    mdc_rig_seq_free(seq);
+    mdc_motion_free(pa), mdc_motion_free(pg), mdc_motion_free(pb), mdc_motion_free(m);
+    mdc_rig_free(rig);
+    mdc_bvh_free(b);
+}
+
+/* Bandai walk -> bow retargeted onto the CMU rig (a different skeleton and rate). */
+static void test_retarget(void) {
+    mdc_error_t err = {{0}};
+    mdc_bvh_t *w = NULL, *bw = NULL, *c = NULL;
+    T_CHECK(mdc_bvh_load(path_walk, &w, &err) == 0, "%s", err.msg);
+    T_CHECK(mdc_bvh_load(path_bow, &bw, &err) == 0, "%s", err.msg);
+    T_CHECK(mdc_bvh_load(path_cmu, &c, &err) == 0, "%s", err.msg);
+    const mdc_skelmap_t *mw = NULL, *mc = NULL;
+    mdc_skelmap_detect(w, &mw, &err);
+    mdc_skelmap_detect(c, &mc, &err);
+    mdc_rig_t *rig = NULL;
+    T_CHECK(mdc_rig_new(c, mc, "cmu", &rig, &err) == 0, "%s", err.msg);
+    mdc_motion_t *a = positions(w, mw, 50), *b = positions(bw, mw, 50);
+    if (!rig || !a || !b) goto out;
+    T_CHECK(!mdc_rig_matches(rig, w, mw), "a Bandai clip matches the CMU rig");
+    mdc_motion_t *pa = mdc_motion_slice(a, a->n_frames - 20, 20), *pb = mdc_motion_slice(b, 0, 15);
+    /* A stand-in gap: the straight blend from A's last to B's first frame. */
+    mdc_motion_t *pg = mdc_motion_new(30, MDC_H36M_JOINTS, 50);
+    for (int f = 0; f < 30; f++)
+        for (int k = 0; k < 51; k++) {
+            double u = (f + 1) / 31.0;
+            pg->pos[f * 51 + k] = (float) ((1 - u) * pa->pos[19 * 51 + k] + u * pb->pos[k]);
+        }
+    mdc_rig_part_t parts[3] = {
+        {.pos = pa, .bvh = w, .map = mw, .t0 = (a->n_frames - 20) / 50.0},
+        {.pos = pg},
+        {.pos = pb, .bvh = bw, .map = mw},
+    };
+    mdc_rig_seq_t *seq = NULL;
+    T_CHECK(mdc_rig_sequence(rig, parts, 3, 50, NULL, &seq, &err) == 0, "%s", err.msg);
+    if (seq) {
+        double s = seq->scale[0];
+        printf("retarget Bandai -> CMU rig: scale %.3f (rig legs %.3f m), %d frames at %g Hz\n",
+               s, mdc_rig_leg_length(rig), seq->bvh->n_frames, mdc_rig_rate(rig));
+        T_CHECK(!seq->copied[0] && s > 0.5 && s < 2, "scale %.3f", s);
+        mdc_motion_t *o = positions(seq->bvh, mc, 0);
+        /* Clip A's first output frame against its scaled positions: limb directions exact,
+         * lower ankle on the scaled height. */
+        double worst_dir = 0, worst_floor = 0;
+        /* Read back through the CMU table, whose first frames are dropped as a T-pose. */
+        int nA = seq->first[1], drop = mc->drop_frames;
+        for (int f = drop; f < nA; f++) {
+            double tm = f / mdc_rig_rate(rig) * 50;
+            int fi = (int) floor(tm + 0.5);
+            if (fabs(tm - fi) > 1e-6) continue; /* compare on the model's grid only */
+            const float *P = pa->pos + (size_t) fi * 51;
+            for (int k = 0; k < 8; k++) {
+                int j = limbs[k], pj = mdc_h36m_parents[j];
+                double d = angle_deg(mdc_motion_at(o, f - drop, pj), mdc_motion_at(o, f - drop, j), P + 3 * pj,
+                                     P + 3 * j);
+                if (d > worst_dir) worst_dir = d;
+            }
+            double want = s * fmin(P[3 * MDC_J_R_ANKLE + 1], P[3 * MDC_J_L_ANKLE + 1]);
+            double have = fmin(mdc_motion_at(o, f - drop, MDC_J_R_ANKLE)[1],
+                               mdc_motion_at(o, f - drop, MDC_J_L_ANKLE)[1]);
+            if (fabs(want - have) > worst_floor) worst_floor = fabs(want - have);
+        }
+        printf("retargeted clip frames: limb directions worst %.4f deg, lower ankle %.2f mm "
+               "from the scaled height\n",
+               worst_dir, 1000 * worst_floor);
+        T_CHECK(worst_dir < 0.05, "limb direction off by %.4f deg", worst_dir);
+        T_CHECK(worst_floor < 0.002, "ankle %.2f mm off", 1000 * worst_floor);
+        mdc_motion_free(o);
+    }
+    mdc_rig_seq_free(seq);
+    mdc_motion_free(pa), mdc_motion_free(pg), mdc_motion_free(pb);
+out:
+    mdc_motion_free(a), mdc_motion_free(b);
+    mdc_rig_free(rig);
+    mdc_bvh_free(w), mdc_bvh_free(bw), mdc_bvh_free(c);
+}
+
+static void test_missing_joint(void) {
+    mdc_error_t err = {{0}};
+    mdc_bvh_t *b = NULL;
+    T_CHECK(mdc_bvh_load(path_walk, &b, &err) == 0, "%s", err.msg);
+    if (!b) return;
+    const mdc_skelmap_t *map = mdc_skelmap_builtin("bandai");
+    int k = mdc_bvh_find(b, "LowerLeg_R");
+    T_CHECK(k >= 0, "no LowerLeg_R");
+    if (k >= 0) snprintf(b->joints[k].name, sizeof b->joints[k].name, "Knee_R");
+    mdc_rig_t *rig = NULL;
+    int rc = mdc_rig_new(b, map, "broken.bvh", &rig, &err);
+    printf("missing joint: %s\n", err.msg);
+    T_CHECK(rc == MDC_ENOTFOUND && !rig, "rc %d", rc);
+    T_CHECK(strstr(err.msg, "LowerLeg_R") && strstr(err.msg, "broken.bvh") &&
+                strstr(err.msg, "--rig a"),
+            "message: %s", err.msg);
+    mdc_rig_free(rig);
+    mdc_bvh_free(b);
+}
+
+int main(void) {
+    if (!have_data()) T_SKIP("../shared/data is absent (needs the Bandai and CMU clips)");
+    T_RUN(test_self_reconstruction);
+    T_RUN(test_retarget);
+    T_RUN(test_missing_joint);
+    return T_DONE();
+}
