@@ -100,6 +100,7 @@ struct srv_sched {
     srv_request_t *active;          /* registry of admitted requests (doubly linked) */
     int n_active;
     srv_model_t *model;
+    unsigned model_swaps; /* srv_sched_set_model calls */
     int stopping;
     pthread_t *threads;
     int n_threads;
@@ -276,6 +277,10 @@ void srv_sched_set_model(srv_sched_t *s, srv_model_t *m) {
     pthread_mutex_lock(&s->lock);
     srv_model_t *old = s->model;
     s->model = m;
+    s->model_swaps++;
+    /* Idle workers wake to drop their cached context of the old model (evict_stale), so it
+     * is freed when its last request ends, not at the next request. */
+    pthread_cond_broadcast(&s->wake);
     pthread_mutex_unlock(&s->lock);
     srv_metrics_gauge_set(SRV_G_MODEL_PARAMS, m ? (int64_t) mdc_model_n_params(m->eng->model) : 0);
     srv_model_release(old);
@@ -311,6 +316,7 @@ typedef struct worker {
     int n_act;
     group_t groups[MAX_GROUPS];
     double *frames_buf;
+    unsigned seen_swaps;     /* s->model_swaps when this worker last looked */
 } worker_t;
 
 static void group_close(group_t *g) {
@@ -738,11 +744,14 @@ static void *worker_main(void *arg) {
     for (;;) {
         int n_adm = 0;
         pthread_mutex_lock(&s->lock);
-        while (!s->stopping && w->n_act == 0 && !s->q_head) pthread_cond_wait(&s->wake, &s->lock);
+        while (!s->stopping && w->n_act == 0 && !s->q_head && w->seen_swaps == s->model_swaps)
+            pthread_cond_wait(&s->wake, &s->lock);
         if (s->stopping && w->n_act == 0) {
             pthread_mutex_unlock(&s->lock);
             break;
         }
+        int model_changed = w->seen_swaps != s->model_swaps;
+        w->seen_swaps = s->model_swaps;
         int rows = 0;
         for (int k = 0; k < w->n_act; k++) rows += rows_of(w->act[k]);
         while (s->q_head && w->n_act + n_adm < maxb && rows + rows_of(s->q_head) <= maxb) {
@@ -757,6 +766,7 @@ static void *worker_main(void *arg) {
         /* Another idle worker may take what this one left in the queue. */
         if (s->q_head) pthread_cond_signal(&s->wake);
         pthread_mutex_unlock(&s->lock);
+        if (model_changed) evict_stale(w);
 
         for (int i = 0; i < n_adm; i++)
             if (start_request(w, adm[i]) == 0) w->act[w->n_act++] = adm[i];

@@ -7,6 +7,10 @@
  * overflow_model: finite weights so large that the network overflows to Inf/NaN on every input.
  *   The request ends with model_fault within seconds instead of repeating step 0 forever, and
  *   the daemon keeps serving the next request (also ending it with model_fault).
+ * reload_rss: 30 SIGHUP reloads of a 17.5 MB model (the bundled size; every third file corrupt,
+ *   so good and failed reloads both happen), a request after each: the resident size ends
+ *   within 5% of where it was after the first request (it grew by the model's size at every
+ *   reload), and each replaced model is released while the workers are idle.
  */
 #include <math.h>
 #include <signal.h>
@@ -73,6 +77,7 @@ static int one_request(int port, const char *id, itest_result_t *res, int timeou
     itest_result_init(res);
     if (wsc_connect(&c, port, MDC_PROTO_SUBPROTOCOL, 2000) < 0) return -1;
     itest_opt_t o = itest_default_opt();
+    o.frames_a = o.frames_b = 25; /* the default config's context (20 and 15 frames) fits */
     char *req = itest_request_json(id, &o);
     int rc = wsc_send_text(&c, req, -1);
     free(req);
@@ -146,11 +151,79 @@ static void test_overflow_model(void) {
     T_CHECK(mdcd_stop(&d, SIGTERM, 15000, &code) == 0 && code == 0, "exit code %d", code);
 }
 
+static long rss_kb(pid_t pid) {
+    char path[64], line[256];
+    snprintf(path, sizeof path, "/proc/%d/status", (int) pid);
+    FILE *f = fopen(path, "r");
+    if (!f) return -1;
+    long kb = -1;
+    while (fgets(line, sizeof line, f))
+        if (sscanf(line, "VmRSS: %ld kB", &kb) == 1) break;
+    fclose(f);
+    return kb;
+}
+
+static void test_reload_rss(void) {
+    char big[600], live[600], bad[600];
+    if (itest_make_model(g_dir, "default", 7, "default.safetensors", big, sizeof big) < 0) {
+        T_CHECK(0, "make a default-config model");
+        return;
+    }
+    snprintf(live, sizeof live, "%s/live-rss.safetensors", g_dir);
+    snprintf(bad, sizeof bad, "%s/bad.safetensors", g_dir);
+    FILE *f = fopen(bad, "wb");
+    if (f) {
+        size_t n = 0;
+        char *b = itest_read_file(big, &n);
+        if (b) fwrite(b, 1, n / 2, f); /* truncated: the reader refuses it after reading */
+        free(b);
+        fclose(f);
+    }
+    T_CHECK(copy_file(big, live) == 0, "install the model");
+    mdcd_t d;
+    if (mdcd_start(&d, g_dir, live, (const char *[]){"--workers", "2", NULL}) < 0) {
+        T_CHECK(0, "daemon start");
+        return;
+    }
+    itest_result_t r;
+    T_CHECK(one_request(d.port, "warm", &r, 20000) == 0 && r.done, "first request");
+    itest_result_free(&r);
+    long rss0 = rss_kb(d.pid);
+    int good = 0, failed = 0;
+    for (int i = 0; i < 30; i++) {
+        int ok = i % 3 != 2;
+        T_CHECK(copy_file(ok ? big : bad, live) == 0, "install file %d", i);
+        kill(d.pid, SIGHUP);
+        if (ok) good++; else failed++;
+        const char *needle = ok ? "msg=\"model reloaded\"" : "model reload failed";
+        T_CHECK(mdcd_wait_log(&d, needle, ok ? good : failed, 10000) == 0, "reload %d logged", i);
+        char id[16];
+        snprintf(id, sizeof id, "r%d", i);
+        T_CHECK(one_request(d.port, id, &r, 20000) == 0 && r.done, "request after reload %d", i);
+        itest_result_free(&r);
+    }
+    /* every replaced generation is released, the last one too, with both workers idle */
+    T_CHECK(mdcd_wait_log(&d, "msg=\"model released\"", good, 5000) == 0,
+            "%d of %d replaced models released", mdcd_log_count(&d, "msg=\"model released\""), good);
+    long rss1 = rss_kb(d.pid);
+    printf("  30 reloads (%d good, %d failed): RSS %ld kB -> %ld kB (%+.1f%%)\n", good, failed,
+           rss0, rss1, 100.0 * (double) (rss1 - rss0) / (double) rss0);
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+    /* The sanitizers' allocators keep freed memory in quarantine: no RSS bound there. */
+    printf("  RSS bound not checked under a sanitizer\n");
+#else
+    T_CHECK(rss0 > 0 && rss1 <= rss0 * 1.05, "RSS %ld kB after reloads, %ld kB before", rss1, rss0);
+#endif
+    int code = -1;
+    T_CHECK(mdcd_stop(&d, SIGTERM, 15000, &code) == 0 && code == 0, "exit code %d", code);
+}
+
 int main(void) {
     signal(SIGPIPE, SIG_IGN);
     if (itest_tmpdir(g_dir, sizeof g_dir) < 0) T_SKIP("no temp dir");
     if (itest_make_model(g_dir, "tiny", 3, "tiny.safetensors", g_tiny, sizeof g_tiny) < 0) return 1;
     T_RUN(test_nan_model);
     T_RUN(test_overflow_model);
+    T_RUN(test_reload_rss);
     return T_DONE();
 }
