@@ -330,6 +330,10 @@ static int jstring(jreader_t *r, char *buf, size_t cap, const char *what) {
                     cp = cp * 16 +
                          (unsigned) (isdigit((unsigned char) h) ? h - '0' : (h | 0x20) - 'a' + 10);
                 }
+                /* A NUL would end the C string here and silently shorten the value. */
+                if (cp == 0)
+                    return jerr(r, MDC_EPARSE, "\\u0000 (U+0000) is not allowed in a string (%s)",
+                                what);
                 break;
             default:
                 r->p--;

@@ -178,6 +178,29 @@ static const char *nonfinite_literal(const char *p, size_t n) {
     return NULL;
 }
 
+/* Offset of the opening quote of the first string of valid JSON text that holds a \u0000
+ * escape, or len. cJSON decodes it to a NUL that ends the C string, so "a\u0000b" would
+ * silently read as "a". */
+static size_t find_nul_escape(const char *buf, size_t len) {
+    size_t start = 0;
+    int in_str = 0;
+    for (size_t i = 0; i < len; i++) {
+        char ch = buf[i];
+        if (!in_str) {
+            if (ch == '"') in_str = 1, start = i;
+            continue;
+        }
+        if (ch == '"') {
+            in_str = 0;
+        } else if (ch == '\\' && i + 1 < len) {
+            if (buf[i + 1] == 'u' && i + 5 < len && memcmp(buf + i + 2, "0000", 4) == 0)
+                return start;
+            i++; /* the escaped character (a quote or backslash included) */
+        }
+    }
+    return len;
+}
+
 int mdc__json_parse(mdc__pctx_t *c, const char *buf, size_t len, cJSON **out) {
     *out = NULL;
     mdc__set_root(c, "");
@@ -237,6 +260,14 @@ int mdc__json_parse(mdc__pctx_t *c, const char *buf, size_t len, cJSON **out) {
                          "trailing bytes after the JSON value at byte %zu: '%s' (one message "
                          "per WebSocket frame)",
                          off, near);
+    }
+    size_t nul = find_nul_escape(buf, len);
+    if (nul < len) {
+        cJSON_Delete(root);
+        scan_path(c, buf, nul);
+        return mdc__fail(c, MDC_PROTO_EBAD_FIELD,
+                         "\\u0000 (U+0000) is not allowed in a string (the string at byte %zu)",
+                         nul);
     }
     *out = root;
     return 0;

@@ -209,6 +209,10 @@ static void test_json_errors(void) {
         {"{\"rate\": 50, \"frames\": [[[1,2,3]]], \"note\": {\"x\": [1, true, null, \"s\"]}}",
          MDC_OK, ""},
         {"{\"rate\": 50, \"frames\": [[[01,2,3]]]}", MDC_EPARSE, "expected ',' between x, y and z"},
+        /* a NUL would cut the name short: "a\u0000b" and "a\u0000c" both read as "a" */
+        {"{\"rate\": 50, \"joints\": [\"a\\u0000b\"], \"frames\": [[[1,2,3]]]}", MDC_EPARSE,
+         "U+0000"},
+        {"{\"rate\": 50, \"ra\\u0000te\": 1, \"frames\": [[[1,2,3]]]}", MDC_EPARSE, "U+0000"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         mdc_motion_t *m = NULL;

@@ -223,6 +223,16 @@ static void check_case(const char *text, size_t len, const mdc_proto_limits_t *l
     printf("  %-20s %-34s %s\n", mdc_proto_code_name(rc), e.path, e.msg);
 }
 
+/* An escaped backslash before "u0000" is text, not a NUL: it parses. */
+static void test_escaped_backslash_u0000(void) {
+    mdc_proto_msg_t m;
+    mdc_proto_err_t e;
+    int rc = parse("{\"type\":\"hello\",\"version\":1,\"client\":\"x\\\\u0000\"}", &m, &e);
+    T_CHECK(rc == 0 && strcmp(m.hello.client, "x\\u0000") == 0, "rc %d client '%s': %s", rc,
+            m.hello.client, e.msg);
+    mdc_proto_msg_free(&m);
+}
+
 static void test_errors(void) {
     static const err_case_t cases[] = {
         {"", MDC_PROTO_EBAD_JSON, "", "empty", 0},
@@ -235,6 +245,11 @@ static void test_errors(void) {
         {"[1,2,3]", MDC_PROTO_EBAD_JSON, "message", "expected a JSON object", 0},
         {"\"hello\"", MDC_PROTO_EBAD_JSON, "message", "got a string", 0},
         {"{\"type\":\"status\",\"id\":\"\xff\"}", MDC_PROTO_EBAD_JSON, "", "UTF-8", 0},
+        /* U+0000 would cut the string short ("a\u0000b" read as "a"): refused, field named */
+        {"{\"type\":\"cancel\",\"id\":\"a\\u0000b\"}", MDC_PROTO_EBAD_FIELD, "cancel.id",
+         "U+0000", 0},
+        {"{\"type\":\"complete\",\"id\":\"r1\",\"client_tag\\u0000\":1}", MDC_PROTO_EBAD_FIELD,
+         NULL, "U+0000", 1},
         {"{\"id\":\"r1\"}", MDC_PROTO_EMISSING, "message", "no \"type\"", 1},
         {"{\"type\":7,\"id\":\"r1\"}", MDC_PROTO_EBAD_TYPE, "message.type", "got a number", 1},
         {"{\"type\":\"completee\",\"id\":\"r1\"}", MDC_PROTO_EUNKNOWN_TYPE, "message.type",
@@ -481,6 +496,7 @@ int main(void) {
     T_RUN(test_units_trim);
     T_RUN(test_compose);
     T_RUN(test_errors);
+    T_RUN(test_escaped_backslash_u0000);
     T_RUN(test_errors_in_frames);
     T_RUN(test_limits);
     T_RUN(test_compose_errors);
