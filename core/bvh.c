@@ -614,9 +614,15 @@ int mdc_bvh_find(const mdc_bvh_t *bvh, const char *name) {
 
 double mdc_bvh_rate(const mdc_bvh_t *bvh) {
     if (!bvh || !(bvh->frame_time > 0)) return 0;
-    /* Frame Time is usually printed with 6 digits (0.00833333 for 120 fps): snap to the whole
-     * rate it stands for, so 120 fps clips resample onto exact 50 Hz grids. */
+    /* Frame Time is usually printed with 6 digits (0.00833333 for 120 fps), some exporters
+     * round harder (0.0333330 for 30 fps, 0.001% off): snap to the common rate it stands for
+     * when within 0.05%, else to a whole number within 2e-6, so clips resample onto exact
+     * grids. */
+    static const double common[] = {24, 25, 30, 48, 50, 60, 72, 90, 100, 120, 144, 150, 180, 200,
+                                    240, 250, 300, 360, 400, 480, 500, 600, 960, 1000};
     double r = 1.0 / bvh->frame_time, n = floor(r + 0.5);
+    for (size_t i = 0; i < sizeof common / sizeof *common; i++)
+        if (fabs(r - common[i]) <= 5e-4 * common[i]) return common[i];
     return n >= 1 && fabs(r - n) <= 2e-6 * r ? n : r;
 }
 

@@ -109,8 +109,10 @@ void mdc_bvh_free(mdc_bvh_t *bvh);
 
 /* Index of the joint called name (exact, case-sensitive), or -1. */
 int mdc_bvh_find(const mdc_bvh_t *bvh, const char *name);
-/* Frames per second: 1 / frame_time, snapped to the whole number it stands for when within
- * 2e-6 relative (Frame Time 0.00833333 -> 120), so resampling grids line up exactly. */
+/* Frames per second: 1 / frame_time, snapped to the nearest common rate (24, 25, 30, 50, 60,
+ * 100, 120, 240, ...) when within 0.05% (Frame Time 0.0333330 -> 30), else to the whole
+ * number it stands for when within 2e-6 relative (0.00833333 -> 120), so resampling grids
+ * line up exactly. */
 double mdc_bvh_rate(const mdc_bvh_t *bvh);
 /* Number of joints that are not End Sites. */
 int mdc_bvh_count_joints(const mdc_bvh_t *bvh);

@@ -296,6 +296,45 @@ void mdc_skelmap_free(mdc_skelmap_t *map) {
     free(map);
 }
 
+int mdc_skelmap_format(const mdc_skelmap_t *m, char **text, mdc_error_t *err) {
+    if (!m || !text) return mdc_error_set(err, MDC_EINVAL, "skelmap format: no table or output");
+    *text = NULL;
+    mdc__sbuf_t b = {0};
+    mdc__sbuf_printf(&b, "name        %s\n", m->name);
+    if (m->describe[0]) mdc__sbuf_printf(&b, "describe    %s\n", m->describe);
+    mdc__sbuf_printf(&b, "scale       %.17g\n", m->scale);
+    mdc__sbuf_printf(&b, "drop        %d\n", m->drop_frames);
+    mdc__sbuf_printf(&b, "translation %s\n",
+                     m->translation == MDC_BVH_TRANSLATION_ADD ? "add" : "replace");
+    mdc__sbuf_puts(&b, "axes       ");
+    for (int k = 0; k < 3; k++)
+        mdc__sbuf_printf(&b, " %s%c", m->axes[k] < 0 ? "-" : "", 'X' + abs(m->axes[k]) - 1);
+    mdc__sbuf_puts(&b, "\n");
+    if (m->n_require) {
+        mdc__sbuf_puts(&b, "require    ");
+        for (int r = 0; r < m->n_require; r++) mdc__sbuf_printf(&b, " %s", m->require[r]);
+        mdc__sbuf_puts(&b, "\n");
+    }
+    mdc__sbuf_puts(&b, "\n");
+    static const char *const kinds[] = {"joint", "mean", "offset", "lerp"};
+    for (int h = 0; h < MDC_H36M_JOINTS; h++) {
+        const mdc_skelmap_rule_t *r = &m->rule[h];
+        mdc__sbuf_printf(&b, "%-11s %s", mdc_h36m_names[h], kinds[r->kind]);
+        for (int k = 0; k < r->n_src; k++) mdc__sbuf_printf(&b, " %s", r->src[k]);
+        if (r->kind == MDC_SKELMAP_OFFSET)
+            mdc__sbuf_printf(&b, " %.9g %.9g %.9g", r->vec[0], r->vec[1], r->vec[2]);
+        else if (r->kind == MDC_SKELMAP_LERP)
+            mdc__sbuf_printf(&b, " %.9g", r->vec[0]);
+        mdc__sbuf_puts(&b, "\n");
+    }
+    if (b.failed) {
+        free(b.s);
+        return mdc_error_set(err, MDC_ENOMEM, "skelmap format: out of memory");
+    }
+    *text = b.s;
+    return MDC_OK;
+}
+
 /* ========================================================================= built-ins ===== */
 
 static mdc_skelmap_t *builtins[8];
@@ -406,27 +445,46 @@ int mdc_skelmap_check(const mdc_skelmap_t *map, const mdc_bvh_t *bvh, mdc_error_
     return MDC_OK;
 }
 
+/* The --skeleton table of this process (mdc_skelmap_set_preferred); "auto" is a flag. */
+static mdc_skelmap_t *preferred;
+static int preferred_auto;
+
+int mdc_skelmap_set_preferred(const char *spec, mdc_error_t *err) {
+    mdc_skelmap_t *m = NULL;
+    if (spec && strcmp(spec, "auto") != 0) {
+        int rc = mdc_skelmap_open(spec, &m, err);
+        if (rc < 0) return rc;
+    }
+    mdc_skelmap_free(preferred);
+    preferred = m;
+    preferred_auto = spec && !strcmp(spec, "auto");
+    return MDC_OK;
+}
+
+const char *mdc_skelmap_preferred_name(void) {
+    return preferred ? preferred->name : preferred_auto ? "auto" : NULL;
+}
+
 int mdc_skelmap_detect(const mdc_bvh_t *bvh, const mdc_skelmap_t **out, mdc_error_t *err) {
     if (!bvh || !out) return mdc_error_set(err, MDC_EINVAL, "skelmap: no bvh or output");
     *out = NULL;
-    char report[480] = "";
+    if (preferred) {
+        int rc = mdc_skelmap_check(preferred, bvh, err);
+        if (rc < 0)
+            return mdc_error_prefix(err, rc, "--skeleton %s", preferred->name);
+        *out = preferred;
+        return MDC_OK;
+    }
+    if (preferred_auto) return mdc_skelmap_auto_interned(bvh, out, err);
     for (int i = 0; i < mdc__skelmap_builtin_n; i++) {
         const mdc_skelmap_t *m = mdc_skelmap_builtin_at(i);
-        char miss[400];
-        int n = resolve(m, bvh, NULL, miss, sizeof miss);
-        if (n == 0) {
+        if (resolve(m, bvh, NULL, NULL, 0) == 0) {
             *out = m;
             return MDC_OK;
         }
-        size_t u = strlen(report);
-        /* Clip each table's list so every table gets a mention. */
-        snprintf(report + u, sizeof report - u, "%s%s lacks %d (%.90s%s)", u ? "; " : "", m->name,
-                 n, miss, strlen(miss) > 90 ? "..." : "");
     }
-    return mdc_error_set(err, MDC_ENOTFOUND,
-                         "no built-in skeleton table fits this BVH: %s; write a table "
-                         "(skeletons/README.md) and pass it with --skeleton",
-                         report);
+    /* No built-in fits: the automatic mapping, whose message says what it did not find. */
+    return mdc_skelmap_auto_interned(bvh, out, err);
 }
 
 /* One frame, with rule sources already resolved. */

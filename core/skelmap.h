@@ -93,8 +93,52 @@ const char *mdc_skelmap_builtin_text(const char *name);
 
 /* MDC_OK when every joint map needs exists in bvh, else MDC_ENOTFOUND listing the missing. */
 int mdc_skelmap_check(const mdc_skelmap_t *map, const mdc_bvh_t *bvh, mdc_error_t *err);
-/* The first built-in table that fits bvh; MDC_ENOTFOUND lists each table's missing joints. */
+/* The preferred table when one is set (mdc_skelmap_set_preferred), else the first built-in
+ * table that fits bvh, else the automatic mapping (mdc_skelmap_auto_interned); MDC_ENOTFOUND
+ * says what no table and no automatic mapping could find. */
 int mdc_skelmap_detect(const mdc_bvh_t *bvh, const mdc_skelmap_t **out, mdc_error_t *err);
+
+/* The table as text in the grammar above (mdc_skelmap_parse reads it back to the same
+ * table): a malloc'ed NUL-terminated string, the caller's. */
+int mdc_skelmap_format(const mdc_skelmap_t *map, char **text, mdc_error_t *err);
+
+/* ---- Automatic mapping (rigmap.c) --------------------------------------------------------- */
+
+/* What mdc_skelmap_auto found, in words, for `mdc convert --explain` and error texts. */
+typedef struct mdc_skelmap_explain {
+    char family[96];  /* naming family recognised ("Mixamo", "Unreal mannequin", ...) or
+                         "unknown naming (topology)" */
+    char units[96];   /* "centimetres (legs 0.86 m, stature about 1.74 m)" */
+    char up[96];      /* "+Y (head above feet in 100% of sampled frames)" */
+    char facing[256]; /* "+Z at the first frame (toes)", and whether the file is mirrored */
+    char frames[128]; /* frames dropped and why, translation mode */
+    int mirrored;     /* 1: the names' left is the geometric right; axes are improper */
+    double stature_m; /* estimated standing height, metres */
+    char joint[MDC_H36M_JOINTS][512]; /* per joint: rule and why ("RightUpLeg: name says
+                                         right thigh") */
+} mdc_skelmap_explain_t;
+
+/* Builds a table for any humanoid BVH skeleton: joints from their names (the families of
+ * docs/RIGS.md), limbs the names do not give from topology (chains from the hips: two legs,
+ * a spine to a three-way branch, two arms and a neck), units from the leg length, up axis
+ * and facing from sampled frames, synthetic leading frames detected. ex may be NULL. The
+ * table is the caller's (mdc_skelmap_free); its name is "auto". MDC_ENOTFOUND when the
+ * skeleton is not humanoid, naming the joint or chain not found and what to pass instead. */
+int mdc_skelmap_auto(const mdc_bvh_t *bvh, mdc_skelmap_t **out, mdc_skelmap_explain_t *ex,
+                     mdc_error_t *err);
+
+/* The table mdc_skelmap_detect uses when no built-in fits: built by mdc_skelmap_auto once
+ * per distinct hierarchy and kept for the life of the process (at most 256 rigs; beyond,
+ * MDC_ERANGE asks for --skeleton). Static, do not free. Thread-safe. */
+int mdc_skelmap_auto_interned(const mdc_bvh_t *bvh, const mdc_skelmap_t **out, mdc_error_t *err);
+
+/* Process-wide table that mdc_skelmap_detect returns for every BVH instead of detecting
+ * (the CLI's --skeleton NAME|FILE; "auto" forces the automatic mapping, NULL clears). A
+ * BVH that lacks one of its joints is then refused naming them. Call it before threads
+ * read motion (it is not synchronised with detection). */
+int mdc_skelmap_set_preferred(const char *spec, mdc_error_t *err);
+/* The preferred table's name, or NULL when none is set. */
+const char *mdc_skelmap_preferred_name(void);
 
 /* Applies map to one frame of bvh's world poses (pos (J, 3) and rot (J, 9) in file units, as
  * mdc_bvh_fk or mdc_bvh_fk_frame give them; rot may be NULL when no rule is an offset):

@@ -24,15 +24,20 @@
 static void usage(FILE *f) {
     fprintf(
         f, "usage: mdc convert [--in] FILE --out FILE [--skeleton MAP] [--rate HZ] [--no-links]\n"
+           "       mdc convert [--in] FILE.bvh --explain [--skeleton MAP] [--out FILE]\n"
            "\n"
            "Converts motion between .bvh, .json and .csv (by extension), always through the\n"
            "17-joint Human3.6M layout: metres, +Y up (docs/MOTION.md).\n"
            "\n"
-           "  --in FILE        input: .bvh (any skeleton with a mapping table), .json, .csv,\n"
+           "  --in FILE        input: .bvh (any humanoid skeleton; docs/RIGS.md), .json, .csv,\n"
            "                   .npy or .npz (the --in may be left out)\n"
            "  --out FILE       output: .bvh (17-joint skeleton, centimetres), .json or .csv\n"
-           "  --skeleton MAP   mapping table for BVH input: a built-in name or a table file;\n"
-           "                   default: the built-in table whose joints the file has\n"
+           "  --skeleton MAP   mapping table for BVH input: a built-in name, a table file or\n"
+           "                   'auto'; default: the built-in table whose joints the file has,\n"
+           "                   else the automatic mapping from joint names and topology\n"
+           "  --explain        print where each of the 17 joints comes from and why, the units,\n"
+           "                   up axis and facing, and the table itself (save it, edit it, pass\n"
+           "                   it with --skeleton); --out is then optional\n"
            "  --rate HZ        resample to HZ (e.g. 50, the model rate); default: keep the rate.\n"
            "                   A file without a rate is taken to be at HZ (no resampling);\n"
            "                   give --in-rate HZ as well to resample such a file\n"
@@ -80,7 +85,7 @@ static const char *flag_value(int argc, char **argv, int *i, const char *flag, i
 
 static int run(int argc, char **argv) {
     const char *in = NULL, *out = NULL, *skel = NULL, *rate_s = NULL;
-    int links = 1, bad = 0, got;
+    int links = 1, bad = 0, got, explain = 0;
     mdc_read_opts_t ro = mdc_read_opts_default();
     for (int i = 1; i < argc; i++) {
         const char *v;
@@ -112,6 +117,8 @@ static int run(int argc, char **argv) {
             rate_s = v;
         } else if (!strcmp(argv[i], "--no-links")) {
             links = 0;
+        } else if (!strcmp(argv[i], "--explain")) {
+            explain = 1;
         } else if (!bad && (got = mdc_cli_read_opt(argc, argv, &i, &ro)) != 0) {
             if (got < 0) return 2;
         } else if (!bad && argv[i][0] != '-' && !in) {
@@ -122,7 +129,7 @@ static int run(int argc, char **argv) {
         }
         if (bad) return 2;
     }
-    if (!in || !out) {
+    if (!in || (!out && !explain)) {
         fprintf(stderr, "mdc convert: --in and --out are required (see mdc convert --help)\n");
         return 2;
     }
@@ -132,7 +139,12 @@ static int run(int argc, char **argv) {
                 in, ext_of(in));
         return 2;
     }
-    if (!known_ext(out)) {
+    if (explain && strcasecmp(ext_of(in), "bvh") != 0) {
+        fprintf(stderr, "mdc convert: --explain applies to .bvh input (other files are already "
+                        "the 17 joints)\n");
+        return 2;
+    }
+    if (out && !known_ext(out)) {
         fprintf(stderr, "mdc convert: %s: unknown extension '.%s' (use .bvh, .json or .csv)\n",
                 out, ext_of(out));
         return 2;
@@ -161,13 +173,61 @@ static int run(int argc, char **argv) {
         mdc_bvh_t *b = NULL;
         mdc_skelmap_t *own = NULL;
         const mdc_skelmap_t *map = NULL;
+        mdc_skelmap_explain_t *ex = explain ? calloc(1, sizeof *ex) : NULL;
         rc = mdc_bvh_load(in, &b, &err);
-        if (rc == MDC_OK && skel) {
+        if (rc == MDC_OK && explain && !ex) rc = mdc_error_set(&err, MDC_ENOMEM, "out of memory");
+        if (rc == MDC_OK && skel && strcmp(skel, "auto") != 0) {
             rc = mdc_skelmap_open(skel, &own, &err);
+            if (rc == MDC_OK) rc = mdc_skelmap_check(own, b, &err);
             map = own;
         } else if (rc == MDC_OK) {
-            rc = mdc_skelmap_detect(b, &map, &err);
+            /* A built-in table when one fits (unless --skeleton auto), else the automatic
+             * mapping, with its explanation when asked. */
+            if (!skel) rc = mdc_skelmap_detect(b, &map, &err);
+            if (!skel && rc == MDC_OK && strcmp(map->name, "auto") != 0) {
+                /* built-in */
+            } else if (skel || rc == MDC_OK) {
+                map = NULL;
+                rc = mdc_skelmap_auto(b, &own, ex, &err);
+                map = own;
+            }
             if (rc < 0) mdc_error_prefix(&err, rc, "%s", in);
+        }
+        if (rc == MDC_OK && explain) {
+            printf("%s: %d joints, %d frames, %g Hz\n", in, mdc_bvh_count_joints(b), b->n_frames,
+                   mdc_bvh_rate(b));
+            if (strcmp(map->name, "auto") != 0) {
+                printf("table     %s (%s): %s\n", map->name, skel ? "--skeleton" : "built-in",
+                       map->describe);
+            } else {
+                printf("table     automatic mapping\n");
+                printf("naming    %s\n", ex->family);
+                printf("units     %s\n", ex->units);
+                printf("up        %s\n", ex->up);
+                printf("facing    %s\n", ex->facing);
+                printf("frames    %s\n", ex->frames);
+            }
+            printf("\n");
+            for (int h = 0; h < MDC_H36M_JOINTS; h++) {
+                const mdc_skelmap_rule_t *r = &map->rule[h];
+                if (ex && ex->joint[h][0])
+                    printf("%-11s <- %s\n", mdc_h36m_names[h], ex->joint[h]);
+                else
+                    printf("%-11s <- %s%s%s (table rule)\n", mdc_h36m_names[h], r->src[0],
+                           r->n_src > 1 ? " " : "", r->n_src > 1 ? r->src[1] : "");
+            }
+            char *text = NULL;
+            if (mdc_skelmap_format(map, &text, &err) == MDC_OK) {
+                printf("\n# the table (save as FILE.map, edit, pass with --skeleton FILE.map)\n%s",
+                       text);
+                free(text);
+            }
+        }
+        free(ex);
+        if (rc == MDC_OK && explain && !out) {
+            mdc_skelmap_free(own);
+            mdc_bvh_free(b);
+            return 0;
         }
         if (rc == MDC_OK) {
             rate_in = mdc_bvh_rate(b), frames_in = b->n_frames;
@@ -207,7 +267,8 @@ static int run(int argc, char **argv) {
     if (rc < 0) {
         fprintf(stderr, "mdc convert: %s: %s\n", mdc_status_name(rc), err.msg);
         mdc_motion_free(m);
-        return 1;
+        /* A skeleton no table or automatic mapping fits is an input error (exit 2). */
+        return rc == MDC_ENOTFOUND && in_bvh ? 2 : 1;
     }
     printf("%s (%d frames, %g Hz%s) -> %s (%d frames, %d joints, %g Hz)\n", in, frames_in, rate_in,
            table, out, m->n_frames, m->n_joints, m->rate);

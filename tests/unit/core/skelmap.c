@@ -187,8 +187,9 @@ static void test_rules_and_axes(void) {
     mdc_bvh_free(b);
 }
 
-/* Detection: no built-in fits a 3-joint BVH, and the message lists each table's missing
- * joints; check() on one table lists its own. open() takes names and paths. */
+/* Detection: no built-in fits a 3-joint BVH and the automatic mapping refuses it as not
+ * humanoid, saying what to pass instead; check() on one table lists its own missing joints.
+ * open() takes names and paths. */
 static void test_detect_and_open(void) {
     mdc_bvh_t *b = NULL;
     mdc_error_t err = {{0}};
@@ -198,8 +199,7 @@ static void test_detect_and_open(void) {
     int rc = mdc_skelmap_detect(b, &m, &err);
     printf("        detect message: %.160s...\n", err.msg);
     T_CHECK(rc == MDC_ENOTFOUND && !m, "rc %d", rc);
-    T_CHECK(strstr(err.msg, "cmu-daz lacks") && strstr(err.msg, "bandai lacks") &&
-                strstr(err.msg, "mdc17 lacks"),
+    T_CHECK(strstr(err.msg, "not a humanoid skeleton") && strstr(err.msg, "--skeleton FILE"),
             "%s", err.msg);
     rc = mdc_skelmap_check(mdc_skelmap_builtin("bandai"), b, &err);
     T_CHECK(rc == MDC_ENOTFOUND && strstr(err.msg, "missing 22 joint(s): joint_Root, Hips, Spine"),
