@@ -61,6 +61,9 @@ typedef struct driver {
     int joint;
     int n_bones;
     int bone[MAX_BONES]; /* 17-joint child j of each bone */
+    int link[MAX_BONES]; /* unmapped joint between the driver and that child, or -1 */
+    int n_held;
+    int held[MAX_BONES]; /* points an earlier driver aimed that this one moves (below) */
 } driver_t;
 
 struct mdc_rig {
@@ -454,8 +457,54 @@ int mdc_rig_new(const mdc_bvh_t *bvh, const mdc_skelmap_t *map, const char *name
                 dv = &rig->drv[rig->n_drivers++];
                 dv->joint = D, dv->n_bones = 0;
             }
-            if (dv->n_bones < MAX_BONES) dv->bone[dv->n_bones++] = j;
+            if (dv->n_bones < MAX_BONES) dv->link[dv->n_bones] = -1, dv->bone[dv->n_bones++] = j;
         }
+    /* Held points of a driver D: 17-joint points whose bone an ancestor driver aimed, that
+     * D's rotation moves (all their joints below D), while their parent point stays (none of
+     * its joints below D, or D itself by position). */
+    for (int d = 0; d < rig->n_drivers; d++) {
+        driver_t *dv = &rig->drv[d];
+        int D = dv->joint;
+        dv->n_held = 0;
+        for (int j = 1; j < MDC_H36M_JOINTS; j++) {
+            int dj = rig->driver_of[j], p = mdc_h36m_parents[j];
+            if (dj < 0 || dj == D || !is_anc_or_self(rig, dj, D)) continue;
+            int moved = 1, still = 1;
+            for (int e = 0; e < rig->rule[j].n; e++) {
+                int sj = rig->rule[j].src[e];
+                moved &= is_anc_or_self(rig, D, sj) &&
+                         (sj != D || rig->rule[j].kind == MDC_SKELMAP_OFFSET);
+            }
+            for (int e = 0; e < rig->rule[p].n; e++) {
+                int sp = rig->rule[p].src[e];
+                still &= !is_anc_or_self(rig, D, sp) ||
+                         (sp == D && rig->rule[p].kind != MDC_SKELMAP_OFFSET);
+            }
+            if (moved && still && dv->n_held < MAX_BONES) dv->held[dv->n_held++] = j;
+        }
+    }
+    for (int d = 0; d < rig->n_drivers; d++) {
+        driver_t *dv = &rig->drv[d];
+        if (dv->n_bones < 2) continue;
+        for (int b = 0; b < dv->n_bones; b++) {
+            int j = dv->bone[b], p = mdc_h36m_parents[j];
+            int src = rig->rule[j].src[0];
+            for (int k = rig->joints[src].parent; k >= 0 && k != dv->joint;
+                 k = rig->joints[k].parent) {
+                int usable = rig->rot_col[3 * k] >= 0 && !rig->mapped[k];
+                for (int e = 0; e < rig->n_drivers && usable; e++) usable = rig->drv[e].joint != k;
+                for (int e = 0; e < rig->rule[p].n && usable; e++)
+                    usable = !is_anc_or_self(rig, k, rig->rule[p].src[e]);
+                for (int e = 0; e < rig->rule[j].n && usable; e++)
+                    usable = is_anc_or_self(rig, k, rig->rule[j].src[e]) &&
+                             rig->rule[j].src[e] != k;
+                if (usable) {
+                    dv->link[b] = k;
+                    break;
+                }
+            }
+        }
+    }
     /* The joint that carries the pelvis: the deepest joint with position channels above
      * (or at) every joint of the pelvis rule; the root when none has them. */
     rig->mover = -1;
@@ -524,15 +573,22 @@ int mdc_rig_is_mapped(const mdc_rig_t *rig, int k) {
 int mdc_rig_matches(const mdc_rig_t *rig, const mdc_bvh_t *bvh, const mdc_skelmap_t *map) {
     if (!bvh || bvh->n_joints != rig->nj || bvh->n_channels != rig->n_channels) return 0;
     if (map && map->translation != rig->translation) return 0;
-    double tol = 1e-6 * (rig->size > 0 ? rig->size : 1);
+    double tol = 1e-5 * (rig->size > 0 ? rig->size : 1);
     for (int i = 0; i < rig->nj; i++) {
         const mdc_bvh_joint_t *a = &rig->joints[i], *b = &bvh->joints[i];
         if (strcmp(a->name, b->name) || a->parent != b->parent ||
             a->is_end_site != b->is_end_site || a->n_channels != b->n_channels ||
             memcmp(a->channel, b->channel, (size_t) a->n_channels))
             return 0;
+        /* End Sites carry no motion (only a bone tail), and an offset axis that a position
+         * channel replaces is the row's value, not the offset. */
+        if (a->is_end_site) continue;
+        int replaced[3] = {0, 0, 0};
+        if (rig->translation == MDC_BVH_TRANSLATION_REPLACE)
+            for (int c = 0; c < a->n_channels; c++)
+                if (a->channel[c] < 3) replaced[a->channel[c]] = 1;
         for (int k = 0; k < 3; k++)
-            if (fabs(a->offset[k] - b->offset[k]) > tol) return 0;
+            if (!replaced[k] && fabs(a->offset[k] - b->offset[k]) > tol) return 0;
     }
     return 1;
 }
@@ -559,6 +615,64 @@ static void place_pelvis(const mdc_rig_t *rig, const double *target_f, scratch_t
     for (int a = 0; a < 3; a++) s->t[3 * rig->mover + a] += dl[a];
 }
 
+/* Turns the subtree of rig joint D by the world rotation dq about D's position:
+ * local' = Rp^-1 dq Rp local (Rp the parent's world rotation, current in s->wq). */
+static void turn_joint(const mdc_rig_t *rig, scratch_t *s, int D, const double dq[4]) {
+    int par = rig->joints[D].parent;
+    double nq[4];
+    if (par >= 0) {
+        double inv[4], tmp[4];
+        mdc__q_conj(inv, s->wq + 4 * par);
+        mdc__q_mul(tmp, inv, dq);
+        mdc__q_mul(tmp, tmp, s->wq + 4 * par);
+        mdc__q_mul(nq, tmp, s->q + 4 * D);
+    } else {
+        mdc__q_mul(nq, dq, s->q + 4 * D);
+    }
+    mdc__q_normalize(nq);
+    memcpy(s->q + 4 * D, nq, sizeof nq);
+}
+
+/* Rotation of a branching driver with a left/right pair among its bones (hips, shoulders):
+ * the line from the right to the left child (xc -> xt) exactly onto its target, then the
+ * roll about that line that best aligns every pair v[k] -> u[k] (closed form for one angle:
+ * theta = atan2(sum n . (v x u), sum v . u) over the parts perpendicular to the line n). */
+static int pair_fit(const double xc_in[3], const double xt_in[3], const double (*v)[3],
+                    const double (*u)[3], int n, double dq[4]) {
+    double xc[3], xt[3];
+    double nc = mdc__norm3(xc_in), nt = mdc__norm3(xt_in);
+    if (nc < 1e-9 || nt < 1e-9) return 0;
+    for (int a = 0; a < 3; a++) xc[a] = xc_in[a] / nc, xt[a] = xt_in[a] / nt;
+    double q1[4];
+    q_between(q1, xc, xt);
+    double sc = 0, ss = 0;
+    for (int k = 0; k < n; k++) {
+        double vv[3], uu[3], w[3];
+        mdc__q_rotate(vv, q1, v[k]);
+        double dv_ = mdc__dot3(vv, xt), du = mdc__dot3(u[k], xt);
+        for (int a = 0; a < 3; a++) vv[a] -= dv_ * xt[a], uu[a] = u[k][a] - du * xt[a];
+        mdc__cross3(w, vv, uu);
+        sc += mdc__dot3(vv, uu), ss += mdc__dot3(xt, w);
+    }
+    double th = atan2(ss, sc), q2[4] = {cos(0.5 * th), 0, 0, 0};
+    for (int a = 0; a < 3; a++) q2[1 + a] = sin(0.5 * th) * xt[a];
+    mdc__q_mul(dq, q2, q1);
+    mdc__q_normalize(dq);
+    return 1;
+}
+
+/* The left/right pair among a driver's bones: 1 with l, r set, else 0. */
+static int lr_pair(const driver_t *dv, int *l, int *r) {
+    for (int b = 0; b < dv->n_bones; b++)
+        for (int c = 0; c < dv->n_bones; c++)
+            if (b != c && mdc_h36m_mirror[dv->bone[b]] == dv->bone[c] &&
+                mdc_h36m_names[dv->bone[b]][0] == 'l') {
+                *l = dv->bone[b], *r = dv->bone[c];
+                return 1;
+            }
+    return 0;
+}
+
 /* Solves s->q / s->t (holding the base pose) so the rule points follow T (17 x 3, metres,
  * output space). floor_w in [0, 1]: how much of the lower ankle's height error is removed by
  * moving the pelvis (retargeted frames). */
@@ -575,9 +689,25 @@ static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, doubl
             const driver_t *dv = &rig->drv[d];
             fk(rig, s->q, s->t, s->wp, s->wq);
             rule_points(rig, s->wp, s->wq, X);
-            double v[MAX_BONES][3], u[MAX_BONES][3];
+            double v[2 * MAX_BONES][3], u[2 * MAX_BONES][3];
             int n = 0;
             double wsum = 0;
+            /* Held points: where the earlier drivers put them relative to their parent
+             * point, which this driver does not move; as vectors from the pivot. */
+            const double *pivot = s->wp + 3 * dv->joint;
+            for (int b = 0; b < dv->n_held; b++) {
+                int j = dv->held[b], p = mdc_h36m_parents[j];
+                double vv[3], uu[3];
+                for (int a = 0; a < 3; a++)
+                    vv[a] = X[3 * j + a] - pivot[a],
+                    uu[a] = X[3 * p + a] + Tf[3 * j + a] - Tf[3 * p + a] - pivot[a];
+                double nv = mdc__norm3(vv);
+                if (nv < 1e-9 || mdc__norm3(uu) < 1e-9) continue;
+                memcpy(v[n], vv, sizeof vv), memcpy(u[n], uu, sizeof uu);
+                wsum += nv * nv;
+                n++;
+            }
+            int n_held = n;
             for (int b = 0; b < dv->n_bones; b++) {
                 int j = dv->bone[b], p = mdc_h36m_parents[j];
                 double vv[3], uu[3];
@@ -591,28 +721,40 @@ static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, doubl
             }
             if (n == 0) continue;
             double dq[4];
-            if (n == 1) {
+            int l = 0, r = 0;
+            double xc[3] = {0, 0, 0}, xt[3] = {0, 0, 0};
+            if (lr_pair(dv, &l, &r))
+                for (int a = 0; a < 3; a++)
+                    xc[a] = X[3 * l + a] - X[3 * r + a], xt[a] = Tf[3 * l + a] - Tf[3 * r + a];
+            if (n == 1 && n_held == 0) {
                 double a1[3], b1[3], nv = mdc__norm3(v[0]);
                 for (int a = 0; a < 3; a++) a1[a] = v[0][a] / nv, b1[a] = u[0][a] / nv;
                 q_between(dq, a1, b1);
-            } else {
+            } else if (!lr_pair(dv, &l, &r) ||
+                       !pair_fit(xc, xt, (const double(*)[3]) v, (const double(*)[3]) u, n, dq)) {
                 q_fit(dq, (const double(*)[3]) v, (const double(*)[3]) u, n,
                       (n == 2 ? 0.05 : 0.002) * wsum);
             }
-            /* World rotation dq about the driver: local' = Rp^-1 dq Rp local. */
-            int D = dv->joint, par = rig->joints[D].parent;
-            double nq[4];
-            if (par >= 0) {
-                double inv[4], tmp[4];
-                mdc__q_conj(inv, s->wq + 4 * par);
-                mdc__q_mul(tmp, inv, dq);
-                mdc__q_mul(tmp, tmp, s->wq + 4 * par);
-                mdc__q_mul(nq, tmp, s->q + 4 * D);
-            } else {
-                mdc__q_mul(nq, dq, s->q + 4 * D);
+            turn_joint(rig, s, dv->joint, dq);
+            /* Links: an unmapped joint between a branching driver and a child (a collar, a
+             * buttock) swings so the child sits on its target relative to the parent. */
+            for (int b = 0; b < dv->n_bones; b++) {
+                int L = dv->link[b];
+                if (L < 0) continue;
+                fk(rig, s->q, s->t, s->wp, s->wq);
+                rule_points(rig, s->wp, s->wq, X);
+                int j = dv->bone[b], p = mdc_h36m_parents[j];
+                double c[3], t[3];
+                for (int a = 0; a < 3; a++) {
+                    c[a] = X[3 * j + a] - s->wp[3 * L + a];
+                    t[a] = X[3 * p + a] + Tf[3 * j + a] - Tf[3 * p + a] - s->wp[3 * L + a];
+                }
+                double nc = mdc__norm3(c), nt = mdc__norm3(t);
+                if (nc < 1e-9 || nt < 1e-9) continue;
+                for (int a = 0; a < 3; a++) c[a] /= nc, t[a] /= nt;
+                q_between(dq, c, t);
+                turn_joint(rig, s, L, dq);
             }
-            mdc__q_normalize(nq);
-            memcpy(s->q + 4 * D, nq, sizeof nq);
         }
         place_pelvis(rig, Tf, s);
     }
@@ -676,6 +818,7 @@ void mdc_rig_seq_free(mdc_rig_seq_t *seq) {
     free(seq->first);
     free(seq->copied);
     free(seq->scale);
+    free(seq->target);
     free(seq);
 }
 
@@ -771,6 +914,13 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
         total += n;
     }
     seq->first[n_parts] = total;
+    seq->target = malloc((size_t) total * 51 * sizeof(float));
+    if (!seq->target) {
+        free(i0);
+        mdc_rig_seq_free(seq);
+        return mdc_error_set(err, MDC_ENOMEM, "rig: out of memory for %d frames", total);
+    }
+    for (size_t k = 0; k < (size_t) total * 51; k++) seq->target[k] = NAN;
     double O[3] = {parts[0].pos->pos[0], 0, parts[0].pos->pos[2]};
     mdc_bvh_t *bv = calloc(1, sizeof *bv);
     double *work = malloc((size_t) nj * 14 * 4 * sizeof(double));
@@ -866,6 +1016,8 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
                 double P[51];
                 smooth_chain_at(pc, nm, tm * model_rate, P);
                 retarget(P, O, sc);
+                for (int c = 0; c < 51; c++)
+                    seq->target[(size_t) (seq->first[k] + f) * 51 + c] = (float) P[c];
                 memcpy(s.q, rig->ref_q, (size_t) nj * 4 * sizeof(double));
                 memcpy(s.t, rig->ref_t, (size_t) nj * 3 * sizeof(double));
                 solve_frame(rig, P, p.passes, 1.0, &s);
@@ -926,6 +1078,8 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
             double P[51];
             smooth_chain_at(chain, nch, ca - 1 + u * (g + 1), P);
             retarget(P, O, sa + w * (sb - sa));
+            for (int c = 0; c < 51; c++)
+                seq->target[(size_t) (seq->first[k] + f) * 51 + c] = (float) P[c];
             solve_frame(rig, P, p.passes, wa + w * (wb - wa), &s);
             double *row = bv->values + (size_t) (seq->first[k] + f) * nc;
             pose_to_row(rig, s.q, s.t, row - nc, row);
@@ -1078,5 +1232,31 @@ int mdc_rig_seams(const mdc_rig_seq_t *seq, mdc_rig_rot_stats_t *out, mdc_error_
             }
     }
     free(vel), free(acc), free(allv), free(alla), free(own), free(jp95);
+    return MDC_OK;
+}
+
+int mdc_rig_clip_p95(const mdc_bvh_t *bvh, int first, double *vel95, double *acc95) {
+    *vel95 = *acc95 = 0;
+    if (!bvh || first < 0 || bvh->n_frames - first < 3) return MDC_EINVAL;
+    mdc_bvh_t view = *bvh;
+    view.n_frames = bvh->n_frames - first;
+    view.values = bvh->values + (size_t) first * bvh->n_channels;
+    int n = view.n_frames, nj = bvh->n_joints, nr = 0;
+    for (int k = 0; k < nj; k++) nr += has_rot(&bvh->joints[k]);
+    double *v = malloc((size_t) n * (nr + 1) * sizeof(double));
+    double *a = malloc((size_t) n * (nr + 1) * sizeof(double));
+    if (!v || !a) {
+        free(v), free(a);
+        return MDC_ENOMEM;
+    }
+    size_t iv = 0, ia = 0;
+    for (int k = 0; k < nj; k++) {
+        if (!has_rot(&bvh->joints[k])) continue;
+        mdc_rig_joint_rates(&view, k, 0, v + iv, a + ia);
+        iv += (size_t) (n - 1), ia += (size_t) (n - 2);
+    }
+    *vel95 = p95(v, (int) iv);
+    *acc95 = p95(a, (int) ia);
+    free(v), free(a);
     return MDC_OK;
 }

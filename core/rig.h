@@ -71,8 +71,9 @@ void mdc_rig_free(mdc_rig_t *rig);
 /* Joints (End Sites included) of the rig and the frame rate it is written at (Hz). */
 int mdc_rig_n_joints(const mdc_rig_t *rig);
 double mdc_rig_rate(const mdc_rig_t *rig);
-/* 1 when bvh has the rig's hierarchy: same names, parents, channels, offsets (to 1e-6 of
- * the rig's size) and translation rule; its rows can then be copied. */
+/* 1 when bvh has the rig's hierarchy: same names, parents, channels, translation rule and
+ * offsets (to 1e-5 of the rig's summed offsets; End Sites and offset axes that position
+ * channels replace are not compared, they carry no motion); its rows can then be copied. */
 int mdc_rig_matches(const mdc_rig_t *rig, const mdc_bvh_t *bvh, const mdc_skelmap_t *map);
 /* Leg length of the rig (metres: mean of both legs, hip-knee-ankle, reference pose). */
 double mdc_rig_leg_length(const mdc_rig_t *rig);
@@ -104,6 +105,8 @@ typedef struct mdc_rig_seq {
     int *first;     /* (n_parts + 1): frame where each part starts; first[n_parts] = frames */
     int *copied;    /* (n_parts): 1 when a clip part's rows are its file's rows */
     double *scale;  /* (n_parts): retarget scale of each clip part (gaps: 0) */
+    float *target;  /* (frames, 17, 3): the positions each solved frame was solved for
+                     * (metres, +Y up, retargeted); copied frames: NaN */
 } mdc_rig_seq_t;
 
 /* Builds the sequence on the rig. parts alternate clip and gap, starting and ending with a
@@ -140,6 +143,10 @@ void mdc_rig_rot_stats_free(mdc_rig_rot_stats_t *rs);
  * rotations): vel (n_frames - 1), acc (n_frames - 2). For tests and mdc eval. */
 int mdc_rig_joint_rates(const mdc_bvh_t *bvh, int k, int translation, double *vel,
                         double *acc);
+
+/* 95th percentiles of angular speed (deg/s) and acceleration (deg/s^2) over every joint
+ * with rotation channels and every frame from first on: a clip's own yardstick. */
+int mdc_rig_clip_p95(const mdc_bvh_t *bvh, int first, double *vel95, double *acc95);
 
 /* ---- Internals shared with bvh_write.c ---------------------------------------------------- */
 

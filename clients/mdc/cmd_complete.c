@@ -16,6 +16,7 @@
 #include "diffusion.h"
 #include "motion.h"
 #include "readopts.h"
+#include "rigout.h"
 #include "sampleopts.h"
 #include "transition.h"
 
@@ -31,6 +32,8 @@ static void usage(FILE *f) {
             "  --samples K      independent samples (default 1)\n"
             MDC_CLI_TRANSITION_OPTS_USAGE
             "                   (--his / --fut: also the frames of A / B in the output)\n"
+            MDC_CLI_RIG_USAGE
+            "                   (default: a when A and OUT are .bvh, else none)\n"
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --quiet          no progress line\n" MDC_CLI_READ_OPTS_USAGE);
 }
@@ -61,7 +64,8 @@ static void sample_path(const char *out, int k, char *buf, size_t n) {
 }
 
 static int run(int argc, char **argv) {
-    const char *model = NULL, *from = NULL, *to = NULL, *out = NULL;
+    const char *model = NULL, *from = NULL, *to = NULL, *out = NULL, *rig_spec = NULL,
+               *rig_joints = NULL;
     mdc_transition_params_t p = mdc_transition_default_params();
     long gap = -1, v;
     int threads = 0;
@@ -93,6 +97,10 @@ static int run(int argc, char **argv) {
             to = val;
         else if (!strcmp(a, "--out"))
             out = val;
+        else if (!strcmp(a, "--rig"))
+            rig_spec = val;
+        else if (!strcmp(a, "--rig-joints"))
+            rig_joints = val;
         else if (!strcmp(a, "--gap")) {
             if (mdc_cli_int("complete", a, val, 1, 100000, &gap)) return 2;
         } else if (!strcmp(a, "--threads")) {
@@ -117,6 +125,8 @@ static int run(int argc, char **argv) {
     mdc_motion_t *a = NULL, *b = NULL;
     mdc_transition_t *tr = NULL;
     mdc_ctx_t *ctx = NULL;
+    mdc_cli_bvh_t clip[2] = {{0}};
+    mdc_cli_rig_t rig = {0};
     int status = 1;
     double t0 = mdc_cli_now();
     if (mdc_engine_load(model, &eng, &err) < 0) {
@@ -135,6 +145,26 @@ static int run(int argc, char **argv) {
         fprintf(stderr, "mdc complete: %s\n", err.msg);
         goto done;
     }
+    /* The output rig, checked before sampling (docs/RIGS.md, "Output on a rig"). */
+    if (rig_spec && strcmp(rig_spec, "none") && !mdc_cli_is_bvh(out)) {
+        fprintf(stderr, "mdc complete: --rig %s needs a .bvh --out (got %s); pass --rig none "
+                        "for JSON or CSV\n", rig_spec, out);
+        status = 2;
+        goto done;
+    }
+    if (!rig_spec && mdc_cli_is_bvh(out) && mdc_cli_is_bvh(from)) rig_spec = "a";
+    if (rig_spec && strcmp(rig_spec, "none")) {
+        const char *paths[2] = {from, to};
+        for (int k = 0; k < 2; k++)
+            if (mdc_cli_bvh_open(paths[k], &clip[k], &err) < 0) {
+                fprintf(stderr, "mdc complete: %s: %s\n", paths[k], err.msg);
+                goto done;
+            }
+        if (mdc_cli_rig_open("complete", rig_spec, paths, clip, 2, &rig) != 0) {
+            status = 2;
+            goto done;
+        }
+    }
     ctx = mdc_ctx_new(eng->model, p.n_samples < 64 ? p.n_samples : 64);
     if (!ctx) {
         fprintf(stderr, "mdc complete: out of memory for the network context\n");
@@ -152,16 +182,36 @@ static int run(int argc, char **argv) {
         mdc_motion_t *res = NULL;
         char path[4096];
         sample_path(out, k, path, sizeof path);
-        if (mdc_transition_result(tr, k, &res, &err) < 0 || mdc_motion_write(res, path, &err) < 0) {
+        if (mdc_transition_result(tr, k, &res, &err) < 0 ||
+            (!rig.rig && mdc_motion_write(res, path, &err) < 0)) {
             fprintf(stderr, "mdc complete: %s: %s\n", path, err.msg);
             mdc_motion_free(res);
             goto done;
         }
+        if (rig.rig) {
+            double mr = res->rate;
+            mdc_motion_t *pa = mdc_motion_slice(res, 0, his), *pg = mdc_motion_slice(res, his, g),
+                         *pb = mdc_motion_slice(res, his + g, fut);
+            mdc_rig_part_t parts[3] = {
+                {.pos = pa, .bvh = clip[0].bvh, .map = clip[0].map, .t0 = (a->n_frames - his) / mr},
+                {.pos = pg},
+                {.pos = pb, .bvh = clip[1].bvh, .map = clip[1].map},
+            };
+            int bad = !pa || !pg || !pb ||
+                      mdc_cli_rig_write("complete", &rig, parts, 3, mr, path, k ? NULL : rig_joints,
+                                        clip, 2, !quiet);
+            mdc_motion_free(pa), mdc_motion_free(pg), mdc_motion_free(pb);
+            if (bad) {
+                mdc_motion_free(res);
+                goto done;
+            }
+        }
         mdc_seam_stats_t seams;
         mdc_transition_seams(res, his, g, &seams);
-        printf("wrote %s: %d frames at %g Hz (A %d + generated %d + B %d); seam jumps "
+        printf("%s %s: %d frames at %g Hz (A %d + generated %d + B %d); seam jumps "
                "pos %.3f/%.3f m, vel %.2f/%.2f m/s, acc %.1f/%.1f m/s^2\n",
-               path, res->n_frames, res->rate, his, g, fut, seams.pos_jump[0],
+               rig.rig ? "17-joint motion of" : "wrote", path, res->n_frames, res->rate, his, g,
+               fut, seams.pos_jump[0],
                seams.pos_jump[1], seams.vel_jump[0], seams.vel_jump[1], seams.acc_jump[0],
                seams.acc_jump[1]);
         mdc_motion_free(res);
@@ -170,6 +220,9 @@ static int run(int argc, char **argv) {
            mdc_transition_steps_total(tr), p.n_samples, t2 - t1, threads, t1 - t0);
     status = 0;
 done:
+    mdc_cli_rig_close(&rig);
+    mdc_cli_bvh_close(&clip[0]);
+    mdc_cli_bvh_close(&clip[1]);
     mdc_ctx_free(ctx);
     mdc_transition_free(tr);
     mdc_motion_free(a);
