@@ -29,6 +29,20 @@ int srv_log_level_parse(const char *name) {
     return -1;
 }
 
+int srv_log_allow(srv_log_limit_t *l, double interval_s, unsigned long *suppressed) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    double now = (double) ts.tv_sec + (double) ts.tv_nsec * 1e-9;
+    if (l->last > 0 && now - l->last < interval_s) {
+        l->suppressed++;
+        return 0;
+    }
+    if (suppressed) *suppressed = l->suppressed;
+    l->suppressed = 0;
+    l->last = now;
+    return 1;
+}
+
 const char *srv_log_level_name(int level) {
     return level >= 0 && level < 4 ? level_names[level] : "unknown";
 }

@@ -46,6 +46,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <dirent.h>
+#include <sys/resource.h>
 #include <time.h>
 
 #ifdef MDC_HAVE_SYSTEMD
@@ -123,6 +125,9 @@ struct srv {
     uint32_t n_slots, n_used;
     uint64_t next_conn_id;
     int n_ws;
+    int max_conns;   /* max_connections, clamped to what the descriptor limit allows */
+    int fd_budget;   /* descriptors lws may hold (fd_limit_per_thread) */
+    srv_log_limit_t refuse_limit, lws_limit;
     long inflight_total;
 
     /* model loading */
@@ -926,9 +931,13 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
     case LWS_CALLBACK_HTTP_CONFIRM_UPGRADE:
         return confirm_upgrade(s, wsi);
     case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION:
-        if (s->n_ws >= s->cfg->max_connections) {
+        if (s->n_ws >= s->max_conns) {
             srv_metrics_count(SRV_C_CONN_REFUSED, 1);
-            srv_log(SRV_LOG_WARN, "connection refused", "reason=max_connections open=%d", s->n_ws);
+            unsigned long more = 0;
+            if (srv_log_allow(&s->refuse_limit, 10.0, &more))
+                srv_log(SRV_LOG_WARN, "connection refused",
+                        "reason=max_connections open=%d max_connections=%d suppressed=%lu",
+                        s->n_ws, s->max_conns, more);
             return 1;
         }
         return 0;
@@ -1165,13 +1174,69 @@ static void sweep_tick(uv_timer_t *t) {
     }
 }
 
-/* lws's own log lines, as logfmt. */
+/* lws's own log lines, as logfmt, at most one every 10 s: a condition that lws reports on
+ * every poll (accept failing with EMFILE, when something outside lws holds the last
+ * descriptors) would otherwise write megabytes a second. The first line of a burst is
+ * written; the next one says how many were held back. */
 static void lws_emit(int level, const char *line) {
     size_t n = strlen(line);
     while (n && (line[n - 1] == '\n' || line[n - 1] == '\r')) n--;
+    unsigned long more = 0;
+    if (g_srv && !srv_log_allow(&g_srv->lws_limit, 10.0, &more)) return;
     char q[512];
-    srv_log(level == LLL_ERR ? SRV_LOG_ERROR : SRV_LOG_WARN, "lws", "detail=%s",
-            srv_log_quote(q, sizeof q, line, n, 400));
+    srv_log(level == LLL_ERR ? SRV_LOG_ERROR : SRV_LOG_WARN, "lws", "detail=%s suppressed=%lu",
+            srv_log_quote(q, sizeof q, line, n, 400), more);
+}
+
+/* Descriptors open in this process now (/proc/self/fd, less the directory's own), or -1. */
+static int count_open_fds(void) {
+    DIR *d = opendir("/proc/self/fd");
+    if (!d) return -1;
+    int n = 0;
+    for (struct dirent *e; (e = readdir(d));)
+        if (e->d_name[0] != '.') n++;
+    closedir(d);
+    return n - 1;
+}
+
+/* The descriptor budget: raises the soft RLIMIT_NOFILE to the hard limit, keeps a reserve
+ * for what is open now plus FD_RESERVE (a model reload, TLS files, /proc reads), gives lws
+ * the rest (lws stops polling the listening socket when its table is full, so the loop
+ * cannot spin on EMFILE), and clamps max_connections so that HTTP probes (/healthz,
+ * /readyz, /metrics) still find descriptors when every WebSocket slot is taken. */
+enum { FD_RESERVE = 16, FD_HTTP_ROOM = 16 };
+static void fd_budget(srv_t *s) {
+    struct rlimit rl;
+    long soft = 1024;
+    if (getrlimit(RLIMIT_NOFILE, &rl) == 0) {
+        long before = (long) rl.rlim_cur;
+        if (rl.rlim_cur != rl.rlim_max) {
+            rlim_t want = rl.rlim_max == RLIM_INFINITY ? (rlim_t) 1048576 : rl.rlim_max;
+            struct rlimit nr = {want, rl.rlim_max};
+            if (setrlimit(RLIMIT_NOFILE, &nr) == 0) rl.rlim_cur = want;
+        }
+        soft = rl.rlim_cur == RLIM_INFINITY ? 1048576 : (long) rl.rlim_cur;
+        if (soft > 1048576) soft = 1048576;
+        if (soft != before)
+            srv_log(SRV_LOG_INFO, "descriptor limit raised", "soft=%ld was=%ld hard=%ld", soft,
+                    before, rl.rlim_max == RLIM_INFINITY ? -1L : (long) rl.rlim_max);
+    }
+    int open_now = count_open_fds();
+    if (open_now < 0) open_now = 16;
+    long budget = soft - open_now - FD_RESERVE;
+    if (budget < 8) budget = 8;
+    s->fd_budget = (int) budget;
+    long allowed = budget - FD_HTTP_ROOM;
+    if (allowed < 1) allowed = 1;
+    s->max_conns = s->cfg->max_connections;
+    if (s->max_conns > allowed) {
+        s->max_conns = (int) allowed;
+        srv_log(SRV_LOG_WARN, "max_connections lowered to fit the descriptor limit",
+                "max_connections=%d using=%d nofile=%ld open=%d reserve=%d "
+                "hint=\"raise LimitNOFILE (systemd) or ulimit -n\"",
+                s->cfg->max_connections, s->max_conns, soft, open_now,
+                FD_RESERVE + FD_HTTP_ROOM);
+    }
 }
 
 /* ------------------------------------------------------------------ start and free */
@@ -1276,6 +1341,8 @@ int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out) {
     if (!strchr(cfg->listen, ':')) info.options |= LWS_SERVER_OPTION_DISABLE_IPV6;
     info.foreign_loops = foreign;
     info.count_threads = 1;
+    fd_budget(s);
+    info.fd_limit_per_thread = (unsigned int) s->fd_budget;
     info.protocols = s->protocols;
     info.retry_and_idle_policy = &s->retry;
     info.timeout_secs = 10;

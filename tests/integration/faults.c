@@ -11,6 +11,11 @@
  *   so good and failed reloads both happen), a request after each: the resident size ends
  *   within 5% of where it was after the first request (it grew by the model's size at every
  *   reload), and each replaced model is released while the workers are idle.
+ * fd_limit: mdcd under `ulimit -n 256` (soft = hard, so it cannot raise it) with 300 WebSocket
+ *   connections held open: it lowers max_connections to fit and refuses the rest, /healthz
+ *   answers within 100 ms while they are held, the loop does not spin (CPU time over one
+ *   second), the log stays under 100 lines, and when they close a request completes. Before,
+ *   accept failed with EMFILE on every poll: 94% CPU and 12 MB/s of log.
  */
 #include <math.h>
 #include <signal.h>
@@ -218,6 +223,84 @@ static void test_reload_rss(void) {
     T_CHECK(mdcd_stop(&d, SIGTERM, 15000, &code) == 0 && code == 0, "exit code %d", code);
 }
 
+/* User + system CPU seconds of pid (/proc/pid/stat), or -1. */
+static double cpu_seconds(pid_t pid) {
+    char path[64], buf[1024];
+    snprintf(path, sizeof path, "/proc/%d/stat", (int) pid);
+    FILE *f = fopen(path, "r");
+    if (!f) return -1;
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[n] = 0;
+    const char *p = strrchr(buf, ')');
+    unsigned long ut = 0, st = 0;
+    if (!p || sscanf(p + 2, "%*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %lu %lu", &ut, &st) != 2)
+        return -1;
+    return (double) (ut + st) / (double) sysconf(_SC_CLK_TCK);
+}
+
+static int count_lines(const char *path) {
+    char *t = itest_read_file(path, NULL);
+    int n = 0;
+    for (const char *p = t; p && *p; p++) n += *p == '\n';
+    free(t);
+    return n;
+}
+
+static void test_fd_limit(void) {
+    enum { N = 300 };
+    setenv("MDC_ITEST_NOFILE", "256", 1);
+    mdcd_t d;
+    int rc = mdcd_start(&d, g_dir, g_tiny, NULL);
+    unsetenv("MDC_ITEST_NOFILE");
+    if (rc < 0) {
+        T_CHECK(0, "daemon start under ulimit -n 256");
+        return;
+    }
+    T_CHECK(mdcd_log_count(&d, "max_connections lowered to fit the descriptor limit") == 1,
+            "max_connections clamp logged");
+    static wsc_t c[N];
+    int open = 0;
+    for (int i = 0; i < N; i++) {
+        if (wsc_connect(&c[open], d.port, MDC_PROTO_SUBPROTOCOL, 2000) == 0) open++;
+    }
+    T_CHECK(open > 150 && open < N, "%d of %d connections accepted", open, N);
+    double worst = 0;
+    for (int i = 0; i < 5; i++) {
+        int st = 0;
+        char *body = NULL;
+        double t0 = itest_now();
+        rc = itest_http_get(d.port, "/healthz", &st, &body);
+        double dt = itest_now() - t0;
+        free(body);
+        T_CHECK(rc == 0 && st == 200, "/healthz with %d connections open: rc %d status %d", open,
+                rc, st);
+        if (dt > worst) worst = dt;
+    }
+    T_CHECK(worst < 0.100 * itest_scale(), "/healthz took up to %.1f ms", worst * 1e3);
+    double c0 = cpu_seconds(d.pid);
+    itest_sleep_ms(1000);
+    double cpu = cpu_seconds(d.pid) - c0;
+    T_CHECK(c0 >= 0 && cpu < 0.2, "daemon used %.2f s of CPU in 1 s while at the limit", cpu);
+    for (int i = 0; i < open; i++) wsc_close(&c[i]);
+    itest_result_t r;
+    double end = itest_now() + 5.0;
+    do {
+        rc = one_request(d.port, "after-limit", &r, 10000);
+        if (rc == 0 && r.done) break;
+        itest_result_free(&r);
+        itest_sleep_ms(100);
+    } while (itest_now() < end);
+    T_CHECK(rc == 0 && r.done, "a request after the connections closed: rc %d code '%s'", rc, r.code);
+    itest_result_free(&r);
+    int lines = count_lines(d.log);
+    printf("  ulimit -n 256: %d of %d connections held, /healthz worst %.1f ms, %.2f s CPU in 1 s, "
+           "%d log lines\n", open, N, worst * 1e3, cpu, lines);
+    T_CHECK(lines < 100, "%d log lines", lines);
+    int code = -1;
+    T_CHECK(mdcd_stop(&d, SIGTERM, 15000, &code) == 0 && code == 0, "exit code %d", code);
+}
+
 int main(void) {
     signal(SIGPIPE, SIG_IGN);
     if (itest_tmpdir(g_dir, sizeof g_dir) < 0) T_SKIP("no temp dir");
@@ -225,5 +308,6 @@ int main(void) {
     T_RUN(test_nan_model);
     T_RUN(test_overflow_model);
     T_RUN(test_reload_rss);
+    T_RUN(test_fd_limit);
     return T_DONE();
 }

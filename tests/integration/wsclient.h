@@ -203,6 +203,12 @@ static ITEST_UNUSED int mdcd_start(mdcd_t *d, const char *dir, const char *model
     pid_t pid = fork();
     if (pid < 0) return -1;
     if (pid == 0) {
+        /* MDC_ITEST_NOFILE=N: the daemon runs as under `ulimit -n N` (soft and hard) */
+        const char *nf = getenv("MDC_ITEST_NOFILE");
+        if (nf && atoi(nf) > 0) {
+            struct rlimit rl = {(rlim_t) atoi(nf), (rlim_t) atoi(nf)};
+            setrlimit(RLIMIT_NOFILE, &rl);
+        }
         int fd = open(d->log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
         if (fd >= 0) {
             dup2(fd, 2);
