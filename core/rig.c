@@ -677,7 +677,7 @@ static int lr_pair(const driver_t *dv, int *l, int *r) {
  * output space). floor_w in [0, 1]: how much of the lower ankle's height error is removed by
  * moving the pelvis (retargeted frames). */
 static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, double floor_w,
-                        scratch_t *s) {
+                        int retarget, scratch_t *s) {
     double Tf[3 * MDC_H36M_JOINTS], X[3 * MDC_H36M_JOINTS];
     for (int h = 0; h < MDC_H36M_JOINTS; h++) {
         to_file_vec(rig, T + 3 * h, Tf + 3 * h);
@@ -697,6 +697,7 @@ static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, doubl
             const double *pivot = s->wp + 3 * dv->joint;
             for (int b = 0; b < dv->n_held; b++) {
                 int j = dv->held[b], p = mdc_h36m_parents[j];
+                if (retarget && (j == MDC_J_NECK || j == MDC_J_HEAD)) continue;
                 double vv[3], uu[3];
                 for (int a = 0; a < 3; a++)
                     vv[a] = X[3 * j + a] - pivot[a],
@@ -707,17 +708,33 @@ static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, doubl
                 wsum += nv * nv;
                 n++;
             }
-            int n_held = n;
+            int n_held = n, n_roll = 0;
+            double vr[2 * MAX_BONES][3], ur[2 * MAX_BONES][3];
             for (int b = 0; b < dv->n_bones; b++) {
                 int j = dv->bone[b], p = mdc_h36m_parents[j];
+                /* Retargeted: tables disagree on where the neck point is (skull base, eyes,
+                 * nose), so the head top is aimed from the thorax and the head keeps the
+                 * base pose's attitude on the neck. */
+                if (retarget && j == MDC_J_HEAD) continue;
+                if (retarget && j == MDC_J_NECK) j = MDC_J_HEAD;
                 double vv[3], uu[3];
                 for (int a = 0; a < 3; a++)
                     vv[a] = X[3 * j + a] - X[3 * p + a], uu[a] = Tf[3 * j + a] - Tf[3 * p + a];
                 double nv = mdc__norm3(vv), nu = mdc__norm3(uu);
                 if (nv < 1e-9 || nu < 1e-9) continue;
                 for (int a = 0; a < 3; a++) v[n][a] = vv[a], u[n][a] = uu[a] / nu * nv;
+                /* Retargeted: the left/right children's offsets from their parent point are
+                 * layout (hips above or below the pelvis joint), not pose; they do not roll. */
+                if (!retarget || mdc_h36m_mirror[j] == j) {
+                    memcpy(vr[n_roll], v[n], sizeof vv), memcpy(ur[n_roll], u[n], sizeof uu);
+                    n_roll++;
+                }
                 wsum += nv * nv;
                 n++;
+            }
+            if (n_roll == 0 || !retarget) {
+                memcpy(vr, v, sizeof vr), memcpy(ur, u, sizeof ur);
+                n_roll = n;
             }
             if (n == 0) continue;
             double dq[4];
@@ -731,7 +748,7 @@ static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, doubl
                 for (int a = 0; a < 3; a++) a1[a] = v[0][a] / nv, b1[a] = u[0][a] / nv;
                 q_between(dq, a1, b1);
             } else if (!lr_pair(dv, &l, &r) ||
-                       !pair_fit(xc, xt, (const double(*)[3]) v, (const double(*)[3]) u, n, dq)) {
+                       !pair_fit(xc, xt, (const double(*)[3]) vr, (const double(*)[3]) ur, n_roll, dq)) {
                 q_fit(dq, (const double(*)[3]) v, (const double(*)[3]) u, n,
                       (n == 2 ? 0.05 : 0.002) * wsum);
             }
@@ -1020,7 +1037,7 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
                     seq->target[(size_t) (seq->first[k] + f) * 51 + c] = (float) P[c];
                 memcpy(s.q, rig->ref_q, (size_t) nj * 4 * sizeof(double));
                 memcpy(s.t, rig->ref_t, (size_t) nj * 3 * sizeof(double));
-                solve_frame(rig, P, p.passes, 1.0, &s);
+                solve_frame(rig, P, p.passes, 1.0, 1, &s);
             }
             pose_to_row(rig, s.q, s.t, f > 0 ? row - nc : rig->ref_row, row);
         }
@@ -1059,6 +1076,7 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
         double sa = seq->scale[k - 1], sb = seq->scale[k + 1];
         double wa = seq->copied[k - 1] ? 0 : 1, wb = seq->copied[k + 1] ? 0 : 1;
         double T = (n + 1) / r;
+        int retg = !seq->copied[k - 1] || !seq->copied[k + 1];
         for (int f = 0; f < n; f++) {
             double u = (f + 1.0) / (n + 1);
             double w = u * u * (3 - 2 * u);
@@ -1080,7 +1098,7 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
             retarget(P, O, sa + w * (sb - sa));
             for (int c = 0; c < 51; c++)
                 seq->target[(size_t) (seq->first[k] + f) * 51 + c] = (float) P[c];
-            solve_frame(rig, P, p.passes, wa + w * (wb - wa), &s);
+            solve_frame(rig, P, p.passes, wa + w * (wb - wa), retg, &s);
             double *row = bv->values + (size_t) (seq->first[k] + f) * nc;
             pose_to_row(rig, s.q, s.t, row - nc, row);
         }

@@ -53,10 +53,10 @@ static const int limbs[8] = {MDC_J_R_KNEE,  MDC_J_R_ANKLE, MDC_J_L_KNEE,  MDC_J_
                              MDC_J_L_ELBOW, MDC_J_L_WRIST, MDC_J_R_ELBOW, MDC_J_R_WRIST};
 
 /* A | gap | B cut from one clip; the gap's true positions stand in for generated ones. */
-static void test_self_reconstruction(void) {
+static void self_reconstruction(const char *path, const char *what) {
     mdc_error_t err = {{0}};
     mdc_bvh_t *b = NULL;
-    T_CHECK(mdc_bvh_load(path_walk, &b, &err) == 0, "%s", err.msg);
+    T_CHECK(mdc_bvh_load(path, &b, &err) == 0, "%s", err.msg);
     if (!b) return;
     const mdc_skelmap_t *map = NULL;
     T_CHECK(mdc_skelmap_detect(b, &map, &err) == 0, "%s", err.msg);
@@ -81,23 +81,24 @@ static void test_self_reconstruction(void) {
     mdc_rig_params_t p = mdc_rig_default_params();
     T_CHECK(mdc_rig_sequence(rig, parts, 3, rate, &p, &seq, &err) == 0, "%s", err.msg);
     if (seq) {
-        int nc = b->n_channels;
+        int nc = b->n_channels, drop = map->drop_frames; /* rows after the table's drop */
         T_CHECK(seq->bvh->n_frames == na + ng + nb, "%d frames, expected %d", seq->bvh->n_frames,
                 na + ng + nb);
         T_CHECK(seq->copied[0] && seq->copied[2], "clip parts not copied");
-        T_CHECK(!memcmp(seq->bvh->values, b->values + (size_t) off * nc,
+        T_CHECK(!memcmp(seq->bvh->values, b->values + (size_t) (off + drop) * nc,
                         (size_t) na * nc * sizeof(double)),
                 "A's rows differ from the file's");
         T_CHECK(!memcmp(seq->bvh->values + (size_t) (na + ng) * nc,
-                        b->values + (size_t) (off + na + ng) * nc,
+                        b->values + (size_t) (off + na + ng + drop) * nc,
                         (size_t) nb * nc * sizeof(double)),
                 "B's rows differ from the file's");
+        /* Read back through the same table, which drops the output's first frames too. */
         mdc_motion_t *o = positions(seq->bvh, map, 0);
         double worst = 0, worst_dir = 0, sum = 0;
         int worst_j = 0;
         for (int f = na; f < na + ng; f++) {
             for (int j = 0; j < MDC_H36M_JOINTS; j++) {
-                const float *x = mdc_motion_at(o, f, j), *y = mdc_motion_at(m, off + f, j);
+                const float *x = mdc_motion_at(o, f - drop, j), *y = mdc_motion_at(m, off + f, j);
                 double d = sqrt((x[0] - y[0]) * (x[0] - y[0]) + (x[1] - y[1]) * (x[1] - y[1]) +
                                 (x[2] - y[2]) * (x[2] - y[2]));
                 sum += d;
@@ -105,14 +106,14 @@ static void test_self_reconstruction(void) {
             }
             for (int k = 0; k < 8; k++) {
                 int j = limbs[k], pj = mdc_h36m_parents[j];
-                double a = angle_deg(mdc_motion_at(o, f, pj), mdc_motion_at(o, f, j),
+                double a = angle_deg(mdc_motion_at(o, f - drop, pj), mdc_motion_at(o, f - drop, j),
                                      mdc_motion_at(m, off + f, pj), mdc_motion_at(m, off + f, j));
                 if (a > worst_dir) worst_dir = a;
             }
         }
         printf("self reconstruction on %s: %d solved frames, mapped points mean %.2f mm, worst "
                "%.2f mm (%s); limb directions worst %.4f deg\n",
-               "the Bandai walk", ng, 1000 * sum / (ng * 17), 1000 * worst,
+               what, ng, 1000 * sum / (ng * 17), 1000 * worst,
                mdc_h36m_names[worst_j], worst_dir);
         T_CHECK(worst < 0.01, "worst mapped point %.2f mm >= 10 mm", 1000 * worst);
         T_CHECK(worst_dir < 0.05, "limb direction off by %.4f deg", worst_dir);
@@ -133,6 +134,11 @@ static void test_self_reconstruction(void) {
     mdc_motion_free(pa), mdc_motion_free(pg), mdc_motion_free(pb), mdc_motion_free(m);
     mdc_rig_free(rig);
     mdc_bvh_free(b);
+}
+
+static void test_self_reconstruction(void) {
+    self_reconstruction(path_walk, "the Bandai walk");
+    self_reconstruction(path_cmu, "CMU 03_01");
 }
 
 /* Bandai walk -> bow retargeted onto the CMU rig (a different skeleton and rate). */
@@ -197,6 +203,36 @@ static void test_retarget(void) {
                worst_dir, 1000 * worst_floor);
         T_CHECK(worst_dir < 0.05, "limb direction off by %.4f deg", worst_dir);
         T_CHECK(worst_floor < 0.002, "ankle %.2f mm off", 1000 * worst_floor);
+        /* Every bone of every solved frame against the target it was solved for. */
+        double bone_worst[MDC_H36M_JOINTS] = {0}, head_worst = 0, hipline_worst = 0;
+        for (int f = drop; f < seq->bvh->n_frames; f++) {
+            const float *T = seq->target + (size_t) f * 51;
+            if (isnan(T[0])) continue;
+            for (int j = 1; j < MDC_H36M_JOINTS; j++) {
+                int pj = mdc_h36m_parents[j];
+                double d = angle_deg(mdc_motion_at(o, f - drop, pj), mdc_motion_at(o, f - drop, j),
+                                     T + 3 * pj, T + 3 * j);
+                if (d > bone_worst[j]) bone_worst[j] = d;
+            }
+            const float *oth = mdc_motion_at(o, f - drop, MDC_J_THORAX),
+                        *ohd = mdc_motion_at(o, f - drop, MDC_J_HEAD);
+            head_worst = fmax(head_worst, angle_deg(oth, ohd, T + 3 * MDC_J_THORAX,
+                                                    T + 3 * MDC_J_HEAD));
+            hipline_worst = fmax(hipline_worst,
+                                 angle_deg(mdc_motion_at(o, f - drop, MDC_J_R_HIP),
+                                           mdc_motion_at(o, f - drop, MDC_J_L_HIP),
+                                           T + 3 * MDC_J_R_HIP, T + 3 * MDC_J_L_HIP));
+        }
+        printf("retargeted, every bone's worst direction error (deg):");
+        for (int j = 1; j < MDC_H36M_JOINTS; j++) printf(" %s %.1f", mdc_h36m_names[j], bone_worst[j]);
+        printf("\n(neck and head points mean different things in the two tables; solved: thorax "
+               "-> head top worst %.4f deg, hip line worst %.4f deg)\n",
+               head_worst, hipline_worst);
+        T_CHECK(head_worst < 0.05 && hipline_worst < 0.05, "thorax -> head %.4f, hip line %.4f deg",
+                head_worst, hipline_worst);
+        for (int j = 1; j < MDC_H36M_JOINTS; j++)
+            if (j != MDC_J_NECK && j != MDC_J_HEAD && j != MDC_J_R_HIP && j != MDC_J_L_HIP)
+                T_CHECK(bone_worst[j] < 3, "%s %.2f deg off", mdc_h36m_names[j], bone_worst[j]);
         mdc_motion_free(o);
     }
     mdc_rig_seq_free(seq);
