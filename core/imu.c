@@ -277,6 +277,34 @@ static void segment_frame(int seg, const double *P, frame_state_t *st) {
     } /* else keep the previous frame: a collapsed bone has no direction of its own */
 }
 
+/* A limb that starts (nearly) straight has no hinge axis at frame 0, and the parent's frame
+ * swung onto the bone need not match the axis it takes once it bends: blending from the one
+ * to the other would show as a burst of twist rate at the start of the clip that the same
+ * motion cut later does not have. So the first frame's state comes from the first clearly
+ * bent frame within WARM_S seconds, carried back to frame 0 by the same parallel transport
+ * (frames run backwards). Bounded look-ahead keeps synth local: a frame's orientation never
+ * depends on motion more than WARM_S ahead (the daemon streams growing compositions). */
+#define WARM_S 1.0
+static void warm_start(int seg, const double *P, int nf, double rate, frame_state_t *st) {
+    const segdef_t *sd = &segs[seg];
+    if (sd->kind != SK_LIMB_UPPER && sd->kind != SK_LIMB_LOWER) return;
+    int look = (int) (WARM_S * rate), fstar = -1;
+    for (int f = 0; f < nf && f <= look; f++) {
+        const double *Pf = P + (size_t) f * MDC_H36M_JOINTS * 3;
+        double u[3], v[3], h[3];
+        v_sub(u, jp(Pf, sd->b), jp(Pf, sd->a));
+        v_sub(v, jp(Pf, sd->c), jp(Pf, sd->b));
+        v_cross(h, u, v);
+        double lu = v_norm(u), lv = v_norm(v);
+        if (lu > 0 && lv > 0 && v_norm(h) / (lu * lv) >= HINGE_S1) {
+            fstar = f;
+            break;
+        }
+    }
+    if (fstar <= 0) return; /* bent at once (the hinge decides) or straight throughout */
+    for (int f = fstar; f >= 0; f--) segment_frame(seg, P + (size_t) f * MDC_H36M_JOINTS * 3, st);
+}
+
 /* ---------------------------------------------------------------- rotations */
 
 static void quat_from_matrix(double q[4], double R[3][3]) {
@@ -580,6 +608,7 @@ int mdc_imu_synth(const mdc_motion_t *m, const mdc_imu_sensor_t *sensors, int n,
         const mdc_imu_sensor_t *se = &sensors[s];
         frame_state_t st = {0};
         double qprev[4] = {1, 0, 0, 0};
+        warm_start(se->segment, P, nf, m->rate, &st);
         for (int f = 0; f < nf; f++) {
             const double *Pf = P + (size_t) f * nj * 3;
             segment_frame(se->segment, Pf, &st);

@@ -125,23 +125,6 @@ int mdc_smooth_fir_half_width(double rate, double cutoff_hz) {
     return (int) ceil(3.0 * rate / cutoff_hz - 1e-9);
 }
 
-/* Weights w[0..L-1] with sum w[i] x[i] = the quadratic coefficient c of the least-squares
- * parabola a + b i + c i^2 through x[0..L-1]. c does not change when i is shifted, so the fit
- * runs in u = i - (L-1)/2, where the normal equations separate: the odd power drops out and
- * c solves [[L, S2], [S2, S4]] [a', c] = [sum x, sum u^2 x]. */
-static void quad_weights(double *w, int L) {
-    double m = 0.5 * (L - 1), s2 = 0, s4 = 0;
-    for (int i = 0; i < L; i++) {
-        double u = i - m;
-        s2 += u * u, s4 += u * u * u * u;
-    }
-    double det = L * s4 - s2 * s2;
-    for (int i = 0; i < L; i++) {
-        double u = i - m;
-        w[i] = det > 0 ? (L * u * u - s2) / det : 0.0;
-    }
-}
-
 int mdc_smooth_fir_zero_phase(double *x, int n, int n_chan, double rate, double cutoff_hz,
                               mdc_error_t *err) {
     int H = mdc_smooth_fir_half_width(rate, cutoff_hz);
@@ -157,12 +140,11 @@ int mdc_smooth_fir_zero_phase(double *x, int n, int n_chan, double rate, double 
                              "at %g Hz: it needs at least %d frames (%.3g s); raise the cut-off "
                              "or turn the estimator off",
                              n, cutoff_hz, rate, H + 1, (H + 1) / rate);
-    int L = H + 1, len = n + 2 * H;
+    int len = n + 2 * H;
     double *h = malloc(sizeof(double) * (size_t) (2 * H + 1));
-    double *w = malloc(sizeof(double) * (size_t) L);
     double *buf = malloc(sizeof(double) * (size_t) len);
-    if (!h || !w || !buf) {
-        free(h), free(w), free(buf);
+    if (!h || !buf) {
+        free(h), free(buf);
         return mdc_error_set(err, MDC_ENOMEM, "derivative estimator: out of memory");
     }
     /* Blackman-windowed ideal low-pass, normalised to unit DC gain. */
@@ -175,18 +157,12 @@ int mdc_smooth_fir_zero_phase(double *x, int n, int n_chan, double rate, double 
         sum += h[i + H];
     }
     for (int i = 0; i <= 2 * H; i++) h[i] /= sum;
-    quad_weights(w, L);
     for (int c = 0; c < n_chan; c++) {
         double *y = buf + H;
         for (int i = 0; i < n; i++) y[i] = x[(size_t) i * n_chan + c];
-        double c0 = 0, c1 = 0;
-        for (int i = 0; i < L; i++) {
-            c0 += w[i] * y[i];
-            c1 += w[i] * y[n - 1 - i];
-        }
-        for (int i = 1; i <= H; i++) {
-            y[-i] = 2 * y[0] - y[i] + 2 * c0 * i * i;
-            y[n - 1 + i] = 2 * y[n - 1] - y[n - 1 - i] + 2 * c1 * i * i;
+        for (int i = 1; i <= H; i++) { /* point reflection about each end sample */
+            y[-i] = 2 * y[0] - y[i];
+            y[n - 1 + i] = 2 * y[n - 1] - y[n - 1 - i];
         }
         for (int i = 0; i < n; i++) {
             const double *src = buf + i; /* frames i - H .. i + H of the clip */
@@ -195,6 +171,6 @@ int mdc_smooth_fir_zero_phase(double *x, int n, int n_chan, double rate, double 
             x[(size_t) i * n_chan + c] = acc;
         }
     }
-    free(h), free(w), free(buf);
+    free(h), free(buf);
     return MDC_OK;
 }

@@ -59,12 +59,13 @@ int mdc_smooth_zero_phase(double *x, int n, int n_chan, double rate, double cuto
  * H frames either side of it: appending frames to a clip changes nothing more than H frames
  * before the old end (the daemon streams the IMU of growing compositions on that property).
  *
- * Ends: the clip is extended by H frames at each end, x(-i) = 2 x(0) - x(i) + 2 c i^2, with
- * c the quadratic coefficient of a least-squares parabola through the first H + 1 frames
- * (likewise at the end). The extension passes through the end sample with the clip's slope and
- * its curvature, so constant, linear and quadratic motions (rest, uniform motion, free fall)
- * come out unchanged at the ends, and the end acceleration is the clip's average over the
- * last H / rate seconds instead of a free end.
+ * Ends: the clip is extended by H frames at each end by point reflection about the end
+ * sample, x(-i) = 2 x(0) - x(i) (likewise at the last frame). The extension continues the
+ * clip with its own level and slope, so nothing is pulled towards zero or a flat line, and
+ * constant and uniform motion come out unchanged; its curvature is odd about the end, so the
+ * acceleration fades towards zero over the last ~rate / (2 fc) frames instead of spiking. (A
+ * parabola fitted to the last H frames and continued instead kept walking accelerations at
+ * the ends better but overshot on swinging limbs: measured in docs/IMU.md.)
  */
 
 /* H for this rate and cut-off; 0 when the cut-off is not in (0, rate / 2). */

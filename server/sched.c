@@ -487,6 +487,8 @@ static long long stream_imu(srv_sched_t *s, srv_request_t *r, const mdc_motion_t
         double rate;
         int rc = srv_imu_setup(r, i, smp, m->rate, &sensor, &p, &rate, err);
         if (rc < 0) return rc;
+        /* generated frames alone are band-limited already; too short for the estimator */
+        if (m->n_frames < mdc_imu_min_frames(&p, m->rate)) p.raw = 1;
         p.band.n_coef = c->n_coef;
         p.band.n_window = c->window;
         p.band.motion_rate = m->rate;

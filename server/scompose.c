@@ -270,6 +270,8 @@ static int send_imu(srv_request_t *r, srv_outq_t *out, int chunk, int smp, mdc_e
         double rate;
         int rc = srv_imu_setup(r, i, smp, seq->rate, &sensor, &p, &rate, err);
         if (rc < 0) return rc;
+        /* a prefix shorter than the estimator's support sends nothing (holdback) anyway */
+        if (view.n_frames < mdc_imu_min_frames(&p, seq->rate)) p.raw = 1;
         /* Samples at times up to (known - 1 - holdback) frames are final (scompose.h). */
         int *sent = &cs->imu_sent[(size_t) smp * cs->n_imu + i];
         int last = cs->known - 1 - (all ? 0 : SRV_COMPOSE_IMU_HOLDBACK);
