@@ -541,7 +541,16 @@ int mdc_skelmap_auto(const mdc_bvh_t *b, mdc_skelmap_t **out, mdc_skelmap_explai
     if (legs_named) {
         F.pelvis = lca(&r, F.limb[LEG][0][0], F.limb[LEG][1][0]);
     } else {
-        int named = find_part(&r, P_HIPS, SIDE_NONE, -1);
+        int named = find_part(&r, P_HIPS, SIDE_NONE, -1), hk[8];
+        if (named >= 0 && n_children_sig(&r, named, 0.1 * U, hk, 8) < 3 &&
+            find_part(&r, P_THIGH, SIDE_L, -1) < 0 && find_part(&r, P_THIGH, SIDE_R, -1) < 0) {
+            rc = mdc_error_set(err, MDC_ENOTFOUND,
+                               "not a humanoid skeleton: no legs found: the hips '%s' have %d "
+                               "long branch(es), a body needs two legs and a spine (joints named "
+                               "like LeftUpLeg/LeftLeg/LeftFoot or thigh_l/calf_l/foot_l); %s",
+                               jname(&r, named), n_children_sig(&r, named, 0.1 * U, hk, 8), hint);
+            goto done;
+        }
         for (int j = 0; j < J && F.pelvis < 0; j++) {
             int kids[8];
             if (n_children_sig(&r, j, 0.1 * U, kids, 8) >= 3) F.pelvis = j;
@@ -550,6 +559,15 @@ int mdc_skelmap_auto(const mdc_bvh_t *b, mdc_skelmap_t **out, mdc_skelmap_explai
             int kids[8];
             if (n_children_sig(&r, named, 0.1 * U, kids, 8) >= 3) F.pelvis = named;
         }
+    }
+    if (F.pelvis < 0 && find_part(&r, P_HIPS, SIDE_NONE, -1) >= 0) {
+        int h = find_part(&r, P_HIPS, SIDE_NONE, -1), kids[8];
+        rc = mdc_error_set(err, MDC_ENOTFOUND,
+                           "not a humanoid skeleton: no legs found: the hips '%s' have %d long "
+                           "branch(es), a body needs two legs and a spine (joints named like "
+                           "LeftUpLeg/LeftLeg/LeftFoot or thigh_l/calf_l/foot_l); %s",
+                           jname(&r, h), n_children_sig(&r, h, 0.1 * U, kids, 8), hint);
+        goto done;
     }
     if (F.pelvis < 0) {
         rc = mdc_error_set(err, MDC_ENOTFOUND,
@@ -802,7 +820,11 @@ int mdc_skelmap_auto(const mdc_bvh_t *b, mdc_skelmap_t **out, mdc_skelmap_explai
         facing_from = "the hips (left thigh minus right thigh, crossed with up)";
         if (have_toe) {
             double c = mdc__dot3(fwd, fwd_toe) / (mdc__norm3(fwd) * ft + 1e-300);
-            if (c < -0.5) ex->mirrored = 1;
+            if (c < -0.5) {
+                /* The toes are the truth about facing; the names about sides. */
+                ex->mirrored = 1;
+                memcpy(fwd, fwd_toe, sizeof fwd);
+            }
             facing_from = ex->mirrored ? "the toes, which point against the named sides: the file "
                                          "is mirrored (left-handed)"
                                        : "the hips, confirmed by the toes";

@@ -2,7 +2,7 @@
 """Writes the synthetic rig files of tests/data/rigs (see README.md there).
 
 Each file is one exporter family's naming and topology (joint names, nesting, extra helper
-joints, units, up axis, channel order) on the same body: 1.75 m, standing, walking 1 m/s
+joints, units, up axis, channel order) on the same body: about 1.65 m, walking 1 m/s
 for 40 frames with swinging legs and arms. Offsets and motion are ours; the names and the
 way the joints nest are the family's conventions. The body is built in a canonical frame
 (metres, +Y up, facing +Z, left +X) and written in the family's frame and units.
