@@ -30,7 +30,8 @@
  *     carry (1 - exp(-tau / carry)), so angular velocity runs on across both seams. Joints
  *     without a driver (fingers, toes, collars, extra spine and neck links, the hand itself)
  *     keep that base rotation; drivers keep its twist.
- *   - Base pose of a clip solved onto a rig it does not share: the rig's reference pose (its
+ *   - Base pose of a clip solved onto a rig it does not share: the previous frame's solution,
+ *     starting from the rig's reference pose (its
  *     first frame after the table's drop).
  *   - Euler angles: each joint's own channel order, the solution nearest the previous row,
  *     unwrapped, so curves in animation tools run on from the clip rows without jumps.
@@ -49,7 +50,8 @@
 #include "motion_internal.h"
 #include "skeleton.h"
 
-#define MAX_BONES 8 /* bones per driver */
+#define MAX_BONES 8        /* bones per driver */
+#define LINK_MAX_DEG 20.0 /* largest swing of a link joint per solve (see the links) */
 
 typedef struct rule {
     int kind, n;
@@ -757,7 +759,8 @@ static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, doubl
              * buttock) swings so the child sits on its target relative to the parent. */
             for (int b = 0; b < dv->n_bones; b++) {
                 int L = dv->link[b];
-                if (L < 0) continue;
+                /* Retargeted: where the hips sit on the pelvis is the table's layout. */
+                if (L < 0 || (retarget && mdc_h36m_parents[dv->bone[b]] == MDC_J_PELVIS)) continue;
                 fk(rig, s->q, s->t, s->wp, s->wq);
                 rule_points(rig, s->wp, s->wq, X);
                 int j = dv->bone[b], p = mdc_h36m_parents[j];
@@ -770,6 +773,14 @@ static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, doubl
                 if (nc < 1e-9 || nt < 1e-9) continue;
                 for (int a = 0; a < 3; a++) c[a] /= nc, t[a] /= nt;
                 q_between(dq, c, t);
+                /* At most LINK_MAX_DEG: a link absorbs the network's small departures from
+                 * the rig's layout, it does not fold a collar. */
+                double half = acos(fmin(1, fabs(dq[0])));
+                if (half > 0.5 * LINK_MAX_DEG * MDC__PI / 180) {
+                    double k = sin(0.5 * LINK_MAX_DEG * MDC__PI / 180) / sin(half);
+                    dq[0] = cos(0.5 * LINK_MAX_DEG * MDC__PI / 180) * (dq[0] < 0 ? -1 : 1);
+                    for (int a = 1; a < 4; a++) dq[a] *= k;
+                }
                 turn_joint(rig, s, L, dq);
             }
         }
@@ -940,7 +951,7 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
     for (size_t k = 0; k < (size_t) total * 51; k++) seq->target[k] = NAN;
     double O[3] = {parts[0].pos->pos[0], 0, parts[0].pos->pos[2]};
     mdc_bvh_t *bv = calloc(1, sizeof *bv);
-    double *work = malloc((size_t) nj * 14 * 4 * sizeof(double));
+    double *work = malloc((size_t) nj * 14 * 5 * sizeof(double));
     double *chain = NULL;
     if (bv) {
         bv->joints = malloc((size_t) nj * sizeof *bv->joints);
@@ -959,6 +970,7 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
     double *qa = work + 14 * nj, *qa1 = qa + 4 * nj, *qb = qa1 + 4 * nj, *qb1 = qb + 4 * nj;
     double *ta = qb1 + 4 * nj, *tb = ta + 3 * nj;
     double *tmpq = tb + 3 * nj, *tmpt = tmpq + 4 * nj;
+    double *qx = tmpt + 3 * nj, *tx = qx + 4 * nj;
     int rc = MDC_OK;
     /* Clip parts first: the gaps start from their poses. */
     for (int k = 0; k < n_parts; k += 2) {
@@ -1035,8 +1047,12 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
                 retarget(P, O, sc);
                 for (int c = 0; c < 51; c++)
                     seq->target[(size_t) (seq->first[k] + f) * 51 + c] = (float) P[c];
-                memcpy(s.q, rig->ref_q, (size_t) nj * 4 * sizeof(double));
-                memcpy(s.t, rig->ref_t, (size_t) nj * 3 * sizeof(double));
+                /* From the previous frame's solution (the reference pose at the first), so
+                 * the twist the swings leave is carried from frame to frame. */
+                if (f == 0) {
+                    memcpy(s.q, rig->ref_q, (size_t) nj * 4 * sizeof(double));
+                    memcpy(s.t, rig->ref_t, (size_t) nj * 3 * sizeof(double));
+                }
                 solve_frame(rig, P, p.passes, 1.0, 1, &s);
             }
             pose_to_row(rig, s.q, s.t, f > 0 ? row - nc : rig->ref_row, row);
@@ -1098,7 +1114,26 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
             retarget(P, O, sa + w * (sb - sa));
             for (int c = 0; c < 51; c++)
                 seq->target[(size_t) (seq->first[k] + f) * 51 + c] = (float) P[c];
-            solve_frame(rig, P, p.passes, wa + w * (wb - wa), retg, &s);
+            double rw = wa + w * (wb - wa);
+            if (!retg || rw >= 1) {
+                solve_frame(rig, P, p.passes, rw, retg, &s);
+            } else {
+                /* Between a clip on the rig and a retargeted one: both solves from the same
+                 * base, blended by how far the frame is from the copied clip. */
+                memcpy(tmpq, s.q, (size_t) nj * 4 * sizeof(double));
+                memcpy(tmpt, s.t, (size_t) nj * 3 * sizeof(double));
+                solve_frame(rig, P, p.passes, rw, 0, &s);
+                memcpy(qx, s.q, (size_t) nj * 4 * sizeof(double));
+                memcpy(tx, s.t, (size_t) nj * 3 * sizeof(double));
+                memcpy(s.q, tmpq, (size_t) nj * 4 * sizeof(double));
+                memcpy(s.t, tmpt, (size_t) nj * 3 * sizeof(double));
+                solve_frame(rig, P, p.passes, rw, 1, &s);
+                for (int i = 0; i < nj; i++) {
+                    mdc__q_slerp(s.q + 4 * i, qx + 4 * i, s.q + 4 * i, rw);
+                    for (int c = 0; c < 3; c++)
+                        s.t[3 * i + c] = tx[3 * i + c] + rw * (s.t[3 * i + c] - tx[3 * i + c]);
+                }
+            }
             double *row = bv->values + (size_t) (seq->first[k] + f) * nc;
             pose_to_row(rig, s.q, s.t, row - nc, row);
         }
