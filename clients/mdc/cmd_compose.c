@@ -24,6 +24,7 @@
 #include "metrics.h"
 #include "motion.h"
 #include "readopts.h"
+#include "rigout.h"
 #include "sampleopts.h"
 #include "svg_plot.h"
 
@@ -50,7 +51,11 @@ static void usage(FILE *f) {
             "                   `mdc imu --help`), e.g. --sensor l_wrist:bmi160\n"
             "  --imu-out FILE   IMU output .csv (default OUT stem + _imu.csv)\n"
             "  --imu-rate HZ    sensor rate (default 100)\n"
+            "  --imu-cutoff HZ  IMU derivative estimator cut-off (default min(6, model rate/3))\n"
+            "  --imu-raw        IMU from the motion as given, no estimator (docs/IMU.md)\n"
             "  --plot FILE.svg  IMU plot with the generated junctions shaded\n"
+            MDC_CLI_RIG_USAGE
+            "                   (default none; a = clip 1, b = clip 2)\n"
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --quiet          no progress line\n"
             "Input flags below apply to the clips listed after them (give them again to\n"
@@ -173,9 +178,11 @@ static int write_plot(const mdc_imu_output_t *o, const int *parts, int n_parts, 
 
 static int run(int argc, char **argv) {
     const char *model = NULL, *out = NULL, *imu_out = NULL, *plot = NULL;
+    const char *rig_spec = NULL, *rig_joints = NULL;
     const char *specs[MAX_SENSORS];
     int n_specs = 0, threads = 0, place = MDC_PLACE_ALIGN;
-    double imu_rate = 100.0;
+    double imu_rate = 100.0, imu_cutoff = 0.0;
+    int imu_raw = 0;
     long default_gap = 60, v;
     mdc_transition_params_t tp = mdc_transition_default_params();
     clip_arg_t *ca = calloc((size_t) argc, sizeof *ca);
@@ -196,6 +203,10 @@ static int run(int argc, char **argv) {
         }
         if (!strcmp(a, "--quiet")) {
             quiet = 1;
+            continue;
+        }
+        if (!strcmp(a, "--imu-raw")) {
+            imu_raw = 1;
             continue;
         }
         if (a[0] != '-' || a[1] == 0) {
@@ -219,6 +230,10 @@ static int run(int argc, char **argv) {
             model = val;
         else if (!strcmp(a, "--out"))
             out = val;
+        else if (!strcmp(a, "--rig"))
+            rig_spec = val;
+        else if (!strcmp(a, "--rig-joints"))
+            rig_joints = val;
         else if (!strcmp(a, "--gap")) {
             if (mdc_cli_int("compose", a, val, 1, MDC_TRANSITION_MAX_GAP, &v)) FAIL2();
             if (n_clips == 0)
@@ -251,6 +266,8 @@ static int run(int argc, char **argv) {
             imu_out = val;
         else if (!strcmp(a, "--imu-rate")) {
             if (mdc_cli_double("compose", a, val, 1, 10000, &imu_rate)) FAIL2();
+        } else if (!strcmp(a, "--imu-cutoff")) {
+            if (mdc_cli_imu_cutoff("compose", a, val, &imu_cutoff)) FAIL2();
         } else if (!strcmp(a, "--plot"))
             plot = val;
         else if (!strcmp(a, "--threads")) {
@@ -265,6 +282,10 @@ static int run(int argc, char **argv) {
     if (!model || !out || n_clips < 2) {
         fprintf(stderr, "mdc compose: --model, --out and at least two clips are required\n");
         usage(stderr);
+        FAIL2();
+    }
+    if (imu_raw && imu_cutoff > 0) {
+        fprintf(stderr, "mdc compose: --imu-raw and --imu-cutoff exclude each other\n");
         FAIL2();
     }
     if ((imu_out || plot) && n_specs == 0) {
@@ -287,6 +308,8 @@ static int run(int argc, char **argv) {
     int *parts = calloc((size_t) 2 * n_clips, sizeof *parts);
     mdc_compose_t *c = NULL;
     mdc_ctx_t *ctx = NULL;
+    mdc_cli_bvh_t *bvhs = NULL;
+    mdc_cli_rig_t rig = {0};
     int status = 1;
     double t0 = mdc_cli_now();
     if (!m || !clips || !gaps || !parts) {
@@ -295,6 +318,15 @@ static int run(int argc, char **argv) {
     }
     if (mdc_engine_load(model, &eng, &err) < 0) {
         fprintf(stderr, "mdc compose: %s: %s\n", model, err.msg);
+        goto done;
+    }
+    if (n_specs > 0 && !imu_raw && imu_cutoff > 0 &&
+        !(imu_cutoff < 0.5 * mdc_model_get_config(eng->model)->rate_hz)) {
+        fprintf(stderr,
+                "mdc compose: --imu-cutoff %g Hz: allowed is above 0 and below half the model "
+                "rate (%g Hz)\n",
+                imu_cutoff, 0.5 * mdc_model_get_config(eng->model)->rate_hz);
+        status = 2;
         goto done;
     }
     for (int k = 0; k < n_clips; k++) {
@@ -322,6 +354,36 @@ static int run(int argc, char **argv) {
     if (mdc_compose_new(eng, clips, n_clips, gaps, &cp, &c, &err) < 0) {
         fprintf(stderr, "mdc compose: %s\n", err.msg);
         goto done;
+    }
+    /* The output rig, checked before sampling (docs/RIGS.md, "Output on a rig"). */
+    if (rig_spec && strcmp(rig_spec, "none")) {
+        const char **paths = calloc((size_t) n_clips, sizeof *paths);
+        bvhs = calloc((size_t) n_clips, sizeof *bvhs);
+        if (!paths || !bvhs) {
+            free(paths);
+            fprintf(stderr, "mdc compose: out of memory\n");
+            goto done;
+        }
+        int bad = 0;
+        if (!mdc_cli_is_bvh(out)) {
+            fprintf(stderr, "mdc compose: --rig %s needs a .bvh --out (got %s); pass --rig none "
+                            "for JSON or CSV\n", rig_spec, out);
+            bad = 2;
+        }
+        for (int k = 0; k < n_clips && !bad; k++) {
+            paths[k] = ca[k].path;
+            if (mdc_cli_bvh_open(ca[k].path, &bvhs[k], &err) < 0) {
+                fprintf(stderr, "mdc compose: clip %d: %s\n", k, err.msg);
+                bad = 1;
+            }
+        }
+        if (!bad && mdc_cli_rig_open("compose", rig_spec, paths, bvhs, n_clips, &rig) != 0)
+            bad = 2;
+        free(paths);
+        if (bad) {
+            status = bad;
+            goto done;
+        }
     }
     int total_jobs = (n_clips - 1) * tp.n_samples;
     ctx = mdc_ctx_new(eng->model, total_jobs < 64 ? total_jobs : 64);
@@ -362,8 +424,15 @@ static int run(int argc, char **argv) {
         mdc_motion_t *res = NULL;
         mdc_seam_stats_t *seams = calloc((size_t) n_clips, sizeof *seams);
         if (!seams || mdc_compose_result(c, s, &res, &err) < 0 ||
-            mdc_compose_seams(c, res, seams, &err) < 0 || mdc_motion_write(res, path, &err) < 0) {
+            mdc_compose_seams(c, res, seams, &err) < 0 ||
+            (!rig.rig && mdc_motion_write(res, path, &err) < 0)) {
             fprintf(stderr, "mdc compose: %s: %s\n", path, seams ? err.msg : "out of memory");
+            free(seams);
+            mdc_motion_free(res);
+            goto done;
+        }
+        if (rig.rig && mdc_cli_rig_write_compose("compose", &rig, c, clips, bvhs, n_clips, s, path,
+                                                 s ? NULL : rig_joints, !quiet)) {
             free(seams);
             mdc_motion_free(res);
             goto done;
@@ -375,10 +444,11 @@ static int run(int argc, char **argv) {
                 wv = fmax(wv, seams[k].vel_jump[e]);
                 wa = fmax(wa, seams[k].acc_jump[e]);
             }
-        printf("wrote %s: %d frames (%.2f s) at %g Hz, %d clips, %d junctions; worst seam "
+        printf("%s %s: %d frames (%.2f s) at %g Hz, %d clips, %d junctions; worst seam "
                "jumps pos %.3f m, vel %.2f m/s, acc %.1f m/s^2 (inside the clips: p95 of the "
                "acceleration change %.1f m/s^2)\n",
-               path, total, total / rate, rate, n_clips, n_clips - 1, wp, wv, wa, p95);
+               rig.rig ? "17-joint motion of" : "wrote", path, total, total / rate, rate, n_clips,
+               n_clips - 1, wp, wv, wa, p95);
         if (!quiet)
             for (int k = 0; k < n_clips - 1; k++)
                 printf("  junction %d (%s -> %s, gap %d): pos %.3f/%.3f m, vel %.2f/%.2f m/s, "
@@ -390,6 +460,8 @@ static int run(int argc, char **argv) {
         if (n_specs > 0) {
             mdc_imu_params_t ip = mdc_imu_default_params();
             ip.seed = tp.sample.seed;
+            ip.raw = imu_raw;
+            ip.cutoff_hz = imu_cutoff;
             mdc_imu_output_t o;
             if (imu_out && s == 0)
                 snprintf(ipath, sizeof ipath, "%s", imu_out);
@@ -421,6 +493,9 @@ static int run(int argc, char **argv) {
            n_clips - 1, tp.n_samples, mdc_compose_steps_total(c), t2 - t1, threads, t1 - t0);
     status = 0;
 done:
+    mdc_cli_rig_close(&rig);
+    for (int k = 0; bvhs && k < n_clips; k++) mdc_cli_bvh_close(&bvhs[k]);
+    free(bvhs);
     mdc_ctx_free(ctx);
     mdc_compose_free(c);
     for (int k = 0; m && k < n_clips; k++) mdc_motion_free(m[k]);

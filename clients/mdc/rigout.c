@@ -8,6 +8,10 @@
  */
 #include "rigout.h"
 
+#include <stdlib.h>
+
+#include "compose.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -216,4 +220,66 @@ int mdc_cli_rig_write(const char *cmd, const mdc_cli_rig_t *r, const mdc_rig_par
     mdc_rig_rot_stats_free(&rs);
     mdc_rig_seq_free(seq);
     return 0;
+}
+
+/* The ground-plane rigid motion (yaw about +Y, then dx, dz) that takes frame f of a to frame
+ * g of b (2-D Procrustes over the 17 joints, x and z). */
+static void placement(const mdc_motion_t *a, int f, const mdc_motion_t *b, int g, double *yaw,
+                      double *dx, double *dz) {
+    double ca[2] = {0, 0}, cb[2] = {0, 0};
+    int n = a->n_joints;
+    for (int j = 0; j < n; j++) {
+        const float *p = mdc_motion_at(a, f, j), *q = mdc_motion_at(b, g, j);
+        ca[0] += p[0] / n, ca[1] += p[2] / n, cb[0] += q[0] / n, cb[1] += q[2] / n;
+    }
+    double sc = 0, ss = 0;
+    for (int j = 0; j < n; j++) {
+        const float *p = mdc_motion_at(a, f, j), *q = mdc_motion_at(b, g, j);
+        double px = p[0] - ca[0], pz = p[2] - ca[1], qx = q[0] - cb[0], qz = q[2] - cb[1];
+        sc += qx * px + qz * pz, ss += qx * pz - qz * px;
+    }
+    /* x' = c x + s z, z' = -s x + c z (rig.h's yaw). */
+    double th = atan2(ss, sc), c = cos(th), sn = sin(th);
+    *yaw = th;
+    *dx = cb[0] - (c * ca[0] + sn * ca[1]);
+    *dz = cb[1] - (-sn * ca[0] + c * ca[1]);
+    if (fabs(*yaw) < 1e-9 && fabs(*dx) < 1e-9 && fabs(*dz) < 1e-9) *yaw = *dx = *dz = 0;
+}
+
+int mdc_cli_rig_write_compose(const char *cmd, const mdc_cli_rig_t *r, const mdc_compose_t *c,
+                              const mdc_compose_clip_t *clips, const mdc_cli_bvh_t *bvhs,
+                              int n_clips, int sample, const char *path,
+                              const char *joints_path, int verbose) {
+    int n_parts = 2 * n_clips - 1, status = 1;
+    double rate = mdc_compose_rate(c);
+    mdc_rig_part_t *parts = calloc((size_t) n_parts, sizeof *parts);
+    mdc_motion_t **gaps = calloc((size_t) n_clips, sizeof *gaps);
+    mdc_error_t err = {{0}};
+    if (!parts || !gaps) {
+        fprintf(stderr, "mdc %s: out of memory\n", cmd);
+        goto done;
+    }
+    for (int k = 0; k < n_clips; k++) {
+        const mdc_motion_t *placed = mdc_compose_clip(c, k);
+        mdc_rig_part_t *pt = &parts[2 * k];
+        pt->pos = placed;
+        pt->bvh = bvhs[k].bvh;
+        pt->map = bvhs[k].map;
+        pt->t0 = clips[k].first / rate;
+        placement(clips[k].m, clips[k].first, placed, 0, &pt->yaw, &pt->dx, &pt->dz);
+        if (k + 1 < n_clips) {
+            if (mdc_compose_gap(c, k, sample, &gaps[k], &err) < 0) {
+                fprintf(stderr, "mdc %s: junction %d: %s\n", cmd, k, err.msg);
+                goto done;
+            }
+            parts[2 * k + 1].pos = gaps[k];
+        }
+    }
+    status = mdc_cli_rig_write(cmd, r, parts, n_parts, rate, path, joints_path, bvhs, n_clips,
+                               verbose);
+done:
+    for (int k = 0; gaps && k < n_clips; k++) mdc_motion_free(gaps[k]);
+    free(gaps);
+    free(parts);
+    return status;
 }

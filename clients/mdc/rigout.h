@@ -51,6 +51,15 @@ int mdc_cli_rig_write(const char *cmd, const mdc_cli_rig_t *r, const mdc_rig_par
                       int n_parts, double model_rate, const char *path, const char *joints_path,
                       const mdc_cli_bvh_t *clips, int n_clips, int verbose);
 
+/* mdc compose: sample s of a finished composition on the rig. clips are the inputs given to
+ * mdc_compose_new (unplaced motions and trims at the model rate), bvhs their files. */
+struct mdc_compose;
+struct mdc_compose_clip;
+int mdc_cli_rig_write_compose(const char *cmd, const mdc_cli_rig_t *r,
+                              const struct mdc_compose *c, const struct mdc_compose_clip *clips,
+                              const mdc_cli_bvh_t *bvhs, int n_clips, int sample,
+                              const char *path, const char *joints_path, int verbose);
+
 #define MDC_CLI_RIG_USAGE                                                                     \
     "  --rig a|b|none|FILE.bvh  skeleton of a .bvh output: clip A's (a) or B's (b) own rig,\n" \
     "                   any humanoid BVH, or none (mdc's 17 joints at the model rate);\n"      \
