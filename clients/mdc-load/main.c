@@ -51,6 +51,7 @@
 #include "hist.h"
 #include "motion.h"
 #include "proto.h"
+#include "skelmap.h"
 
 #define CLIENT_NAME "mdc-load/0.1"
 #define MAX_MIX     16
@@ -234,6 +235,8 @@ static void usage(FILE *f) {
            "motions:\n"
            "  --from A --to B      clips (.bvh/.json/.csv), read at the model rate; A's tail and\n"
            "                       B's head are the context of every request\n"
+           "  --skeleton MAP       BVH mapping table: built-in name, table file or 'auto'\n"
+           "                       (default: the built-in that fits, else automatic)\n"
            "  --motion synthetic   (default) a synthetic walk generated here (17 joints, 1.2 m/s,\n"
            "                       0.9 Hz gait), so no files are needed\n"
            "  --motion model       first asks the server for a motion of the model's own (a\n"
@@ -1638,6 +1641,14 @@ static int parse_args(int argc, char **argv, opts_t *o) {
         }
         const char *v = argv[++i];
         int rc = 0;
+        if (!strcmp(a, "--skeleton")) { /* every BVH this process reads (core/skelmap.h) */
+            mdc_error_t serr = {{0}};
+            if (mdc_skelmap_set_preferred(v, &serr) < 0) {
+                fprintf(stderr, "mdc-load: --skeleton: %s\n", serr.msg);
+                return -1;
+            }
+            continue;
+        }
         if (!strcmp(a, "--server"))
             rc = parse_server(v, o);
         else if (!strcmp(a, "--connections"))

@@ -46,6 +46,7 @@
 #include "imu.h"
 #include "motion.h"
 #include "proto.h"
+#include "skelmap.h"
 
 #define CLIENT_NAME "mdc-stream/0.1"
 
@@ -155,6 +156,8 @@ static void usage(FILE *f) {
         "\n"
         "  --from FILE        clip A (.bvh, .json or .csv, 17-joint layout via core's mapping)\n"
         "  --to FILE          clip B\n"
+        "  --skeleton MAP     BVH mapping table: built-in name, table file or 'auto' (default:\n"
+        "                     the built-in that fits, else automatic; docs/RIGS.md)\n"
         "  --gap N            frames to generate at the model rate\n"
         "  --out FILE         result, format by extension: .bvh, .json or .csv; sample k > 0\n"
         "                     goes to NAME_sK.EXT\n"
@@ -1053,6 +1056,14 @@ static int parse_args(int argc, char **argv, opts_t *o) {
         }
         const char *v = argv[++i];
         int rc = 0;
+        if (!strcmp(a, "--skeleton")) { /* every BVH this process reads (core/skelmap.h) */
+            mdc_error_t serr = {{0}};
+            if (mdc_skelmap_set_preferred(v, &serr) < 0) {
+                fprintf(stderr, "mdc-stream: --skeleton: %s\n", serr.msg);
+                return -1;
+            }
+            continue;
+        }
         if (!strcmp(a, "--from"))
             o->from = v;
         else if (!strcmp(a, "--to"))

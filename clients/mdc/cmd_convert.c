@@ -46,7 +46,7 @@ static void usage(FILE *f) {
            "  --list-skeletons print the built-in mapping tables and exit\n"
            "  --print-skeleton NAME  print a built-in table's text (a start for your own)\n"
            "  -h, --help       this help\n"
-           "\n" MDC_CLI_READ_OPTS_USAGE
+           "\n" MDC_CLI_POSE_OPTS_USAGE
            "\n"
            "Exit status: 0 done, 1 runtime failure (bad file, I/O), 2 usage error.\n"
            "Example: mdc convert --in 07_01.bvh --rate 50 --out walk.json\n"

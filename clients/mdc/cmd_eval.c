@@ -39,6 +39,7 @@
 #include "metrics.h"
 #include "model.h"
 #include "motion.h"
+#include "readopts.h"
 #include "skeleton.h"
 #include "transition.h"
 
@@ -52,6 +53,8 @@ static void usage(FILE *f) {
             "  --model FILE     model weights (.safetensors)\n"
             "  --data PATH      BVH/CSV clips: a file or a directory tree (repeatable)\n"
             "options:\n"
+            "  --skeleton MAP   BVH mapping table: built-in name, table file or 'auto'\n"
+            "                   (default: the built-in that fits, else automatic; docs/RIGS.md)\n"
             "  --his H          known frames before the gap (default: the model's t_his)\n"
             "  --gap N          generated frames, 1..%d (default: window - his - fut)\n"
             "  --gaps LIST      a sweep: one evaluation per gap (10,30,90,250,1000) and a\n"
@@ -447,6 +450,10 @@ static int parse(int argc, char **argv, opts_t *o) {
         }
         const char *v = argv[++i];
         long *dst = NULL, lo = 1, hi = 1000000;
+        if (!strcmp(a, "--skeleton")) {
+            if (mdc_cli_skeleton("eval", v) < 0) return -1;
+            continue;
+        }
         if (!strcmp(a, "--model"))
             o->model = v;
         else if (!strcmp(a, "--data")) {

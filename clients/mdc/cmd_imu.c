@@ -289,7 +289,7 @@ static int run_imu(int argc, char **argv) {
     int rc = mdc_motion_read_opts(in, &ro, 0, &m, &err);
     if (rc < 0) {
         fprintf(stderr, "mdc imu: %s\n", err.msg);
-        return 1;
+        return rc == MDC_ENOTFOUND ? 2 : 1; /* a skeleton nothing maps: input error */
     }
     if (skip > 0) {
         mdc_motion_t *cut =

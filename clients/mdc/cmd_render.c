@@ -175,9 +175,10 @@ static int run_render(int argc, char **argv) {
     }
     mdc_error_t err = {0};
     mdc_motion_t *m = NULL;
-    if (mdc_motion_read_opts(in, &ro, rate, &m, &err) < 0) {
+    int rrc = mdc_motion_read_opts(in, &ro, rate, &m, &err);
+    if (rrc < 0) {
         fprintf(stderr, "mdc render: %s\n", err.msg);
-        return 1;
+        return rrc == MDC_ENOTFOUND ? 2 : 1; /* a skeleton nothing maps: input error */
     }
     const char *base = strrchr(in, '/');
     base = base ? base + 1 : in;

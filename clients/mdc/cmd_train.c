@@ -38,6 +38,7 @@
 #include "dataset.h"
 #include "diffusion.h"
 #include "model.h"
+#include "readopts.h"
 #include "safetensors.h"
 #include "train.h"
 
@@ -62,6 +63,8 @@ static void usage(FILE *f) {
             "                     --set latent=384 --set ffn=768 --set window=100\n"
             "  --data PATH        BVH/CSV file or folder (recursive); split by clip key\n"
             "  --val-data PATH    file or folder used for validation only\n"
+            "  --skeleton MAP     BVH mapping table: built-in name, table file or 'auto'\n"
+            "                     (default: the built-in that fits, else automatic; docs/RIGS.md)\n"
             "  --out RUN          run folder: ckpt.safetensors, model.safetensors, log.csv\n"
             "  --resume RUN       continue the run in RUN from its checkpoint (its config;\n"
             "                     --config is then ignored; pass the same data and flags)\n"
@@ -145,6 +148,10 @@ static int parse(int argc, char **argv, opts_t *o) {
     else if (!strcmp(a, flag)) {                                                               \
         if (mdc_cli_double("train", a, v, lo, hi, &o->dst)) return 2;                          \
     }
+        if (!strcmp(a, "--skeleton")) {
+            if (mdc_cli_skeleton("train", v) < 0) return 2;
+            continue;
+        }
         if (!strcmp(a, "--config")) o->config = v;
         else if (!strcmp(a, "--out")) o->out = v;
         else if (!strcmp(a, "--resume")) o->resume = v;

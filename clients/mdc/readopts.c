@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "readopts.h"
+#include "skelmap.h"
 
 /* Matches argv[*i] against flag; sets *val (NULL for value-less flags). 1 match, 0 not,
  * -1 missing value (printed). */
@@ -45,9 +46,27 @@ static int number(const char *flag, const char *s, double lo, double hi, double 
     return 0;
 }
 
+int mdc_cli_skeleton(const char *cmd, const char *value) {
+    mdc_error_t err = {{0}};
+    if (mdc_skelmap_set_preferred(value, &err) < 0) {
+        fprintf(stderr, "mdc %s: --skeleton: %s\n", cmd, err.msg);
+        return -1;
+    }
+    return 0;
+}
+
 int mdc_cli_read_opt(int argc, char **argv, int *i, mdc_read_opts_t *o) {
     const char *v;
     int r;
+    if ((r = match(argc, argv, i, "--skeleton", 1, &v))) {
+        if (r < 0) return -1;
+        mdc_error_t err = {{0}};
+        if (mdc_skelmap_set_preferred(v, &err) < 0) {
+            fprintf(stderr, "mdc: --skeleton: %s\n", err.msg);
+            return -1;
+        }
+        return 1;
+    }
     static const char *const rate_flags[2] = {"--rate", "--in-rate"};
     for (int k = 0; k < 2; k++)
         if ((r = match(argc, argv, i, rate_flags[k], 1, &v))) {

@@ -13,8 +13,9 @@
  *   }
  *   mdc_motion_read_opts(path, &ro, model_rate, &m, &err);
  *
- * Flags (each also as --flag=VALUE): --rate HZ and --in-rate HZ (rate of a file that carries
- * none), --units m|cm|mm|FACTOR, --axes yup|zup|camera, --key NAME, --smooth HZ, --center,
+ * Flags (each also as --flag=VALUE): --skeleton MAP (the BVH mapping table, for every BVH
+ * the process reads: mdc_skelmap_set_preferred), --rate HZ and --in-rate HZ (rate of a file
+ * that carries none), --units m|cm|mm|FACTOR, --axes yup|zup|camera, --key NAME, --smooth HZ, --center,
  * --ground, --no-ground. A command whose --rate already means something else (mdc imu: the
  * sensor rate; mdc convert: the output rate) tests its own --rate first, and users give
  * --in-rate there. MDC_CLI_READ_OPTS_USAGE is the help text for these flags.
@@ -29,7 +30,21 @@
  * missing value, after printing "mdc: --flag: ..." to stderr. */
 int mdc_cli_read_opt(int argc, char **argv, int *i, mdc_read_opts_t *o);
 
-#define MDC_CLI_READ_OPTS_USAGE                                                               \
+/* --skeleton NAME|FILE|auto for the commands that parse their flags themselves (train,
+ * eval): sets the process-wide table of mdc_skelmap_set_preferred, which every BVH read
+ * (mdc_skelmap_detect) then uses. 0 done, -1 after printing "mdc <cmd>: --skeleton: ...".
+ * mdc_cli_read_opt takes --skeleton too. */
+int mdc_cli_skeleton(const char *cmd, const char *value);
+
+#define MDC_CLI_SKELETON_USAGE                                                                \
+    "BVH input (docs/RIGS.md):\n"                                                             \
+    "  --skeleton MAP   mapping table: a built-in name, a table file, or 'auto'; default:\n"  \
+    "                   the built-in table that fits, else the automatic mapping from the\n" \
+    "                   joint names and topology (mdc convert FILE.bvh --explain shows it)\n"
+
+#define MDC_CLI_READ_OPTS_USAGE MDC_CLI_SKELETON_USAGE MDC_CLI_POSE_OPTS_USAGE
+
+#define MDC_CLI_POSE_OPTS_USAGE                                                               \
     "position files from video pose estimators (.npy, .npz, bare JSON arrays, headerless\n"   \
     "CSV: 17 Human3.6M joints per frame; docs/MOTION.md):\n"                                   \
     "  --rate HZ / --in-rate HZ  frame rate of a file that carries none (required for them)\n" \
