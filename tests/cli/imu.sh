@@ -34,7 +34,7 @@ awk 'BEGIN {
     }
 }' > "$tmp/circle.csv"
 
-out=$(mdc imu --in "$tmp/circle.csv" --sensor l_wrist --sensor pelvis:bmi160 --rate 100 --seed 1 \
+out=$(mdc imu --in "$tmp/circle.csv" --imu-raw --sensor l_wrist --sensor pelvis:bmi160 --rate 100 --seed 1 \
       --band 20,125,20,90 --out "$tmp/imu.csv" --plot "$tmp/imu.svg" 2>&1)
 rc=$?
 echo "$out"
