@@ -822,7 +822,7 @@ int mdc_imu_write_csv(const mdc_imu_output_t *o, const char *path, mdc_error_t *
 
 /* A walking-like 17-joint motion: forward travel with bounce, legs and arms swinging in
  * opposite phase, elbows and knees flexing. Only used to time synth. */
-static void bench_motion(mdc_motion_t *m) {
+void mdc_imu_bench_motion(mdc_motion_t *m) {
     static const double rest[MDC_H36M_JOINTS][3] = {
         {0, 0.95, 0},       {-0.13, 0.95, 0},   {-0.13, 0.52, 0.02}, {-0.13, 0.09, 0},
         {0.13, 0.95, 0},    {0.13, 0.52, 0.02}, {0.13, 0.09, 0},     {0, 1.18, 0},
@@ -884,7 +884,7 @@ double mdc_imu_bench(int n_sensors, double seconds, double motion_rate, double s
     if (m.n_frames < need) m.n_frames = need;
     m.pos = malloc(sizeof(float) * m.n_frames * MDC_H36M_JOINTS * 3);
     if (!m.pos) return mdc_error_set(err, MDC_ENOMEM, "imu bench: out of memory");
-    bench_motion(&m);
+    mdc_imu_bench_motion(&m);
     mdc_imu_sensor_t s[12];
     int rc = MDC_OK;
     for (int i = 0; i < n_sensors && rc == MDC_OK; i++) {

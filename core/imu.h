@@ -229,6 +229,10 @@ int mdc_imu_write_csv(const mdc_imu_output_t *o, const char *path, mdc_error_t *
 double mdc_imu_bench(int n_sensors, double seconds, double motion_rate, double sensor_rate,
                      const char *preset, int reps, mdc_error_t *err);
 
+/* Fills m (17 joints, n_frames and rate set, pos allocated) with the built-in walking-like
+ * motion the bench uses: forward travel with bounce, legs and arms swinging. */
+void mdc_imu_bench_motion(mdc_motion_t *m);
+
 #ifdef __cplusplus
 }
 #endif

@@ -22,6 +22,7 @@
 #include "pose_input.h"
 #include "readopts.h"
 #include "skeleton.h"
+#include "transition.h"
 #include "imu_plot.h"
 #include "svg_plot.h"
 
@@ -364,3 +365,71 @@ static int bench_imu(const mdc_bench_opts_t *o) {
     return 0;
 }
 MDC_BENCH_CASE(imu, "virtual IMU: 6 sensors on a 10 s clip (core/imu.h mdc_imu_bench)", bench_imu)
+
+/* `mdc bench --case imu_estimator`: what the derivative estimator costs against the transition
+ * whose IMU it smooths, measured in one run: one 90-frame transition (batch 1, the sampler's
+ * defaults) with the bundled model (or --model) between two copies of the built-in walking
+ * clip, then 6 ideal sensors at 100 Hz over its output with the estimator and raw (best of
+ * reps each). The ratio is (t_estimator - t_raw) / t_transition. */
+static int bench_imu_estimator(const mdc_bench_opts_t *o) {
+    mdc_error_t err = {0};
+    const char *path = o->model_path ? o->model_path : "models/default.safetensors";
+    mdc_engine_t *eng = NULL;
+    if (mdc_engine_load(path, &eng, &err) < 0) {
+        fprintf(stderr, "mdc bench imu_estimator: %s: %s (give --model)\n", path, err.msg);
+        return 1;
+    }
+    int status = 1, reps = o->reps > 0 ? o->reps : 20;
+    mdc_motion_t *clip = mdc_motion_new(200, MDC_H36M_JOINTS, 50.0), *res = NULL;
+    mdc_transition_t *tr = NULL;
+    mdc_ctx_t *ctx = mdc_ctx_new(eng->model, 1);
+    if (!clip || !ctx) goto done;
+    mdc_imu_bench_motion(clip);
+    mdc_transition_params_t tp = mdc_transition_default_params();
+    tp.gap = 90;
+    tp.n_samples = 1;
+    double t0 = mdc_cli_now();
+    if (mdc_transition_new(eng, clip, clip, &tp, &tr, &err) < 0 ||
+        mdc_transition_run(eng, ctx, tr, NULL, NULL, NULL, &err) < 0 ||
+        mdc_transition_result(tr, 0, &res, &err) < 0)
+        goto done;
+    double t_tr = mdc_cli_now() - t0;
+    static const char *names[6] = {"l_wrist", "r_wrist", "l_ankle", "r_ankle", "head", "pelvis"};
+    mdc_imu_sensor_t s[6];
+    for (int i = 0; i < 6; i++) mdc_imu_sensor_parse(names[i], &s[i], NULL);
+    double best[2] = {INFINITY, INFINITY};
+    for (int r = 0; r < reps; r++)
+        for (int raw = 0; raw < 2; raw++) {
+            mdc_imu_params_t p = mdc_imu_default_params();
+            p.raw = raw;
+            mdc_imu_output_t out;
+            double t1 = mdc_cli_now();
+            if (mdc_imu_synth(res, s, 6, 100.0, &p, &out, &err) < 0) goto done;
+            double dt = mdc_cli_now() - t1;
+            mdc_imu_output_close(&out);
+            if (dt < best[raw]) best[raw] = dt;
+        }
+    double est = best[0] - best[1];
+    fprintf(o->out,
+            "imu_estimator: transition (%d frames out, gap 90, batch 1) %.3f s; IMU 6 sensors at "
+            "100 Hz: %.3f ms with the estimator, %.3f ms raw (best of %d); estimator %.4f %% "
+            "of the transition (bound 1 %%), whole IMU %.4f %%\n",
+            res->n_frames, t_tr, best[0] * 1e3, best[1] * 1e3, reps, 100 * est / t_tr,
+            100 * best[0] / t_tr);
+    mdc_bench_json(o, "imu_estimator",
+                   "\"transition_s\":%.4f,\"imu_ms\":%.4f,\"imu_raw_ms\":%.4f,"
+                   "\"estimator_pct\":%.5f,\"imu_pct\":%.5f",
+                   t_tr, best[0] * 1e3, best[1] * 1e3, 100 * est / t_tr, 100 * best[0] / t_tr);
+    status = 0;
+done:
+    if (status) fprintf(stderr, "mdc bench imu_estimator: %s\n", err.msg[0] ? err.msg : "failed");
+    mdc_motion_free(res);
+    mdc_motion_free(clip);
+    mdc_transition_free(tr);
+    mdc_ctx_free(ctx);
+    mdc_engine_free(eng);
+    return status;
+}
+MDC_BENCH_CASE(imu_estimator,
+               "IMU derivative estimator cost vs one transition's wall time (bundled model)",
+               bench_imu_estimator)

@@ -70,6 +70,11 @@ if [ -f "$model" ]; then
     check "compose --imu-cutoff 30 at a 50 Hz model: exit 2 (got $rc)" test $rc -eq 2
     check "compose: message ($(head -c 160 "$tmp/err"))" grep -q "below half the model" "$tmp/err"
     check "compose: nothing written" test ! -e "$tmp/comp.csv" -a ! -e "$tmp/comp_imu.csv"
+    b=$(mdc bench --case imu_estimator --model "$model" --reps 3 2>/dev/null | grep '"case":"imu_estimator"')
+    echo "  $b"
+    pct=$(echo "$b" | sed -n 's/.*"estimator_pct":\([0-9.e+-]*\).*/\1/p')
+    check "bench: estimator under 1 % of a transition's wall time ($pct %)" \
+        awk -v p="$pct" 'BEGIN { exit !(p != "" && p < 1) }'
 else
     echo "skip    compose checks: no $model"
 fi
