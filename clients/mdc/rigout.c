@@ -196,7 +196,10 @@ int mdc_cli_rig_write(const char *cmd, const mdc_cli_rig_t *r, const mdc_rig_par
            n_copied, (n_parts + 1) / 2);
     for (int k = 0; k < n_parts; k += 2)
         if (!seq->copied[k]) printf(", clip %d retargeted x%.3f", k / 2, seq->scale[k]);
-    printf("\n");
+    printf("\nrig layout ");
+    for (int k = 0; k < n_parts; k++)
+        printf("%s%d", k ? "," : "", seq->first[k + 1] - seq->first[k]);
+    printf(" (frames at %g Hz, for mdc render --layout)\n", mdc_rig_rate(r->rig));
     double wv = 0, wa = 0, wr = 0;
     int wj = -1;
     for (int s = 0; s < rs.n_seams; s++) {
