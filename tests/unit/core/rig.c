@@ -263,10 +263,33 @@ static void test_missing_joint(void) {
     mdc_bvh_free(b);
 }
 
+/* A rig whose pelvis cannot move (no position channels at or above it) is refused. */
+static void test_fixed_root(void) {
+    mdc_error_t err = {{0}};
+    mdc_bvh_t *b = NULL;
+    T_CHECK(mdc_bvh_load(path_walk, &b, &err) == 0, "%s", err.msg);
+    if (!b) return;
+    for (int i = 0; i < b->n_joints; i++) {
+        mdc_bvh_joint_t *j = &b->joints[i];
+        int n = 0;
+        for (int c = 0; c < j->n_channels; c++)
+            if (j->channel[c] >= 3) j->channel[n++] = j->channel[c];
+        j->n_channels = n; /* rotations only (the rows no longer fit; only the check runs) */
+    }
+    mdc_rig_t *rig = NULL;
+    int rc = mdc_rig_new(b, mdc_skelmap_builtin("bandai"), "fixed.bvh", &rig, &err);
+    printf("fixed root: %s\n", err.msg);
+    T_CHECK(rc < 0 && !rig && strstr(err.msg, "Hips") && strstr(err.msg, "position"),
+            "rc %d: %s", rc, err.msg);
+    mdc_rig_free(rig);
+    mdc_bvh_free(b);
+}
+
 int main(void) {
     if (!have_data()) T_SKIP("../shared/data is absent (needs the Bandai and CMU clips)");
     T_RUN(test_self_reconstruction);
     T_RUN(test_retarget);
     T_RUN(test_missing_joint);
+    T_RUN(test_fixed_root);
     return T_DONE();
 }
