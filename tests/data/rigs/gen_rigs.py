@@ -141,6 +141,11 @@ def write(path, f, frames=40):
     yaw = f.get("yaw", 0.0)  # degrees, about up, of the whole clip
     dt = f.get("frame_time", "0.0333333")
     tree = body(f)
+    lying = f.get("rest_lying", False)  # rest pose along +X; the root rotation stands it up
+
+    def rest_rot(o):
+        # Rz(-90 deg): canonical up (+Y) becomes +X, so the rest pose lies along +X.
+        return (o[1], -o[0], o[2]) if lying else o
 
     def to_file(o):
         x, y, z = o
@@ -158,13 +163,13 @@ def write(path, f, frames=40):
         if n["name"] is None:
             lines.append(pad + "End Site")
             lines.append(pad + "{")
-            o = to_file(n["off"])
+            o = to_file(rest_rot(n["off"]))
             lines.append(pad + "\tOFFSET %.5f %.5f %.5f" % o)
             lines.append(pad + "}")
             return
         lines.append(pad + ("ROOT " if is_root else "JOINT ") + n["name"])
         lines.append(pad + "{")
-        o = to_file(n["off"])
+        o = to_file(rest_rot(n["off"]))
         lines.append(pad + "\tOFFSET %.5f %.5f %.5f" % o)
         rot = ["%srotation" % a for a in ROT[order]]
         if n["ch"] == 6:
@@ -199,7 +204,7 @@ def write(path, f, frames=40):
                 th = 20 + 20 * math.sin(ph + (0 if side > 0 else math.pi))
             elif role.startswith("upperarm"):
                 th = 15 * math.sin(ph) * side
-            if fr < (2 if rest_pose_frame else 0):
+            if fr < (2 if rest_pose_frame else 0) or lying:
                 th = 0.0
             rot = euler_from_x(th, order)
             if mirrored:
@@ -221,7 +226,9 @@ def write(path, f, frames=40):
                     vals += [pf[0], pf[1], pf[2]]
                     yv = yaw * (-1 if mirrored else 1)
                     for a in ROT[order]:
-                        if a == up_axis:
+                        if lying and a == "Z":
+                            vals.append(90.0)  # Rz(+90) undoes the rest pose's Rz(-90)
+                        elif a == up_axis:
                             vals.append(yv if not (n is tree and f.get("root")) else 0.0)
                         elif a == "X":
                             vals.append(rot["X"])
@@ -328,6 +335,10 @@ FAMILIES = {
         "leg": {"hip": "thigh.{S}", "knee": "shin.{S}", "ankle": "foot.{S}", "toe": "toe.{S}"},
         "arm": {"clav": "shoulder.{S}", "shoulder": "upper_arm.{S}", "elbow": "forearm.{S}", "wrist": "hand.{S}"},
         "scale": 1, "up": "z", "yaw": 30},
+    "lying_rest": {
+        "hips": "Hips", "spine": ["Spine", "Spine1", "Spine2"], "neck": ["Neck"], "head": "Head",
+        "leg": {"hip": "{S}UpLeg", "knee": "{S}Leg", "ankle": "{S}Foot", "toe": "{S}Toe"},
+        "arm": ARM_MIXAMO, "scale": 100, "rest_lying": True},
     "unnamed_topology": {
         "hips": "j00", "spine": ["j09", "j10", "j11"], "neck": ["j12"], "head": "j13",
         "sides": ("a", "b"),

@@ -41,6 +41,8 @@ static const rig_case_t cases[] = {
     {"unreal_mannequin.bvh", "Unreal mannequin", 0.01, 30, 0, 0},
     {"blender_rigify_like.bvh", "unknown naming", 1, 30, 30, 0},
     {"unnamed_topology.bvh", "unknown naming", 0.001, 25, 45, 0},
+    /* Rest pose lying along +X, stood up by the root rotation in every frame. */
+    {"lying_rest.bvh", "LaFAN1", 0.01, 30, 0, 0},
 };
 
 static const float *J(const mdc_motion_t *m, int f, int j) {
