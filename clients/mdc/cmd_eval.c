@@ -35,6 +35,7 @@
 
 #include "cmd.h"
 #include "dataset.h"
+#include "eval_rig.h"
 #include "diffusion.h"
 #include "metrics.h"
 #include "model.h"
@@ -72,6 +73,9 @@ static void usage(FILE *f) {
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --json           one JSON object per method instead of the tables\n"
             "  --list           print the clips of the split (key, frames) and exit\n"
+            "  --rig            write each transition on its clip's own BVH rig and score the\n"
+            "                   seams in rotation space (angular velocity/acceleration of every\n"
+            "                   joint against the clip's own p95; one gap, 1 sample; docs/RIGS.md)\n"
             "  --no-blend       the network's frames without seam blending (core/transition.h)\n"
             "  --no-bone-fix    the network's bone lengths (default: the clips', transition.h)\n"
             "  --quiet          no progress on stderr\n",
@@ -412,6 +416,7 @@ typedef struct opts {
     int json;
     int no_blend, no_bone_fix;
     int list;
+    int rig; /* --rig: the clips' own rigs, seams in rotation space (eval_rig.h) */
 } opts_t;
 
 static int parse(int argc, char **argv, opts_t *o) {
@@ -423,6 +428,10 @@ static int parse(int argc, char **argv, opts_t *o) {
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             usage(stdout);
             return 1;
+        }
+        if (!strcmp(a, "--rig")) {
+            o->rig = 1;
+            continue;
         }
         if (!strcmp(a, "--json")) {
             o->json = 1;
@@ -806,6 +815,16 @@ static int run(int argc, char **argv) {
         goto done;
     }
 
+    if (o.rig) {
+        mdc_transition_params_t rtp = mdc_transition_default_params();
+        rtp.gap = (int) o.gaps[0], rtp.his = S.his, rtp.fut = S.fut;
+        rtp.sample.steps = (int) o.steps, rtp.sample.sampler = o.sampler, rtp.sample.eta = o.eta;
+        rtp.sample.seed = (uint64_t) o.seed;
+        rtp.seam_blend = !o.no_blend, rtp.bone_fix = !o.no_bone_fix;
+        status = mdc_cli_eval_rig(eng, ds, o.data, o.n_data, o.split, &rtp, (int) o.windows,
+                                  isatty(STDERR_FILENO) ? 0 : 1);
+        goto done;
+    }
     /* The yardstick for seams: the real clips' frame-to-frame acceleration change. */
     acc = malloc(sizeof(double) * (size_t) (total_frames + 1));
     if (!acc) goto oom;
