@@ -13,28 +13,28 @@
  *     the bone vector rigidly about D's position. Hip -> knee is driven by the thigh joint,
  *     knee -> ankle by the shin; the three bones out of the pelvis share the root (or hips)
  *     joint, the shoulders the chest joint. mdc_rig_new computes this once per rig.
- *   - Solve. Top-down over the drivers (file order, parents first): a driver with one bone
+ *   - Solve. Top-down over the drivers (file order, parents first). A driver with one bone
  *     gets the minimal world rotation (swing) that turns its current bone vector onto the
- *     target direction, so the twist about the bone is the base pose's; a driver with several
- *     bones gets the rotation that best aligns all of them (Horn's quaternion method, weighted
- *     by bone length, with a small pull towards no change so two nearly opposite vectors such
- *     as the shoulders leave the roll about their line to the base pose). A child's solve can
- *     move a parent's bone only where a rule mixes joints of both (the spine point between
- *     abdomen and chest), so a second sweep (params.passes) settles those; limbs are exact
- *     after the last sweep. After each sweep the joint that carries the pelvis (the deepest
- *     joint with position channels above the pelvis rule's joints) is shifted so the pelvis
- *     point is on its target.
- *   - Base pose of a generated frame: per joint, slerp from the previous clip's last local
- *     rotation to the next clip's first with weight smoothstep(u), u the fraction of the gap,
- *     each end first carried on with its own angular velocity for a damped time
- *     carry (1 - exp(-tau / carry)), so angular velocity runs on across both seams. Joints
- *     without a driver (fingers, toes, collars, extra spine and neck links, the hand itself)
- *     keep that base rotation; drivers keep its twist.
- *   - Base pose of a clip solved onto a rig it does not share: the previous frame's solution,
- *     starting from the rig's reference pose (its
- *     first frame after the table's drop).
- *   - Euler angles: each joint's own channel order, the solution nearest the previous row,
- *     unwrapped, so curves in animation tools run on from the clip rows without jumps.
+ *     target direction, so the twist about the bone is the base pose's. A branching driver
+ *     with a left/right pair (hips, shoulders) turns the line from the right to the left
+ *     child exactly onto its target and takes the roll about that line from all its bones
+ *     by least squares (one angle, closed form); other multi-bone drivers take Horn's
+ *     quaternion fit, with a small pull towards no change. Held points: where a driver also
+ *     moves a point whose bone an ancestor driver already aimed (the chest moves the thorax
+ *     point the abdomen aimed), that point's position (its parent point plus the target
+ *     vector) joins the fit. Links: an unmapped joint with rotation channels between a
+ *     branching driver and a child (a collar, a buttock) then swings, at most 20 degrees,
+ *     so the child sits on its target relative to its parent point. A second sweep
+ *     (params.passes) settles the rest; limbs are exact after the last sweep. After each
+ *     sweep the joint that carries the pelvis (the deepest joint with position channels at
+ *     or above the pelvis rule's joints) is shifted so the pelvis point is on its target.
+ *   - Retargeted frames (a clip not on the rig, and gaps next to one): tables disagree on
+ *     what some points mean (the neck point is the skull base in one, the eyes in another;
+ *     the hips sit above or below the pelvis joint), so there the thorax -> head-top
+ *     direction is aimed instead of neck and head separately, the pelvis roll comes from the
+ *     spine alone, the hips get no links, and the lower ankle is put on the scaled motion's
+ *     height by moving the pelvis. A gap between a clip on the rig and a retargeted one
+ *     blends both solves by how far each frame is from the clip on the rig.
  * Known limits: joints with one or two rotation channels are refused; a bone whose vector
  * no rig joint can turn rigidly (a rule mixing joints of two branches) has no driver and
  * follows the base pose (mdc_rig_driver says which); the rig's bones keep their own lengths,
