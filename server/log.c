@@ -29,17 +29,18 @@ int srv_log_level_parse(const char *name) {
     return -1;
 }
 
-int srv_log_allow(srv_log_limit_t *l, double interval_s, unsigned long *suppressed) {
+int srv_log_allow(srv_log_limit_t *l, double interval_s, int burst, unsigned long *suppressed) {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     double now = (double) ts.tv_sec + (double) ts.tv_nsec * 1e-9;
-    if (l->last > 0 && now - l->last < interval_s) {
+    if (l->window <= 0 || now - l->window >= interval_s) l->window = now, l->lines = 0;
+    if (l->lines >= burst) {
         l->suppressed++;
         return 0;
     }
+    l->lines++;
     if (suppressed) *suppressed = l->suppressed;
     l->suppressed = 0;
-    l->last = now;
     return 1;
 }
 

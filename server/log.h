@@ -31,18 +31,19 @@ const char *srv_log_level_name(int level);
 void srv_log(int level, const char *msg, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 
 /* A condition that can repeat thousands of times a second (a refused connection, accept
- * failing at the descriptor limit) is logged at most once per interval:
+ * failing at the descriptor limit) is logged at most `burst` times per interval:
  *   static srv_log_limit_t lim;
  *   unsigned long more;
- *   if (srv_log_allow(&lim, 10.0, &more)) srv_log(..., "suppressed=%lu", more);
+ *   if (srv_log_allow(&lim, 10.0, 20, &more)) srv_log(..., "suppressed=%lu", more);
  * srv_log_allow returns 1 when a line may be written now and sets *suppressed to the lines
- * held back since the last one. One limiter per call site; not thread-safe (use it on one
- * thread, e.g. the event loop). */
+ * held back before it. One limiter per call site; not thread-safe (use it on one thread,
+ * e.g. the event loop). */
 typedef struct srv_log_limit {
-    double last;              /* CLOCK_MONOTONIC seconds of the last line, 0 before */
-    unsigned long suppressed; /* lines held back since */
+    double window;            /* CLOCK_MONOTONIC start of the current interval, 0 before */
+    int lines;                /* written in it */
+    unsigned long suppressed; /* held back since the last line written */
 } srv_log_limit_t;
-int srv_log_allow(srv_log_limit_t *l, double interval_s, unsigned long *suppressed);
+int srv_log_allow(srv_log_limit_t *l, double interval_s, int burst, unsigned long *suppressed);
 
 /* Writes s as a logfmt quoted value into buf (escapes quotes, backslashes and control bytes,
  * clips at max_chars with a trailing "..."); returns buf. */

@@ -59,6 +59,7 @@
 #include "metrics.h"
 #include "outq.h"
 #include "proto.h"
+#include "rxcheck.h"
 #include "sched.h"
 #include "wire.h"
 
@@ -82,6 +83,7 @@ typedef struct sess {
     uint64_t id;
     int is_ws;
     int dead; /* closing: drop output, ignore input */
+    int going_away; /* the drain is over: close 1001 sent, counted in srv_t.goodbyes */
     /* reassembly of one client message */
     char *rx;
     size_t rx_len, rx_cap;
@@ -140,6 +142,8 @@ struct srv {
 
     /* drain */
     int draining, drain_cancelled, stopping, quiet_ticks;
+    double goodbye_start; /* when close 1001 went to every connection, 0 before */
+    int goodbyes;         /* of those, the ones lws has not destroyed yet */
     double drain_start;
     uint64_t seed_ctr;
     unsigned sweeps;
@@ -286,6 +290,17 @@ static void send_error(srv_t *s, sess_t *ss, int code, const char *id, const cha
     va_end(ap);
     srv_metrics_count(SRV_C_PROTO_ERRORS, 1);
     sess_send(s, ss, srv_wire_error(ss->id, id, code, msg));
+}
+
+static const char k_unmasked[] = "client frames must be masked (RFC 6455 section 5.1)";
+
+/* Closes a WebSocket with a close frame carrying code and why, from outside lws's callbacks
+ * (a timer). lws sends the frame at the next writeable and waits for the client's close
+ * (5 s at most); LWS_CALLBACK_CLOSED runs before this returns. Returning -1 from a
+ * WRITEABLE callback instead drops the socket without the frame (clients see 1006). */
+static void close_with(struct lws *wsi, int code, const char *why) {
+    lws_close_reason(wsi, (enum lws_close_status) code, (unsigned char *) why, strlen(why));
+    lws_set_timeout(wsi, PENDING_TIMEOUT_CLOSE_SEND, LWS_TO_KILL_SYNC);
 }
 
 static int write_one(srv_t *s, sess_t *ss) {
@@ -760,13 +775,43 @@ static int refuse_http(srv_t *s, struct lws *wsi, unsigned int status, const cha
     char peer[64] = "", q[160];
     lws_get_peer_simple(wsi, peer, sizeof peer);
     srv_metrics_count(SRV_C_CONN_REFUSED, 1);
-    srv_log(SRV_LOG_WARN, "connection refused", "reason=%s status=%u peer=%s detail=%s", reason,
-            status, peer, srv_log_quote(q, sizeof q, detail, strlen(detail), 120));
+    unsigned long more = 0;
+    if (srv_log_allow(&s->refuse_limit, 10.0, 20, &more))
+        srv_log(SRV_LOG_WARN, "connection refused",
+                "reason=%s status=%u peer=%s detail=%s suppressed=%lu", reason, status, peer,
+                srv_log_quote(q, sizeof q, detail, strlen(detail), 120), more);
     lws_return_http_status(wsi, status, reason);
     return 1;
 }
 
+/* 1 when the comma-separated Sec-WebSocket-Protocol list offers MDC_PROTO_SUBPROTOCOL. */
+static int offers_subprotocol(const char *list) {
+    const size_t want = strlen(MDC_PROTO_SUBPROTOCOL);
+    for (const char *p = list; *p;) {
+        while (*p == ' ' || *p == '\t' || *p == ',') p++;
+        const char *e = p;
+        while (*e && *e != ',' && *e != ' ' && *e != '\t') e++;
+        if ((size_t) (e - p) == want && memcmp(p, MDC_PROTO_SUBPROTOCOL, want) == 0) return 1;
+        p = e;
+    }
+    return 0;
+}
+
 static int confirm_upgrade(srv_t *s, struct lws *wsi) {
+    /* Without this check libwebsockets drops a handshake whose subprotocol list lacks ours
+     * with no HTTP status at all; a client deserves a 400 that says what to offer. */
+    char pl[256] = "";
+    int pn = lws_hdr_copy(wsi, pl, sizeof pl, WSI_TOKEN_PROTOCOL);
+    if (pn <= 0 || !offers_subprotocol(pl)) {
+        char d[320];
+        if (pn <= 0)
+            snprintf(d, sizeof d, "no Sec-WebSocket-Protocol header; offer %s",
+                     MDC_PROTO_SUBPROTOCOL);
+        else
+            snprintf(d, sizeof d, "Sec-WebSocket-Protocol offers '%.200s'; this server speaks %s",
+                     pl, MDC_PROTO_SUBPROTOCOL);
+        return refuse_http(s, wsi, HTTP_STATUS_BAD_REQUEST, "subprotocol", d);
+    }
     if (!authorized(s, wsi))
         return refuse_http(s, wsi, HTTP_STATUS_UNAUTHORIZED, "token",
                            "missing or wrong Authorization: Bearer token");
@@ -934,7 +979,7 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
         if (s->n_ws >= s->max_conns) {
             srv_metrics_count(SRV_C_CONN_REFUSED, 1);
             unsigned long more = 0;
-            if (srv_log_allow(&s->refuse_limit, 10.0, &more))
+            if (srv_log_allow(&s->refuse_limit, 10.0, 20, &more))
                 srv_log(SRV_LOG_WARN, "connection refused",
                         "reason=max_connections open=%d max_connections=%d suppressed=%lu",
                         s->n_ws, s->max_conns, more);
@@ -957,8 +1002,25 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
                     (unsigned long long) ss->id, peer);
         }
         return 0;
+    case LWS_CALLBACK_WSI_DESTROY:
+        if (ss && ss->going_away) {
+            ss->going_away = 0;
+            s->goodbyes--;
+        }
+        return 0;
+    case LWS_CALLBACK_FILTER_NETWORK_CONNECTION:
+        /* user is lws's accept filter here, not a session; in is the accepted socket */
+        srv_rxcheck_track((int) (intptr_t) in, s->tls);
+        return 0;
     case LWS_CALLBACK_RECEIVE:
         if (!ss || !ss->is_ws) return -1;
+        if (srv_rxcheck_unmasked(lws_get_socket_fd(wsi))) {
+            srv_log(SRV_LOG_INFO, "protocol error", "conn=%llu code=1002 reason=unmasked_frame",
+                    (unsigned long long) ss->id);
+            lws_close_reason(wsi, LWS_CLOSE_STATUS_PROTOCOL_ERR, (unsigned char *) k_unmasked,
+                             sizeof k_unmasked - 1);
+            return -1; /* from RECEIVE, lws sends the close frame */
+        }
         on_receive(s, ss, in, len);
         return 0;
     case LWS_CALLBACK_SERVER_WRITEABLE:
@@ -1104,13 +1166,44 @@ static int output_pending(srv_t *s) {
     return 0;
 }
 
+/* The WebSockets open now (closing one edits the table, so callers collect first). */
+static struct lws **open_wsis(srv_t *s, int *n) {
+    *n = 0;
+    struct lws **w = malloc(sizeof *w * (s->n_slots ? s->n_slots : 1));
+    if (!w) return NULL;
+    for (uint32_t i = 0; i < s->n_slots; i++)
+        if (s->slots[i] && s->slots[i]->is_ws) w[(*n)++] = s->slots[i]->wsi;
+    return w;
+}
+
+/* The drain is over: every WebSocket gets a close frame with 1001 "going away" (RFC 6455
+ * 7.4.1), so clients see a clean close rather than a dropped TCP connection (1006). The
+ * drain timer then waits until lws has finished them (the clients answered the close, or
+ * lws gave up on them), at most 2 s. */
+static void say_goodbye(srv_t *s) {
+    s->goodbye_start = srv_now();
+    int n = 0;
+    struct lws **w = open_wsis(s, &n);
+    for (int i = 0; i < n; i++) {
+        sess_t *ss = lws_wsi_user(w[i]);
+        ss->going_away = 1;
+        s->goodbyes++;
+        close_with(w[i], LWS_CLOSE_STATUS_GOINGAWAY, "going away: the server is shutting down");
+    }
+    free(w);
+}
+
 static void drain_tick(uv_timer_t *t) {
     srv_t *s = t->data;
+    if (s->goodbye_start > 0) {
+        if (s->goodbyes <= 0 || srv_now() - s->goodbye_start >= 2.0) stop_everything(s);
+        return;
+    }
     double elapsed = srv_now() - s->drain_start;
     int busy = srv_sched_pending(s->sched) > 0 || s->inflight_total > 0 || output_pending(s);
     if (!busy) {
         /* two quiet ticks in a row: lets lws flush its last partial write */
-        if (++s->quiet_ticks >= 2) stop_everything(s);
+        if (++s->quiet_ticks >= 2) say_goodbye(s);
         return;
     }
     s->quiet_ticks = 0;
@@ -1123,7 +1216,7 @@ static void drain_tick(uv_timer_t *t) {
     /* Final messages get a short grace to reach clients that are reading. */
     if (elapsed >= s->cfg->drain_timeout + 5.0) {
         srv_log(SRV_LOG_WARN, "drain grace over; closing with output still queued", NULL);
-        stop_everything(s);
+        say_goodbye(s);
     }
 }
 
@@ -1163,6 +1256,17 @@ static void sweep_tick(uv_timer_t *t) {
     srv_t *s = t->data;
     if (!s->sched) return;
     srv_sched_expire(s->sched, srv_now());
+    /* An unmasked control frame (ping, pong) reaches no RECEIVE callback: close from here. */
+    int n = 0;
+    struct lws **w = open_wsis(s, &n);
+    for (int i = 0; i < n; i++)
+        if (srv_rxcheck_unmasked(lws_get_socket_fd(w[i]))) {
+            sess_t *ss = lws_wsi_user(w[i]);
+            srv_log(SRV_LOG_INFO, "protocol error", "conn=%llu code=1002 reason=unmasked_frame",
+                    (unsigned long long) ss->id);
+            close_with(w[i], LWS_CLOSE_STATUS_PROTOCOL_ERR, k_unmasked);
+        }
+    free(w);
     if (++s->sweeps % 50 != 0 || !s->have_model || s->draining || !getenv("NOTIFY_SOCKET")) return;
     char st[200];
     snprintf(st, sizeof st, "STATUS=serving: %lld running, %lld queued, %d connections, %llu done",
@@ -1174,15 +1278,15 @@ static void sweep_tick(uv_timer_t *t) {
     }
 }
 
-/* lws's own log lines, as logfmt, at most one every 10 s: a condition that lws reports on
+/* lws's own log lines, as logfmt, at most 5 every 10 s: a condition that lws reports on
  * every poll (accept failing with EMFILE, when something outside lws holds the last
- * descriptors) would otherwise write megabytes a second. The first line of a burst is
- * written; the next one says how many were held back. */
+ * descriptors) would otherwise write megabytes a second. The next line written says how
+ * many were held back. */
 static void lws_emit(int level, const char *line) {
     size_t n = strlen(line);
     while (n && (line[n - 1] == '\n' || line[n - 1] == '\r')) n--;
     unsigned long more = 0;
-    if (g_srv && !srv_log_allow(&g_srv->lws_limit, 10.0, &more)) return;
+    if (g_srv && !srv_log_allow(&g_srv->lws_limit, 10.0, 5, &more)) return;
     char q[512];
     srv_log(level == LLL_ERR ? SRV_LOG_ERROR : SRV_LOG_WARN, "lws", "detail=%s suppressed=%lu",
             srv_log_quote(q, sizeof q, line, n, 400), more);
@@ -1307,6 +1411,7 @@ int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out) {
     }
 
     lws_set_log_level(LLL_ERR | LLL_WARN, lws_emit);
+    srv_rxcheck_init();
     s->retry.secs_since_valid_ping = (uint16_t) cfg->ping_interval;
     s->retry.secs_since_valid_hangup = (uint16_t) (cfg->ping_interval + cfg->ping_timeout);
     s->protocols[0].name = MDC_PROTO_SUBPROTOCOL;
@@ -1337,7 +1442,10 @@ int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out) {
     struct lws_context_creation_info info;
     memset(&info, 0, sizeof info);
     void *foreign[1] = {loop};
-    info.options = LWS_SERVER_OPTION_LIBUV | LWS_SERVER_OPTION_EXPLICIT_VHOSTS;
+    /* VALIDATE_UTF8: a text frame that is not UTF-8 closes the connection with 1007, as
+     * RFC 6455 section 8.1 asks (the JSON parser would answer bad_json and keep it open). */
+    info.options = LWS_SERVER_OPTION_LIBUV | LWS_SERVER_OPTION_EXPLICIT_VHOSTS |
+                   LWS_SERVER_OPTION_VALIDATE_UTF8;
     if (!strchr(cfg->listen, ':')) info.options |= LWS_SERVER_OPTION_DISABLE_IPV6;
     info.foreign_loops = foreign;
     info.count_threads = 1;
@@ -1422,6 +1530,7 @@ fail:
     free(s->token);
     free(s);
     g_srv = NULL;
+    srv_rxcheck_free();
     return -1;
 }
 

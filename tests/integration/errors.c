@@ -1,9 +1,11 @@
 /*
  * errors.c - bad input never kills a connection: malformed JSON, wrong types, NaN and
  * overflowing numbers, unknown types and fields, oversize messages (whole and fragmented),
- * binary from the client, invalid UTF-8. Each is answered with its documented error code
+ * binary from the client. Each is answered with its documented error code
  * (proto/PROTOCOL.md), and the SAME connection then still answers a hello and runs a full
- * request. A valid request split into fragments is reassembled and served.
+ * request. A valid request split into fragments is reassembled and served. The one
+ * exception is a text frame that is not UTF-8: RFC 6455 section 8.1 makes that a close with
+ * 1007, checked on a connection of its own.
  */
 #include "itest.h"
 #include "testutil.h"
@@ -61,8 +63,25 @@ static void test_malformed(void) {
     expect_error("truncated", "{\"type\":\"complete\",\"id\":", -1, "bad_json");
     expect_error("array, not object", "[1,2,3]", -1, "bad_json");
     expect_error("trailing bytes", "{\"type\":\"status\"} xyz", -1, "bad_json");
-    expect_error("invalid utf-8", "{\"type\":\"hello\",\"client\":\"\xc3\x28\",\"version\":1}", -1,
-                 "bad_json");
+    /* invalid UTF-8 in a text frame: close 1007, on its own connection */
+    wsc_t u;
+    if (wsc_connect(&u, g_d.port, MDC_PROTO_SUBPROTOCOL, 2000) == 0) {
+        const char *bad = "{\"type\":\"hello\",\"client\":\"\xc3\x28\",\"version\":1}";
+        wsc_send_text(&u, bad, -1);
+        wsc_msg_t m;
+        int code = -1;
+        while (wsc_recv(&u, 5000, &m) == 0) {
+            int op = m.opcode;
+            if (op == WSC_CLOSE) code = m.close_code;
+            wsc_msg_free(&m);
+            if (op == WSC_CLOSE) break;
+        }
+        printf("  %-28s -> close %d\n", "invalid utf-8", code);
+        T_CHECK(code == 1007, "invalid utf-8: close %d, want 1007", code);
+        wsc_close(&u);
+    } else {
+        T_CHECK(0, "connect for the UTF-8 case");
+    }
     expect_error("empty message", "", 0, "bad_json");
     expect_error("unknown type", "{\"type\":\"dance\",\"id\":\"d1\"}", -1, "unknown_type");
     expect_error("no type", "{\"id\":\"d1\"}", -1, "missing_field");

@@ -16,6 +16,10 @@
  *   answers within 100 ms while they are held, the loop does not spin (CPU time over one
  *   second), the log stays under 100 lines, and when they close a request completes. Before,
  *   accept failed with EMFILE on every poll: 94% CPU and 12 MB/s of log.
+ * rfc6455: an unmasked client frame (a text message, or a ping) closes with 1002 (it was
+ *   served); a handshake without our subprotocol, or with another one, is answered 400 (it
+ *   was dropped with no status); a text frame that is not UTF-8 closes with 1007; at the end
+ *   of a drain every open connection gets close 1001 before the exit (clients saw 1006).
  */
 #include <math.h>
 #include <signal.h>
@@ -301,6 +305,89 @@ static void test_fd_limit(void) {
     T_CHECK(mdcd_stop(&d, SIGTERM, 15000, &code) == 0 && code == 0, "exit code %d", code);
 }
 
+/* One unmasked frame (fin, opcode, payload < 126 bytes), as no client may send it. */
+static int send_unmasked(wsc_t *c, int opcode, const char *payload) {
+    unsigned char buf[160];
+    size_t n = strlen(payload);
+    if (n >= 126) return -1;
+    buf[0] = (unsigned char) (0x80 | opcode);
+    buf[1] = (unsigned char) n;
+    memcpy(buf + 2, payload, n);
+    return itest_write_all(c->fd, buf, n + 2);
+}
+
+/* Reads until a close frame: its code, or -1 when the connection ends without one. */
+static int close_code(wsc_t *c, int timeout_ms) {
+    for (;;) {
+        wsc_msg_t m;
+        if (wsc_recv(c, timeout_ms, &m) < 0) return -1;
+        int op = m.opcode, code = m.close_code;
+        wsc_msg_free(&m);
+        if (op == WSC_CLOSE) return code;
+    }
+}
+
+static void test_rfc6455(void) {
+    mdcd_t d;
+    if (mdcd_start(&d, g_dir, g_tiny, NULL) < 0) {
+        T_CHECK(0, "daemon start");
+        return;
+    }
+    wsc_t c;
+    /* 1: unmasked text frame */
+    T_CHECK(wsc_connect(&c, d.port, MDC_PROTO_SUBPROTOCOL, 2000) == 0, "connect");
+    send_unmasked(&c, WSC_TEXT, "{\"type\":\"hello\",\"version\":1}");
+    int code = close_code(&c, 3000);
+    T_CHECK(code == 1002, "unmasked text frame: close %d (want 1002)", code);
+    wsc_close(&c);
+    /* 2: unmasked ping (no RECEIVE callback; the sweep closes it) */
+    T_CHECK(wsc_connect(&c, d.port, MDC_PROTO_SUBPROTOCOL, 2000) == 0, "connect");
+    send_unmasked(&c, WSC_PING, "p");
+    code = close_code(&c, 3000);
+    T_CHECK(code == 1002, "unmasked ping: close %d (want 1002)", code);
+    wsc_close(&c);
+    /* 3: masked frames still work on a fresh connection */
+    itest_result_t r;
+    T_CHECK(one_request(d.port, "masked", &r, 10000) == 0 && r.done, "a masked request completes");
+    itest_result_free(&r);
+    /* 4: subprotocol missing or wrong: 400 */
+    int st = 0;
+    int rc = wsc_connect_ex(&c, d.port, NULL, NULL, 2000, &st);
+    T_CHECK(rc < 0 && st == 400, "no subprotocol: rc %d HTTP %d (want 400)", rc, st);
+    if (rc == 0) wsc_close(&c);
+    rc = wsc_connect_ex(&c, d.port, "mdc.v9", NULL, 2000, &st);
+    T_CHECK(rc < 0 && st == 400, "subprotocol mdc.v9: rc %d HTTP %d (want 400)", rc, st);
+    if (rc == 0) wsc_close(&c);
+    rc = wsc_connect_ex(&c, d.port, "chat, mdc.v1", NULL, 2000, &st);
+    T_CHECK(rc == 0 && st == 101, "subprotocol list 'chat, mdc.v1': rc %d HTTP %d", rc, st);
+    if (rc == 0) wsc_close(&c);
+    T_CHECK(mdcd_log_count(&d, "reason=subprotocol") >= 1, "refusal logged with its reason");
+    /* 5: invalid UTF-8 in a text frame: 1007 */
+    T_CHECK(wsc_connect(&c, d.port, MDC_PROTO_SUBPROTOCOL, 2000) == 0, "connect");
+    wsc_send_frame(&c, WSC_TEXT, 1, "{\"type\":\"\xff\xfe\"}", 13);
+    code = close_code(&c, 3000);
+    T_CHECK(code == 1007, "invalid UTF-8: close %d (want 1007)", code);
+    wsc_close(&c);
+    /* 6: drain: open idle connections get 1001 before the exit */
+    wsc_t idle[3];
+    int n_idle = 0;
+    for (int i = 0; i < 3; i++)
+        if (wsc_connect(&idle[n_idle], d.port, MDC_PROTO_SUBPROTOCOL, 2000) == 0) n_idle++;
+    T_CHECK(n_idle == 3, "3 idle connections");
+    kill(d.pid, SIGTERM);
+    int n1001 = 0;
+    for (int i = 0; i < n_idle; i++) {
+        code = close_code(&idle[i], 5000);
+        n1001 += code == 1001;
+        if (code != 1001) printf("  connection %d: close %d\n", i, code);
+        wsc_close(&idle[i]);
+    }
+    T_CHECK(n1001 == n_idle, "%d of %d connections got close 1001 at the exit", n1001, n_idle);
+    int ec = -1;
+    T_CHECK(mdcd_stop(&d, 0, 15000, &ec) == 0 && ec == 0, "exit code %d", ec);
+    printf("  RFC 6455: unmasked -> 1002, bad subprotocol -> 400, bad UTF-8 -> 1007, drain -> 1001\n");
+}
+
 int main(void) {
     signal(SIGPIPE, SIG_IGN);
     if (itest_tmpdir(g_dir, sizeof g_dir) < 0) T_SKIP("no temp dir");
@@ -309,5 +396,6 @@ int main(void) {
     T_RUN(test_overflow_model);
     T_RUN(test_reload_rss);
     T_RUN(test_fd_limit);
+    T_RUN(test_rfc6455);
     return T_DONE();
 }

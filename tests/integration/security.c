@@ -286,6 +286,27 @@ static void test_tls(void) {
         wsc_close(&c);
     }
     tunnel_end(tp);
+    /* an unmasked frame over TLS closes with 1002 too (the check reads what SSL_read gives) */
+    fd = tls_tunnel(d.port, "", &tp);
+    rc = wsc_upgrade_fd(&c, fd, d.port, MDC_PROTO_SUBPROTOCOL, NULL, 5000, &st);
+    if (rc == 0) {
+        static const unsigned char unmasked[] = {0x81, 2, '{', '}'};
+        itest_write_all(c.fd, unmasked, sizeof unmasked);
+        int code = -1;
+        wsc_msg_t m;
+        while (wsc_recv(&c, 5000, &m) == 0) {
+            int op = m.opcode;
+            if (op == WSC_CLOSE) code = m.close_code;
+            wsc_msg_free(&m);
+            if (op == WSC_CLOSE) break;
+        }
+        printf("  unmasked frame over TLS -> close %d\n", code);
+        T_CHECK(code == 1002, "unmasked frame over TLS: close %d (want 1002)", code);
+        wsc_close(&c);
+    } else {
+        T_CHECK(0, "second wss:// upgrade: rc %d, HTTP %d", rc, st);
+    }
+    tunnel_end(tp);
     /* plain ws:// to the TLS port gets no handshake */
     rc = wsc_connect_ex(&c, d.port, MDC_PROTO_SUBPROTOCOL, NULL, 3000, &st);
     printf("  plain ws:// to the TLS port: rc %d, HTTP status %d\n", rc, st);
