@@ -60,13 +60,13 @@ sc.render.film_transparent = True
 sc.display.shading.light = 'STUDIO'
 sc.render.resolution_x, sc.render.resolution_y = 360, 480
 cam = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
-cam.data.type, cam.data.ortho_scale = 'ORTHO', 2.4
+cam.data.type, cam.data.ortho_scale = 'ORTHO', 2.2
 sc.collection.objects.link(cam)
 sc.camera = cam
 for f in [int(x) for x in argv[3].split(",")]:
     sc.frame_set(f + 1)
     hips = arm.matrix_world @ arm.pose.bones[1].head
-    cam.location = (hips.x + 6, hips.y - 2, 1.3)
+    cam.location = (hips.x + 6, hips.y - 1.5, 1.0)
     cam.rotation_euler = (Vector((hips.x, hips.y, 0.95)) - cam.location).to_track_quat(
         '-Z', 'Y').to_euler()
     sc.render.filepath = out.replace("#", str(f))
