@@ -772,8 +772,10 @@ int mdc_imu_write_csv(const mdc_imu_output_t *o, const char *path, mdc_error_t *
     for (int s = 0; s < o->n_sensors; s++)
         fprintf(f, "# sensor %s preset=%s\n", o->names[s], o->presets[s]);
     if (o->cutoff_hz > 0)
-        fprintf(f, "# estimator=fir cutoff_hz=%.4g (zero-phase low-pass of the joints before "
-                   "differentiation)\n", o->cutoff_hz);
+        fprintf(f,
+                "# estimator=fir cutoff_hz=%.4g (zero-phase low-pass of the joints before "
+                "differentiation)\n",
+                o->cutoff_hz);
     else
         fprintf(f, "# estimator=raw (the motion differentiated as given)\n");
     if (o->band_limit_hz > 0)

@@ -205,8 +205,8 @@ typedef struct mdc_imu_output {
 } mdc_imu_output_t;
 
 /* Synthesises n sensors at `rate` Hz over the whole motion (17 joints, finite, at least
- * mdc_imu_min_frames frames). params may be NULL (defaults). The output spans floor((frames-1) * rate / motion rate) + 1
- * samples. On failure *out is left closed. */
+ * mdc_imu_min_frames frames). params may be NULL (defaults). The output spans
+ * floor((frames-1) * rate / motion rate) + 1 samples. On failure *out is left closed. */
 int mdc_imu_synth(const mdc_motion_t *m, const mdc_imu_sensor_t *sensors, int n, double rate,
                   const mdc_imu_params_t *params, mdc_imu_output_t *out, mdc_error_t *err);
 void mdc_imu_output_close(mdc_imu_output_t *out);

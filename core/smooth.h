@@ -53,11 +53,12 @@ int mdc_smooth_zero_phase(double *x, int n, int n_chan, double rate, double cuto
  *
  * The derivative estimator of the virtual IMU (imu.h): a zero-phase FIR low-pass, the ideal
  * low-pass sin(2 pi fc t) / (pi t) cut to |t| <= H frames by a Blackman window and scaled to
- * unit DC gain, H = ceil(3 rate / fc). Its gain is 1 within 1e-3 up to 0.6 fc, 0.5 at fc, and
- * under 2e-3 from 1.4 fc on (tests/unit/core/imu_est.c measures it at 30, 50 and 120 Hz), so
- * applied twice it is nearly the same as once. A frame's output depends only on the input
- * H frames either side of it: appending frames to a clip changes nothing more than H frames
- * before the old end (the daemon streams the IMU of growing compositions on that property).
+ * unit DC gain, H = ceil(3 rate / fc). Its gain is 1 within 5e-4 up to 0.5 fc and within
+ * 2e-3 up to 0.6 fc, 0.5 at fc, and under 2e-3 from 1.4 fc on (tests/unit/core/imu_est.c
+ * measures it at 30, 50 and 120 Hz), so applied twice it is nearly the same as once. A
+ * frame's output depends only on the input H frames either side of it: appending frames to a
+ * clip changes nothing more than H frames before the old end (the daemon streams the IMU of
+ * growing compositions on that property).
  *
  * Ends: the clip is extended by H frames at each end by point reflection about the end
  * sample, x(-i) = 2 x(0) - x(i) (likewise at the last frame). The extension continues the

@@ -8,6 +8,22 @@ acceleration power spectrum of one clip (raw against default, per sensor).
 
   python3 scripts/imu-report.py --mdc build/clients/mdc --data ../shared/data \
       --svg docs/img/imu_spectrum.svg
+  python3 scripts/imu-report.py --mdc build/clients/mdc --compose A.bvh B.bvh \
+      --model models/default.safetensors [--gap 90] [--imu-raw]
+
+With --compose: `mdc compose A --gap N B` with the same sensors, then per part (clip A,
+generated, clip B) the median / p99 of |a| and |w| and the acceleration and angular-rate power
+in frequency bands up to the model's band limit and above, so the parts can be compared
+(docs/IMU.md, "Seams").
+
+  python3 scripts/imu-report.py --mdc build/clients/mdc --generated --data ../shared/data \
+      --model models/default.safetensors [--gap 90] [--no-blend] [--max-clips N]
+
+With --generated: on the validation clips of `mdc eval --list` (5 s or longer at the model
+rate), the middle `gap` frames of each clip are generated (`mdc compose CLIP --trim :S --gap N
+CLIP --trim S+N: --place none`), and the IMU of the generated frames is compared with the IMU
+of the real frames at the same instants (the clip at the model rate, same estimator): pooled
+median / p90 / p99 of |a| and |w| per sensor, and the acceleration power above 2 Hz.
 
 Plain Python (no numpy): percentiles by sorting, the spectrum by averaged DFT periodograms
 (Hann windows of 256 samples, half overlap) of the three accelerometer axes summed.
@@ -117,13 +133,157 @@ def svg_spectrum(series, path, title):
     os.replace(path + ".tmp", path)
 
 
+BANDS = [(0.0, 1.0), (1.0, 2.0), (2.0, 3.8), (3.8, 6.0), (6.0, 12.0)]
+
+
+def band_power(rows, rate, lo, hi, nseg):
+    pts = psd(rows, rate, nseg)
+    df = rate / nseg
+    return sum(p * df for f, p in pts if lo <= f < hi)
+
+
+def compose_report(a):
+    tmp = tempfile.mkdtemp()
+    out = os.path.join(tmp, "c.csv")
+    cmd = [a.mdc, "compose", "--model", a.model, a.compose[0], "--gap", str(a.gap), a.compose[1],
+           "--out", out, "--imu-rate", str(a.rate), "--seed", str(a.seed)]
+    for s in SENSORS:
+        cmd += ["--sensor", s]
+    if a.imu_raw:
+        cmd.append("--imu-raw")
+    txt = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    layout = [int(x) for x in next(l for l in txt.splitlines() if l.startswith("layout ")).split()[1].split(",")]
+    rows = [l for l in open(os.path.join(tmp, "c_imu.csv")) if not l.startswith("#")]
+    head = rows[0].strip().split(",")
+    data = [[float(x) for x in r.split(",")] for r in rows[1:]]
+    mrate = 50.0  # the model rate of the composition (frames in `layout`)
+    t = [0]
+    for n in layout:
+        t.append(t[-1] + n / mrate)
+    parts = [("clip A", t[0], t[1]), ("generated", t[1], t[2]), ("clip B", t[2], t[3])]
+    print("mdc compose %s --gap %d %s (layout %s frames at 50 Hz), IMU %s at %g Hz" %
+          (os.path.basename(a.compose[0]), a.gap, os.path.basename(a.compose[1]),
+           ",".join(map(str, layout)), "raw" if a.imu_raw else "default estimator", a.rate))
+    print()
+    hdr = " | ".join("%g-%g Hz" % b for b in BANDS)
+    print("| sensor | part | s | |a| median / p99 | |w| median / p99 | accel power %s | gyro power %s |" % (hdr, hdr))
+    print("|---|---|---|---|---|" + "---|" * (2 * len(BANDS)))
+    for s in SENSORS:
+        ia, ig = head.index(s + "_ax"), head.index(s + "_gx")
+        for name, t0, t1 in parts:
+            seg = [r for r in data if t0 <= r[0] < t1]
+            acc = [r[ia:ia + 3] for r in seg]
+            gyr = [r[ig:ig + 3] for r in seg]
+            nseg = 128 if len(seg) >= 128 else 64
+            pa = ["%.3g" % (band_power(acc, a.rate, lo, hi, nseg)) for lo, hi in BANDS]
+            pg = ["%.3g" % (band_power(gyr, a.rate, lo, hi, nseg)) for lo, hi in BANDS]
+            va, vg = mag(acc), mag(gyr)
+            print("| %s | %s | %.2f | %.1f / %.1f | %.2f / %.2f | %s | %s |" %
+                  (s if name == "clip A" else "", name, t1 - t0, pct(va, 0.5), pct(va, 0.99),
+                   pct(vg, 0.5), pct(vg, 0.99), " | ".join(pa), " | ".join(pg)))
+    return 0
+
+
+GEN_SENSORS = ["pelvis", "l_wrist", "r_wrist", "l_ankle", "r_ankle"]
+
+
+def read_imu(path, sensors):
+    rows = [l for l in open(path) if not l.startswith("#")]
+    head = rows[0].strip().split(",")
+    data = [[float(x) for x in r.split(",")] for r in rows[1:]]
+    out = {}
+    for s in sensors:
+        ia, ig = head.index(s + "_ax"), head.index(s + "_gx")
+        out[s] = ([r[ia:ia + 3] for r in data], [r[ig:ig + 3] for r in data])
+    return out
+
+
+def find_clip(root, key):
+    for d, _, files in os.walk(root):
+        if key + ".bvh" in files:
+            return os.path.join(d, key + ".bvh")
+    return None
+
+
+def generated_report(a):
+    tmp = tempfile.mkdtemp()
+    lst = subprocess.run([a.mdc, "eval", "--model", a.model, "--data", a.data, "--list"],
+                         check=True, capture_output=True, text=True).stdout.split("\n")
+    clips = [(l.split("\t")[1], int(l.split("\t")[2])) for l in lst if l.startswith("val\t")]
+    clips = [c for c in clips if c[1] >= 250][: a.max_clips]
+    pool = {k: {s: ([], [], []) for s in GEN_SENSORS} for k in ("real", "gen")}
+    used = 0
+    for key, n in clips:
+        path = find_clip(a.data, key)
+        if not path:
+            continue
+        s0 = n // 2 - a.gap // 2
+        cpath, ipath = os.path.join(tmp, "c.csv"), os.path.join(tmp, "c_imu.csv")
+        cmd = [a.mdc, "compose", "--model", a.model, path, "--trim", ":%d" % s0, "--gap", str(a.gap),
+               path, "--trim", "%d:" % (s0 + a.gap), "--place", "none", "--out", cpath,
+               "--imu-rate", "100", "--seed", str(a.seed), "--quiet"]
+        for s in GEN_SENSORS:
+            cmd += ["--sensor", s]
+        if a.no_blend:
+            cmd.append("--no-blend")
+        if subprocess.run(cmd, capture_output=True).returncode != 0:
+            continue
+        gen = read_imu(ipath, GEN_SENSORS)
+        rpath = os.path.join(tmp, "r.csv")
+        subprocess.run([a.mdc, "convert", path, "--rate", "50", "--out", rpath], check=True,
+                       capture_output=True)
+        icmd = [a.mdc, "imu", "--in", rpath, "--rate", "100", "--quiet", "--out", os.path.join(tmp, "ri.csv")]
+        for s in GEN_SENSORS:
+            icmd += ["--sensor", s]
+        subprocess.run(icmd, check=True)
+        real = read_imu(os.path.join(tmp, "ri.csv"), GEN_SENSORS)
+        k0, k1 = int(round(s0 / 50.0 * 100)), int(round((s0 + a.gap) / 50.0 * 100))
+        for s in GEN_SENSORS:
+            for name, src in (("real", real), ("gen", gen)):
+                acc = src[s][0][k0:k1]
+                gyr = src[s][1][k0:k1]
+                pool[name][s][0].extend(mag(acc))
+                pool[name][s][1].extend(mag(gyr))
+                pool[name][s][2].append(sum(p * 100.0 / 64 for f, p in psd(acc, 100.0, 64) if f >= 2.0))
+        used += 1
+    print("%d validation clips (>= 5 s), middle %d frames generated (%s), IMU with the default "
+          "estimator at 100 Hz" % (used, a.gap, "no seam blend" if a.no_blend else "seam blend on"))
+    print()
+    print("| sensor | |a| median / p90 / p99 real | generated | |w| median / p90 / p99 real | generated | accel power >= 2 Hz real | generated |")
+    print("|---|---|---|---|---|---|---|")
+    for s in GEN_SENSORS:
+        cells = []
+        for g in (0, 1):
+            for name in ("real", "gen"):
+                v = pool[name][s][g]
+                f = "%.2f / %.2f / %.2f" if g else "%.1f / %.1f / %.1f"
+                cells.append(f % (pct(v, 0.5), pct(v, 0.9), pct(v, 0.99)))
+        for name in ("real", "gen"):
+            v = pool[name][s][2]
+            cells.append("%.2f" % (sorted(v)[len(v) // 2]))
+        print("| %s | %s |" % (s, " | ".join(cells)))
+    return 0
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--generated", action="store_true")
+    ap.add_argument("--no-blend", action="store_true")
+    ap.add_argument("--max-clips", type=int, default=40)
+    ap.add_argument("--compose", nargs=2, metavar=("A", "B"))
+    ap.add_argument("--model", default="models/default.safetensors")
+    ap.add_argument("--gap", type=int, default=90)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--imu-raw", action="store_true")
     ap.add_argument("--mdc", default="build/clients/mdc")
     ap.add_argument("--data", default="../shared/data")
     ap.add_argument("--rate", type=float, default=100.0)
     ap.add_argument("--svg", default=None)
     a = ap.parse_args()
+    if a.compose:
+        return compose_report(a)
+    if a.generated:
+        return generated_report(a)
     tmp = tempfile.mkdtemp()
     print("| clip | sensor | raw |a| median / p99 | default |a| median / p99 | raw |w| median / p99 | default |w| median / p99 |")
     print("|---|---|---|---|---|---|")

@@ -35,8 +35,8 @@
 #ifndef STILL_MPS
 #define STILL_MPS 0.03
 #endif
-static const char *sensor_names[NS] = {"pelvis", "head", "l_wrist", "r_wrist", "l_ankle",
-                                       "r_ankle"};
+static const char *sensor_names[NS] = {"pelvis",  "head",    "l_wrist",
+                                       "r_wrist", "l_ankle", "r_ankle"};
 
 static int cmp_d(const void *a, const void *b) {
     double x = *(const double *) a, y = *(const double *) b;
@@ -172,7 +172,8 @@ static void test_walking(void) {
     printf("  %d CMU walks: pelvis |a| median furthest from g %.2f m/s^2 (%s; bound g +- 10 %%); "
            "%d Bandai walks; all: "
            "largest p99 %.2f m/s^2 (%s; bound 3 g)\n",
-           checked, worst_med, strrchr(wm, '/') ? strrchr(wm, '/') + 1 : wm, bandai, worst_p99, strrchr(wp, '/') ? strrchr(wp, '/') + 1 : wp);
+           checked, worst_med, strrchr(wm, '/') ? strrchr(wm, '/') + 1 : wm, bandai, worst_p99,
+           strrchr(wp, '/') ? strrchr(wp, '/') + 1 : wp);
 }
 
 /* Still stretches: frames where every joint of the smoothed skeleton moves < 3 cm/s, runs of
@@ -270,9 +271,9 @@ static void test_ends(void) {
                         /* a spike: over 3x the whole clip's value there, plus 1 g or 2 rad/s.
                          * Limb |w| is left out: a straight limb has no observable twist, and a
                          * cut clip starts it from another guess (docs/IMU.md, Limits). */
-                        T_CHECK((g && s >= 2) || mc <= 3 * mf + (g ? 2.0 : MDC_IMU_GRAVITY), "%s: %s %s %s end: cut %.2f whole %.2f",
-                                all[i], sensor_names[s], g ? "|w|" : "|a|",
-                                side ? "last" : "first", mc, mf);
+                        T_CHECK((g && s >= 2) || mc <= 3 * mf + (g ? 2.0 : MDC_IMU_GRAVITY),
+                                "%s: %s %s %s end: cut %.2f whole %.2f", all[i], sensor_names[s],
+                                g ? "|w|" : "|a|", side ? "last" : "first", mc, mf);
                         worst_diff[g] = fmax(worst_diff[g], md);
                         if (mf > 0 && mc / mf > worst_ratio) {
                             worst_ratio = mc / mf;
@@ -331,9 +332,10 @@ static void test_walking_ends(void) {
         }
         if (rc >= 0) clip_free(&c);
     }
-    printf("  walking ends: %d CMU walks, pelvis and head: worst ends max / interior p99 %.3f (%s), "
-           "bound 1.2\n",
-           checked, worst, wname);
+    printf(
+        "  walking ends: %d CMU walks, pelvis and head: worst ends max / interior p99 %.3f (%s), "
+        "bound 1.2\n",
+        checked, worst, wname);
 }
 
 static void test_standing(void) {
