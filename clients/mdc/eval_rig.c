@@ -131,9 +131,10 @@ int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
            "rigs, %d file(s) of the split, 1 sample, %d steps, seed %llu\n",
            max_windows, his, gap, fut, rate, n_files, tp.sample.steps,
            (unsigned long long) tp.sample.seed);
-    printf("%-44s %5s %13s %13s %13s %-22s %11s\n", "clip @ start (s)", "rate", "A vel/acc",
-           "B vel/acc", "own p95", "worst joint (x own p95)", "fit mm");
-    int n_win = 0, n_seam = 0, n_within = 0, status = 0;
+    printf("%-44s %5s %13s %13s %13s %13s %-22s %11s\n", "clip @ start (s)", "rate", "A vel/acc",
+           "B vel/acc", "real vel/acc", "own p95", "worst joint (x own p95)", "fit mm");
+    int n_win = 0, n_seam = 0, n_within = 0, status = 0, n_real = 0, n_real_within = 0;
+    double real_acc_max = 0;
     double ratio_max = 0, fit_sum = 0, fit_worst = 0, acc_max = 0, vel_max = 0;
     long fit_n = 0;
     for (int fi = 0; fi < n_files && n_win < max_windows; fi++) {
@@ -177,8 +178,23 @@ int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
                      mdc_rig_sequence(rig, parts, 3, rate, NULL, &seq, &err) == 0;
                 mdc_motion_free(pa), mdc_motion_free(pg), mdc_motion_free(pb);
             }
-            mdc_rig_rot_stats_t rs = {0};
+            mdc_rig_rot_stats_t rs = {0}, real = {0};
             if (ok) ok = mdc_rig_seams(seq, &rs, &err) == 0 && rs.n_seams == 2;
+            /* The yardstick of the yardstick: the same figures at the same cuts of the real
+             * clip (its own rows over the output's layout, nothing generated). */
+            int have_real = 0;
+            if (ok) {
+                int r0 = (int) (s0 / rate * mdc_rig_rate(rig) + 0.5) + clip.map->drop_frames;
+                int n = seq->bvh->n_frames;
+                if (r0 + n <= clip.bvh->n_frames) {
+                    mdc_bvh_t view = *clip.bvh;
+                    view.values = clip.bvh->values + (size_t) r0 * clip.bvh->n_channels;
+                    view.n_frames = n;
+                    mdc_rig_seq_t fake = *seq;
+                    fake.bvh = &view;
+                    have_real = mdc_rig_seams(&fake, &real, NULL) == 0 && real.n_seams == 2;
+                }
+            }
             if (!ok) {
                 fprintf(stderr, "mdc eval --rig: %s at frame %d: %s\n", ps.p[fi], s0, err.msg);
                 status = 1;
@@ -216,6 +232,11 @@ int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
                     if (rs.seam[s].worst_ratio > wr) wr = rs.seam[s].worst_ratio, wj = rs.seam[s].worst_joint;
                     n_seam++;
                     n_within += rs.seam[s].acc <= a95;
+                    if (have_real) {
+                        n_real++;
+                        n_real_within += real.seam[s].acc <= a95;
+                        real_acc_max = fmax(real_acc_max, real.seam[s].acc / (a95 > 0 ? a95 : 1));
+                    }
                     acc_max = fmax(acc_max, rs.seam[s].acc / (a95 > 0 ? a95 : 1));
                     vel_max = fmax(vel_max, rs.seam[s].vel / (v95 > 0 ? v95 : 1));
                 }
@@ -223,13 +244,17 @@ int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
                 fit_sum += fm, fit_n += fn, fit_worst = fmax(fit_worst, fw);
                 char who[128];
                 snprintf(who, sizeof who, "%.40s x%.2f", wj >= 0 ? seq->bvh->joints[wj].name : "-", wr);
-                printf("%-38.38s %5.2f %5g %6.0f/%-6.0f %6.0f/%-6.0f %6.0f/%-6.0f %-22s %5.1f/%-5.1f\n",
+                printf("%-38.38s %5.2f %5g %6.0f/%-6.0f %6.0f/%-6.0f %6.0f/%-6.0f %6.0f/%-6.0f "
+                       "%-22s %5.1f/%-5.1f\n",
                        base, s0 / rate, mdc_rig_rate(rig), rs.seam[0].vel, rs.seam[0].acc,
-                       rs.seam[1].vel, rs.seam[1].acc, v95, a95, who,
-                       fn ? 1000 * fm / fn : 0, 1000 * fw);
+                       rs.seam[1].vel, rs.seam[1].acc,
+                       have_real ? fmax(real.seam[0].vel, real.seam[1].vel) : NAN,
+                       have_real ? fmax(real.seam[0].acc, real.seam[1].acc) : NAN, v95, a95,
+                       who, fn ? 1000 * fm / fn : 0, 1000 * fw);
                 n_win++;
             }
             mdc_rig_rot_stats_free(&rs);
+            mdc_rig_rot_stats_free(&real);
             mdc_rig_seq_free(seq);
             mdc_motion_free(res);
             mdc_transition_free(tr);
@@ -247,9 +272,11 @@ int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
         printf("summary: %d window(s), %d seam(s); angular acceleration within the clip's own "
                "p95 at %d of %d seams; worst seam / own p95: velocity x%.2f, acceleration "
                "x%.2f; worst joint against its own p95 x%.2f; 17 points of solved frames from "
-               "their targets: mean %.1f mm, worst %.1f mm\n",
+               "their targets: mean %.1f mm, worst %.1f mm; the real clips cut at the same "
+               "frames: within p95 at %d of %d seams, worst x%.2f\n",
                n_win, n_seam, n_within, n_seam, vel_max, acc_max, ratio_max,
-               fit_n ? 1000 * fit_sum / fit_n : 0, 1000 * fit_worst);
+               fit_n ? 1000 * fit_sum / fit_n : 0, 1000 * fit_worst, n_real_within, n_real,
+               real_acc_max);
     mdc_ctx_free(ctx);
     for (int i = 0; i < ps.n; i++) free(ps.p[i]);
     free(ps.p);
