@@ -12,7 +12,7 @@
 // window.mdcViewer exposes the state for tests (tests/e2e): state, counters, last error.
 
 import { MdcClient } from './proto.js';
-import { JOINTS, fileToClip, syntheticClip, clipToBVH, clipToCSV, imuToCSV } from './motion.js';
+import { JOINTS, loadClip, syntheticClip, clipToBVH, clipToCSV, imuToCSV } from './motion.js';
 import { createView, COLOURS } from './render.js';
 import { ImuPlot } from './plot.js';
 
@@ -34,7 +34,7 @@ window.mdcViewer = {
   get plotDraws() { return plot.draws; }, get layout() { return S.req ? S.req.layout : null; },
   get clips() { return { a: S.clips.a && { n: S.clips.a.n, rate: S.clips.a.rate, source: S.clips.a.source }, b: S.clips.b && { n: S.clips.b.n, rate: S.clips.b.rate, source: S.clips.b.source } }; },
   exportText: (kind) => exportText(kind),
-  loadClipText: (which, text, name) => setClip(which, fileToClip(text, name)),
+  loadClipText: (which, text, name) => loadClip(text, name).then((c) => setClip(which, c)),
 };
 
 let view = null;
@@ -86,7 +86,7 @@ async function loadSource(which) {
 async function readFile(which, file) {
   try {
     const text = await file.text();
-    setClip(which, fileToClip(text, file.name));
+    setClip(which, await loadClip(text, file.name));
     clearError();
   } catch (e) {
     showError('bad_file', e.message);

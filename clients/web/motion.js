@@ -154,7 +154,8 @@ function fk(b, f) {
   return { pos, rot };
 }
 
-// BVH text -> clip through the first map that fits.
+// BVH text -> clip through the first built-in map that fits: the fallback of loadClip for a
+// daemon without /v1/bvh, and what tests/e2e/motion.test.mjs checks against core.
 export function bvhToClip(text, name) {
   const b = parseBVH(text);
   const idx = new Map(b.joints.map((j, i) => [j.name, i]));
@@ -197,6 +198,36 @@ export function jsonToClip(text, name) {
     fr.forEach((p, j) => { for (let a = 0; a < 3; a++) frames[f * 51 + j * 3 + a] = +p[a]; });
   });
   return { name, rate: d.rate, n, frames, source: 'JSON' };
+}
+
+// What the page loads (async): BVH through core's mapping, served by mdcd at POST /v1/bvh
+// (server/bvhmap.c: the built-in tables, else the automatic mapping of any humanoid rig,
+// docs/RIGS.md), so the page recognises exactly the rigs every mdc command does; motion JSON
+// as below. A daemon without that endpoint (404/405) falls back to the built-in tables here.
+// base: origin of the daemon ('' = the page's own).
+export async function loadClip(text, name, base = '') {
+  const t = text.trimStart();
+  if (!t.startsWith('HIERARCHY')) return fileToClip(text, name);
+  const convert = `mdc convert --in ${name} --out clip.json, then load clip.json`;
+  let r;
+  try {
+    r = await fetch(`${base}/v1/bvh`, { method: 'POST', body: text,
+      headers: { 'Content-Type': 'text/plain' } });
+  } catch (e) {
+    throw new Error(`${name}: BVH is mapped by mdcd, which did not answer (${e.message}); open ` +
+      `this page from a running mdcd (http://HOST:PORT/), or convert the file: ${convert}`);
+  }
+  if (r.status === 404 || r.status === 405) return bvhToClip(text, name);
+  if (!r.ok) {
+    const msg = (await r.text()).trim();
+    throw new Error(`${name}: ${msg}. In the viewer: write a table (docs/RIGS.md), then ` +
+      `mdc convert --in ${name} --skeleton TABLE.map --out clip.json and load clip.json`);
+  }
+  const d = await r.json();
+  const clip = jsonToClip(JSON.stringify({ rate: d.rate, frames: d.frames }), name);
+  clip.source = `BVH (${d.name}${d.explain && d.explain.naming ? `: ${d.explain.naming}` : ''})`;
+  clip.explain = d.explain;
+  return clip;
 }
 
 export function fileToClip(text, name) {
