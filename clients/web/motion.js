@@ -154,16 +154,17 @@ function fk(b, f) {
   return { pos, rot };
 }
 
-// BVH text -> clip through the first built-in map that fits: the fallback of loadClip for a
-// daemon without /v1/bvh, and what tests/e2e/motion.test.mjs checks against core.
+// BVH text -> clip through the first built-in map that fits (loadClip's first step).
 export function bvhToClip(text, name) {
   const b = parseBVH(text);
   const idx = new Map(b.joints.map((j, i) => [j.name, i]));
   const map = MAPS.find((m) => m.require.every((r) => idx.has(r)) &&
     m.rules.every((r) => r.slice(2).every((x, i) => (r[1] === 'offset' && i > 0) || idx.has(x))));
   if (!map) {
-    throw new Error(`${name}: unknown BVH skeleton (root '${b.joints[0].name}'); known: ` +
+    const e = new Error(`${name}: unknown BVH skeleton (root '${b.joints[0].name}'); known: ` +
       `${MAPS.map((m) => m.name).join(', ')}. Convert it with \`mdc convert --in FILE --out clip.json\``);
+    e.code = 'no_table';
+    throw e;
   }
   const n = b.n - map.drop;
   if (n < 1) throw new Error(`${name}: no frames left after dropping ${map.drop}`);
@@ -200,24 +201,33 @@ export function jsonToClip(text, name) {
   return { name, rate: d.rate, n, frames, source: 'JSON' };
 }
 
-// What the page loads (async): BVH through core's mapping, served by mdcd at POST /v1/bvh
-// (server/bvhmap.c: the built-in tables, else the automatic mapping of any humanoid rig,
-// docs/RIGS.md), so the page recognises exactly the rigs every mdc command does; motion JSON
-// as below. A daemon without that endpoint (404/405) falls back to the built-in tables here.
+// What the page loads (async). BVH: the built-in tables first, as core does (this copy of
+// them is checked against core by tests/cli/web_motion.sh), then any other rig through core's
+// automatic mapping, served by mdcd at POST /v1/bvh (server/bvhmap.c, docs/RIGS.md), so the
+// page recognises exactly the rigs every mdc command does. Motion JSON as below.
 // base: origin of the daemon ('' = the page's own).
 export async function loadClip(text, name, base = '') {
   const t = text.trimStart();
   if (!t.startsWith('HIERARCHY')) return fileToClip(text, name);
+  try {
+    return bvhToClip(text, name);
+  } catch (e) {
+    if (e.code !== 'no_table') throw e; /* a malformed file: its message names the problem */
+  }
   const convert = `mdc convert --in ${name} --out clip.json, then load clip.json`;
   let r;
   try {
     r = await fetch(`${base}/v1/bvh`, { method: 'POST', body: text,
       headers: { 'Content-Type': 'text/plain' } });
   } catch (e) {
-    throw new Error(`${name}: BVH is mapped by mdcd, which did not answer (${e.message}); open ` +
-      `this page from a running mdcd (http://HOST:PORT/), or convert the file: ${convert}`);
+    throw new Error(`${name}: no built-in table fits and other rigs are mapped by mdcd, which ` +
+      `did not answer (${e.message}); open this page from a running mdcd (http://HOST:PORT/), ` +
+      `or convert the file: ${convert}`);
   }
-  if (r.status === 404 || r.status === 405) return bvhToClip(text, name);
+  if (r.status === 404 || r.status === 405) {
+    throw new Error(`${name}: no built-in table fits and this mdcd does not map other rigs ` +
+      `(no /v1/bvh); convert the file: ${convert}`);
+  }
   if (!r.ok) {
     const msg = (await r.text()).trim();
     throw new Error(`${name}: ${msg}. In the viewer: write a table (docs/RIGS.md), then ` +

@@ -35,8 +35,8 @@ check "malformed BVH: exit 1, message names line 7" \
 printf 'HIERARCHY\nROOT a\n{\n  OFFSET 0 0 0\n  CHANNELS 3 Xposition Yposition Zposition\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1 2 3\n' >"$tmp/tiny.bvh"
 mdc convert --in "$tmp/tiny.bvh" --out "$tmp/y.json" 2>"$tmp/err"; rc=$?
 cat "$tmp/err"
-check "BVH with no fitting table: exit 1, lists missing joints" \
-    test $rc -eq 1 -a -n "$(grep "no built-in skeleton table fits" "$tmp/err")"
+check "BVH that no table or automatic mapping fits: exit 2, says what is missing and --skeleton FILE" \
+    test $rc -eq 2 -a -n "$(grep "not a humanoid skeleton: .*--skeleton FILE" "$tmp/err")" -a ! -e "$tmp/y.json"
 printf '{"rate": 50, "frames": [[[1, 2, NaN]]]}\n' >"$tmp/nan.json"
 mdc convert --in "$tmp/nan.json" --out "$tmp/y.csv" 2>"$tmp/err"; rc=$?
 check "NaN in JSON refused (1)" test $rc -eq 1 -a -n "$(grep "NaN" "$tmp/err")"
@@ -87,6 +87,6 @@ line=$(mdc convert --in "$cmu" --skeleton "$tmp/my.map" --no-links --out "$tmp/p
 check "--skeleton FILE and --no-links (exactly 17 joints)" \
     test $rc -eq 0 -a "$(grep -c -E '^ *(ROOT|JOINT)' "$tmp/plain.bvh")" -eq 17
 mdc convert --in "$bandai" --skeleton cmu-daz --out "$tmp/x.json" 2>"$tmp/err"; rc=$?
-check "wrong --skeleton: exit 1, names the missing joints" test $rc -eq 1 -a -n "$(grep "missing" "$tmp/err")"
+check "wrong --skeleton: exit 2, names the missing joints" test $rc -eq 2 -a -n "$(grep "missing" "$tmp/err")"
 
 exit $fail

@@ -1,8 +1,8 @@
 // tests/cli/web_bvh.mjs - the viewer's BVH upload (clients/web/motion.js loadClip) with fetch
 // stubbed: a 200 from POST /v1/bvh becomes the clip the daemon sent (core's frames, its table
 // name in the source), a 422 is shown with the daemon's text and a step that works (mdc
-// convert with --skeleton), no daemon at all names how to open the page and how to convert,
-// and a daemon without the endpoint (404) falls back to the built-in tables.
+// convert with --skeleton), no daemon at all names how to open the page and how to convert, a
+// daemon without the endpoint (404) says so, and a built-in rig never asks the daemon.
 // usage: node web_bvh.mjs MOTION_JS BVH CORE_JSON
 import fs from 'node:fs';
 const [, , motionJs, bvhPath, coreJson] = process.argv;
@@ -39,11 +39,17 @@ msg = '';
 try { await m.loadClip(bvh, 'x.bvh'); } catch (e) { msg = e.message; }
 check('no daemon: how to open the page, how to convert', msg.includes('running mdcd') && msg.includes('mdc convert --in x.bvh --out clip.json'), msg);
 
+globalThis.fetch = async () => reply(404, 'not found');
+msg = '';
+try { await m.loadClip(bvh, 'x.bvh'); } catch (e) { msg = e.message; }
+check('404 (daemon without /v1/bvh): says so and how to convert', msg.includes('no /v1/bvh') && msg.includes('mdc convert --in x.bvh --out clip.json'), msg);
+
 const cmu = process.argv[5];
 if (cmu) {
-  globalThis.fetch = async () => reply(404, 'not found');
+  let called = 0;
+  globalThis.fetch = async () => { called++; return reply(500, 'not expected'); };
   const text = fs.readFileSync(cmu, 'utf8');
   const a = await m.loadClip(text, 'cmu.bvh'), b = m.fileToClip(text, 'cmu.bvh');
-  check('404 (daemon without /v1/bvh): the built-in tables', a.n === b.n && a.frames.every((v, i) => v === b.frames[i]) && a.source === 'BVH (cmu-daz)', a.source);
+  check('a built-in rig maps in the page (no request), same as its tables', called === 0 && a.n === b.n && a.frames.every((v, i) => v === b.frames[i]) && a.source === 'BVH (cmu-daz)', a.source);
 }
 process.exit(fail ? 1 : 0);
