@@ -474,8 +474,7 @@ int mdc_rig_new(const mdc_bvh_t *bvh, const mdc_skelmap_t *map, const char *name
             int moved = 1, still = 1;
             for (int e = 0; e < rig->rule[j].n; e++) {
                 int sj = rig->rule[j].src[e];
-                moved &= is_anc_or_self(rig, D, sj) &&
-                         (sj != D || rig->rule[j].kind == MDC_SKELMAP_OFFSET);
+                moved &= is_anc_or_self(rig, D, sj); /* D itself is the pivot: it stays */
             }
             for (int e = 0; e < rig->rule[p].n; e++) {
                 int sp = rig->rule[p].src[e];

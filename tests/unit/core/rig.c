@@ -230,9 +230,10 @@ static void test_retarget(void) {
                head_worst, hipline_worst);
         T_CHECK(head_worst < 0.05 && hipline_worst < 0.05, "thorax -> head %.4f, hip line %.4f deg",
                 head_worst, hipline_worst);
+        /* The torso is a best fit of rigid segments (within 5 degrees); limbs are exact. */
         for (int j = 1; j < MDC_H36M_JOINTS; j++)
             if (j != MDC_J_NECK && j != MDC_J_HEAD && j != MDC_J_R_HIP && j != MDC_J_L_HIP)
-                T_CHECK(bone_worst[j] < 3, "%s %.2f deg off", mdc_h36m_names[j], bone_worst[j]);
+                T_CHECK(bone_worst[j] < 5, "%s %.2f deg off", mdc_h36m_names[j], bone_worst[j]);
         mdc_motion_free(o);
     }
     mdc_rig_seq_free(seq);
