@@ -34,6 +34,7 @@ static void usage(FILE *f) {
             "                   (--his / --fut: also the frames of A / B in the output)\n"
             MDC_CLI_RIG_USAGE
             "                   (default: a when A and OUT are .bvh, else none)\n"
+            MDC_CLI_RIG_JOINTS_USAGE
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --quiet          no progress line\n" MDC_CLI_READ_OPTS_USAGE);
 }

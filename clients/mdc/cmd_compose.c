@@ -56,6 +56,7 @@ static void usage(FILE *f) {
             "  --plot FILE.svg  IMU plot with the generated junctions shaded\n"
             MDC_CLI_RIG_USAGE
             "                   (default none; a = clip 1, b = clip 2)\n"
+            MDC_CLI_RIG_JOINTS_USAGE
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --quiet          no progress line\n"
             "Input flags below apply to the clips listed after them (give them again to\n"

@@ -63,7 +63,8 @@ int mdc_cli_rig_write_compose(const char *cmd, const mdc_cli_rig_t *r,
 #define MDC_CLI_RIG_USAGE                                                                     \
     "  --rig a|b|none|FILE.bvh  skeleton of a .bvh output: clip A's (a) or B's (b) own rig,\n" \
     "                   any humanoid BVH, or none (mdc's 17 joints at the model rate);\n"      \
-    "                   a rig output runs at the rig's frame rate (docs/RIGS.md)\n"       \
+    "                   a rig output runs at the rig's frame rate (docs/RIGS.md)\n"
+#define MDC_CLI_RIG_JOINTS_USAGE                                                              \
     "  --rig-joints F.json  also every rig joint's position per frame, and the 17 points\n"   \
     "                   against the solve's targets (for checks in other tools)\n"
 #endif
