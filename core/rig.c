@@ -52,6 +52,7 @@
 
 #define MAX_BONES 8        /* bones per driver */
 #define LINK_MAX_DEG 20.0 /* largest swing of a link joint per solve (see the links) */
+#define CLIP_PASSES 4     /* sweeps of a retargeted clip's first frame, x params.passes */
 
 typedef struct rule {
     int kind, n;
@@ -1052,7 +1053,10 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
                     memcpy(s.q, rig->ref_q, (size_t) nj * 4 * sizeof(double));
                     memcpy(s.t, rig->ref_t, (size_t) nj * 3 * sizeof(double));
                 }
-                solve_frame(rig, P, p.passes, 1.0, 1, &s);
+                /* The solve is not idempotent (held points and links settle over sweeps):
+                 * the first frame, far from its base, gets CLIP_PASSES times the sweeps, so
+                 * the frames after it start from a settled pose and do not drift. */
+                solve_frame(rig, P, f == 0 ? CLIP_PASSES * p.passes : p.passes, 1.0, 1, &s);
             }
             pose_to_row(rig, s.q, s.t, f > 0 ? row - nc : rig->ref_row, row);
         }
