@@ -180,6 +180,7 @@ function generate() {
       r.rate = m.rate || r.rate;
       for (let s = 0; s < samples; s++) { r.frames.push(new Float32Array(r.total * 51)); r.got.push(0); }
       plot.reset(sensors, sensors.map(() => preset), r.total / r.rate);
+      plot.setShade(r.layout[0] / r.rate, (r.layout[0] + r.layout[1]) / r.rate);
       $('scrub').max = Math.max(0, r.total - 1);
       setProgress(0, `accepted (queue position ${m.position}, seed ${m.seed})`);
     },
@@ -195,6 +196,7 @@ function generate() {
     onDone: (d) => {
       r.done = true;
       r.layout = d.layout && d.layout.length === 3 ? d.layout : r.layout;
+      plot.setShade(r.layout[0] / r.rate, (r.layout[0] + r.layout[1]) / r.rate);
       r.timings = d.timings;
       r.seams = d.quality && d.quality.seams;
       setState('done');

@@ -1,6 +1,7 @@
 // plot.js - live IMU plots on a 2D canvas: per sensor one row with the accelerometer
 // (m/s^2) and gyroscope (rad/s) x/y/z traces over the output's duration, redrawn as chunks
-// arrive, with a cursor at the playback time.
+// arrive, with a cursor at the playback time and the generated part shaded (setShade), so the
+// two seams are where the shading starts and ends.
 
 const AXIS = ['#ef4444', '#22c55e', '#3b82f6'];
 
@@ -12,11 +13,18 @@ export class ImuPlot {
     this.duration = 1;
     this.cursor = 0;
     this.draws = 0;
+    this.shade = null; // [t0, t1] seconds of the generated frames
+  }
+
+  setShade(t0, t1) {
+    this.shade = t1 > t0 ? [t0, t1] : null;
+    this.draw();
   }
 
   reset(names, presets, duration) {
     this.sensors = names.map((name, i) => ({ name, preset: presets[i], channels: 6, rate: 0, rows: 0, data: new Float32Array(0) }));
     this.duration = Math.max(duration, 1e-3);
+    this.shade = null;
     this.draw();
   }
 
@@ -63,6 +71,10 @@ export class ImuPlot {
           for (let c = c0; c < c0 + 3; c++) { const v = s.data[k * s.channels + c]; lo = Math.min(lo, v); hi = Math.max(hi, v); }
         if (hi - lo < 1e-6) { hi += 1; lo -= 1; }
         const X = (t) => x0 + (t / this.duration) * pw, Y = (v) => top + ph - ((v - lo) / (hi - lo)) * ph;
+        if (this.shade) {
+          ctx.fillStyle = 'rgba(249, 115, 22, 0.14)'; // the gap's colour in the view
+          ctx.fillRect(X(this.shade[0]), top, X(this.shade[1]) - X(this.shade[0]), ph);
+        }
         for (let c = 0; c < 3; c++) {
           ctx.strokeStyle = AXIS[c];
           ctx.beginPath();
