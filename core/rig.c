@@ -50,9 +50,9 @@
 #include "motion_internal.h"
 #include "skeleton.h"
 
-#define MAX_BONES 8        /* bones per driver */
+#define MAX_BONES    8    /* bones per driver */
 #define LINK_MAX_DEG 20.0 /* largest swing of a link joint per solve (see the links) */
-#define CLIP_PASSES 4     /* sweeps of a retargeted clip's first frame, x params.passes */
+#define CLIP_PASSES  4    /* sweeps of a retargeted clip's first frame, x params.passes */
 
 typedef struct rule {
     int kind, n;
@@ -76,20 +76,20 @@ struct mdc_rig {
     int n_channels;
     int translation;
     double rate;
-    double axes_m[9];  /* out = axes_m file (signed permutation), then x scale */
+    double axes_m[9]; /* out = axes_m file (signed permutation), then x scale */
     double scale;
     rule_t rule[MDC_H36M_JOINTS];
     int driver_of[MDC_H36M_JOINTS];
     int n_drivers;
     driver_t drv[MDC_H36M_JOINTS];
-    int mover;          /* joint whose translation carries the pelvis */
-    int *rot_ax;        /* (nj, 3) rotation axes in channel order */
-    int *rot_col;       /* (nj, 3) columns of those channels in a row */
+    int mover;    /* joint whose translation carries the pelvis */
+    int *rot_ax;  /* (nj, 3) rotation axes in channel order */
+    int *rot_col; /* (nj, 3) columns of those channels in a row */
     unsigned char *mapped;
-    double *ref_row;    /* (n_channels) reference pose */
+    double *ref_row; /* (n_channels) reference pose */
     double *ref_q, *ref_t;
-    double size;        /* sum of |OFFSET|, file units */
-    double leg;         /* metres */
+    double size; /* sum of |OFFSET|, file units */
+    double leg;  /* metres */
 };
 
 mdc_rig_params_t mdc_rig_default_params(void) {
@@ -123,16 +123,16 @@ static void row_to_pose(const mdc_rig_t *rig, const double *row, double *q, doub
 }
 
 /* Channel values of a pose; rotations nearest prev (a row, or NULL). */
-static void pose_to_row(const mdc_rig_t *rig, const double *q, const double *t,
-                        const double *prev, double *row) {
+static void pose_to_row(const mdc_rig_t *rig, const double *q, const double *t, const double *prev,
+                        double *row) {
     for (int i = 0; i < rig->nj; i++) {
         const mdc_bvh_joint_t *j = &rig->joints[i];
         for (int c = 0; c < j->n_channels; c++) {
             int k = j->channel[c];
             if (k < 3)
-                row[j->first_channel + c] =
-                    rig->translation == MDC_BVH_TRANSLATION_ADD ? t[3 * i + k] - j->offset[k]
-                                                                : t[3 * i + k];
+                row[j->first_channel + c] = rig->translation == MDC_BVH_TRANSLATION_ADD
+                                                ? t[3 * i + k] - j->offset[k]
+                                                : t[3 * i + k];
         }
         const int *col = rig->rot_col + 3 * i;
         if (col[0] < 0) continue;
@@ -362,8 +362,8 @@ static void points_out(const mdc_rig_t *rig, const double *X, double *P) {
     }
 }
 
-int mdc_rig_new(const mdc_bvh_t *bvh, const mdc_skelmap_t *map, const char *name,
-                mdc_rig_t **out, mdc_error_t *err) {
+int mdc_rig_new(const mdc_bvh_t *bvh, const mdc_skelmap_t *map, const char *name, mdc_rig_t **out,
+                mdc_error_t *err) {
     if (!out) return mdc_error_set(err, MDC_EINVAL, "rig: no output pointer");
     *out = NULL;
     if (!bvh || !map) return mdc_error_set(err, MDC_EINVAL, "rig: no BVH or table");
@@ -498,8 +498,8 @@ int mdc_rig_new(const mdc_bvh_t *bvh, const mdc_skelmap_t *map, const char *name
                 for (int e = 0; e < rig->rule[p].n && usable; e++)
                     usable = !is_anc_or_self(rig, k, rig->rule[p].src[e]);
                 for (int e = 0; e < rig->rule[j].n && usable; e++)
-                    usable = is_anc_or_self(rig, k, rig->rule[j].src[e]) &&
-                             rig->rule[j].src[e] != k;
+                    usable =
+                        is_anc_or_self(rig, k, rig->rule[j].src[e]) && rig->rule[j].src[e] != k;
                 if (usable) {
                     dv->link[b] = k;
                     break;
@@ -513,7 +513,8 @@ int mdc_rig_new(const mdc_bvh_t *bvh, const mdc_skelmap_t *map, const char *name
     for (int k = rig->rule[0].src[0]; k >= 0; k = rig->joints[k].parent) {
         int ok = 1, has_pos = 0;
         for (int s = 0; s < rig->rule[0].n; s++) ok &= is_anc_or_self(rig, k, rig->rule[0].src[s]);
-        for (int c = 0; c < rig->joints[k].n_channels; c++) has_pos |= rig->joints[k].channel[c] < 3;
+        for (int c = 0; c < rig->joints[k].n_channels; c++)
+            has_pos |= rig->joints[k].channel[c] < 3;
         if (ok && has_pos) {
             rig->mover = k;
             break;
@@ -749,8 +750,8 @@ static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, doubl
                 double a1[3], b1[3], nv = mdc__norm3(v[0]);
                 for (int a = 0; a < 3; a++) a1[a] = v[0][a] / nv, b1[a] = u[0][a] / nv;
                 q_between(dq, a1, b1);
-            } else if (!lr_pair(dv, &l, &r) ||
-                       !pair_fit(xc, xt, (const double(*)[3]) vr, (const double(*)[3]) ur, n_roll, dq)) {
+            } else if (!lr_pair(dv, &l, &r) || !pair_fit(xc, xt, (const double(*)[3]) vr,
+                                                         (const double(*)[3]) ur, n_roll, dq)) {
                 q_fit(dq, (const double(*)[3]) v, (const double(*)[3]) u, n,
                       (n == 2 ? 0.05 : 0.002) * wsum);
             }
@@ -822,8 +823,8 @@ static void smooth_chain_at(const double *chain, int n, double x, double *out) {
                  *p2 = chain + (size_t) (i + 1) * 51, *p3 = chain + (size_t) i3 * 51;
     double u2 = u * u, u3 = u2 * u;
     for (int k = 0; k < 51; k++)
-        out[k] = 0.5 * ((2 * p1[k]) + (-p0[k] + p2[k]) * u + (2 * p0[k] - 5 * p1[k] + 4 * p2[k] -
-                                                               p3[k]) * u2 +
+        out[k] = 0.5 * ((2 * p1[k]) + (-p0[k] + p2[k]) * u +
+                        (2 * p0[k] - 5 * p1[k] + 4 * p2[k] - p3[k]) * u2 +
                         (-p0[k] + 3 * p1[k] - 3 * p2[k] + p3[k]) * u3);
 }
 
@@ -1199,8 +1200,7 @@ static int has_rot(const mdc_bvh_joint_t *j) {
     return 0;
 }
 
-int mdc_rig_joint_rates(const mdc_bvh_t *bvh, int k, int translation, double *vel,
-                        double *acc) {
+int mdc_rig_joint_rates(const mdc_bvh_t *bvh, int k, int translation, double *vel, double *acc) {
     (void) translation;
     if (!bvh || k < 0 || k >= bvh->n_joints || bvh->n_frames < 2) return MDC_EINVAL;
     int n = bvh->n_frames;

@@ -64,8 +64,8 @@ typedef struct mdc_rig mdc_rig_t;
  * clips solved onto it: the first frame after the table's drop) and the table that maps it.
  * name is used in messages ("rig walk.bvh: ..."). MDC_ENOTFOUND names each mapped joint the
  * hierarchy lacks, or the chain (e.g. "r_hip -> r_knee") no joint of it can rotate. */
-int mdc_rig_new(const mdc_bvh_t *bvh, const mdc_skelmap_t *map, const char *name,
-                mdc_rig_t **out, mdc_error_t *err);
+int mdc_rig_new(const mdc_bvh_t *bvh, const mdc_skelmap_t *map, const char *name, mdc_rig_t **out,
+                mdc_error_t *err);
 void mdc_rig_free(mdc_rig_t *rig);
 
 /* Joints (End Sites included) of the rig and the frame rate it is written at (Hz). */
@@ -102,11 +102,11 @@ mdc_rig_params_t mdc_rig_default_params(void);
 typedef struct mdc_rig_seq {
     mdc_bvh_t *bvh; /* the rig's hierarchy with the sequence's frames at the rig's rate */
     int n_parts;
-    int *first;     /* (n_parts + 1): frame where each part starts; first[n_parts] = frames */
-    int *copied;    /* (n_parts): 1 when a clip part's rows are its file's rows */
-    double *scale;  /* (n_parts): retarget scale of each clip part (gaps: 0) */
-    float *target;  /* (frames, 17, 3): the positions each solved frame was solved for
-                     * (metres, +Y up, retargeted); copied frames: NaN */
+    int *first;    /* (n_parts + 1): frame where each part starts; first[n_parts] = frames */
+    int *copied;   /* (n_parts): 1 when a clip part's rows are its file's rows */
+    double *scale; /* (n_parts): retarget scale of each clip part (gaps: 0) */
+    float *target; /* (frames, 17, 3): the positions each solved frame was solved for
+                    * (metres, +Y up, retargeted); copied frames: NaN */
 } mdc_rig_seq_t;
 
 /* Builds the sequence on the rig. parts alternate clip and gap, starting and ending with a
@@ -125,14 +125,14 @@ void mdc_rig_seq_free(mdc_rig_seq_t *seq);
  * parts' own 95th percentile over all joints and frames inside them; and the joint that was
  * worst relative to its own clip 95th percentile. */
 typedef struct mdc_rig_seam {
-    double vel, acc;         /* worst over joints at this seam */
-    int worst_joint;         /* rig joint of the worst acc / own p95 ratio */
-    double worst_ratio;      /* that ratio */
+    double vel, acc;    /* worst over joints at this seam */
+    int worst_joint;    /* rig joint of the worst acc / own p95 ratio */
+    double worst_ratio; /* that ratio */
 } mdc_rig_seam_t;
 
 typedef struct mdc_rig_rot_stats {
-    int n_seams;             /* 2 per gap */
-    mdc_rig_seam_t *seam;    /* (n_seams), heap: free with mdc_rig_rot_stats_free */
+    int n_seams;                       /* 2 per gap */
+    mdc_rig_seam_t *seam;              /* (n_seams), heap: free with mdc_rig_rot_stats_free */
     double clip_vel_p95, clip_acc_p95; /* inside the clip parts, all joints */
 } mdc_rig_rot_stats_t;
 
@@ -141,8 +141,7 @@ void mdc_rig_rot_stats_free(mdc_rig_rot_stats_t *rs);
 
 /* Per-frame angular speed (deg/s) and acceleration (deg/s^2) of joint k of a BVH (its local
  * rotations): vel (n_frames - 1), acc (n_frames - 2). For tests and mdc eval. */
-int mdc_rig_joint_rates(const mdc_bvh_t *bvh, int k, int translation, double *vel,
-                        double *acc);
+int mdc_rig_joint_rates(const mdc_bvh_t *bvh, int k, int translation, double *vel, double *acc);
 
 /* 95th percentiles of angular speed (deg/s) and acceleration (deg/s^2) over every joint
  * with rotation channels and every frame from first on: a clip's own yardstick. */
@@ -152,8 +151,7 @@ int mdc_rig_clip_p95(const mdc_bvh_t *bvh, int first, double *vel95, double *acc
 
 /* Euler angles (degrees) of unit quaternion q in the axis order ax (0 X, 1 Y, 2 Z; R =
  * R_ax0 R_ax1 R_ax2), the solution nearest prev (NULL: none) unwrapped by 360 degrees. */
-void mdc__euler_continuous(const double q[4], const int ax[3], const double *prev,
-                           double out[3]);
+void mdc__euler_continuous(const double q[4], const int ax[3], const double *prev, double out[3]);
 
 #ifdef __cplusplus
 }

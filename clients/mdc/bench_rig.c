@@ -116,10 +116,14 @@ static int run_rig(const mdc_bench_opts_t *o) {
     const char *sh = getenv("MDC_SHARED_DIR");
     char d[1024], pa[1200], pb[1200], ca[1200], cb[1200];
     snprintf(d, sizeof d, "%s/data", sh ? sh : "../shared");
-    snprintf(pa, sizeof pa, "%s/bandai/Bandai-Namco-Research-Motiondataset-1/data/"
-                            "dataset-1_walk_normal_001.bvh", d);
-    snprintf(pb, sizeof pb, "%s/bandai/Bandai-Namco-Research-Motiondataset-1/data/"
-                            "dataset-1_bow_normal_001.bvh", d);
+    snprintf(pa, sizeof pa,
+             "%s/bandai/Bandai-Namco-Research-Motiondataset-1/data/"
+             "dataset-1_walk_normal_001.bvh",
+             d);
+    snprintf(pb, sizeof pb,
+             "%s/bandai/Bandai-Namco-Research-Motiondataset-1/data/"
+             "dataset-1_bow_normal_001.bvh",
+             d);
     snprintf(ca, sizeof ca, "%s/cmu/train/03/03_01.bvh", d);
     snprintf(cb, sizeof cb, "%s/cmu/train/13/13_10.bvh", d);
     mdc_error_t err = {{0}};
@@ -130,7 +134,8 @@ static int run_rig(const mdc_bench_opts_t *o) {
     }
     mdc_ctx_t *ctx = mdc_ctx_new(eng->model, 1);
     int rc = !ctx;
-    if (ctx) rc = bench_pair(o, eng, ctx, "bandai", pa, pb) | bench_pair(o, eng, ctx, "cmu", ca, cb);
+    if (ctx)
+        rc = bench_pair(o, eng, ctx, "bandai", pa, pb) | bench_pair(o, eng, ctx, "cmu", ca, cb);
     mdc_ctx_free(ctx);
     mdc_engine_free(eng);
     return rc;

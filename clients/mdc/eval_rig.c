@@ -93,9 +93,9 @@ static int in_split(const mdc_dataset_t *ds, int split, const char *key) {
     return 0;
 }
 
-int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
-                     const char *const *data, int n_data, int split,
-                     const mdc_transition_params_t *tp_in, int windows, int quiet) {
+int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds, const char *const *data,
+                     int n_data, int split, const mdc_transition_params_t *tp_in, int windows,
+                     int quiet) {
     const mdc_model_config_t *cfg = mdc_model_get_config(eng->model);
     double rate = cfg->rate_hz;
     mdc_transition_params_t tp = *tp_in;
@@ -110,8 +110,10 @@ int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
     for (int i = 0; i < ps.n; i++) {
         char key[256];
         key_of(ps.p[i], key, sizeof key);
-        if (in_split(ds, split, key)) ps.p[n_files++] = ps.p[i];
-        else free(ps.p[i]);
+        if (in_split(ds, split, key))
+            ps.p[n_files++] = ps.p[i];
+        else
+            free(ps.p[i]);
     }
     ps.n = n_files;
     if (n_files == 0) {
@@ -155,7 +157,8 @@ int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
         mdc_rig_clip_p95(clip.bvh, clip.map->drop_frames, &v95, &a95);
         int room = m->n_frames - L;
         for (int w = 0; w < per_file && room >= 0 && n_win < max_windows; w++) {
-            int s0 = per_file == 1 ? room / 2 : (int) ((long) room * w / (per_file - 1 ? per_file - 1 : 1));
+            int s0 = per_file == 1 ? room / 2
+                                   : (int) ((long) room * w / (per_file - 1 ? per_file - 1 : 1));
             mdc_motion_t *a = mdc_motion_slice(m, s0, his);
             mdc_motion_t *b = mdc_motion_slice(m, s0 + his + gap, fut);
             mdc_transition_t *tr = NULL;
@@ -167,15 +170,15 @@ int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
             if (ok) {
                 int h2, g2, f2;
                 mdc_transition_layout(tr, &h2, &g2, &f2);
-                mdc_motion_t *pa = mdc_motion_slice(res, 0, h2), *pg = mdc_motion_slice(res, h2, g2),
+                mdc_motion_t *pa = mdc_motion_slice(res, 0, h2),
+                             *pg = mdc_motion_slice(res, h2, g2),
                              *pb = mdc_motion_slice(res, h2 + g2, f2);
                 mdc_rig_part_t parts[3] = {
                     {.pos = pa, .bvh = clip.bvh, .map = clip.map, .t0 = (s0 + his - h2) / rate},
                     {.pos = pg},
                     {.pos = pb, .bvh = clip.bvh, .map = clip.map, .t0 = (s0 + his + gap) / rate},
                 };
-                ok = pa && pg && pb &&
-                     mdc_rig_sequence(rig, parts, 3, rate, NULL, &seq, &err) == 0;
+                ok = pa && pg && pb && mdc_rig_sequence(rig, parts, 3, rate, NULL, &seq, &err) == 0;
                 mdc_motion_free(pa), mdc_motion_free(pg), mdc_motion_free(pb);
             }
             mdc_rig_rot_stats_t rs = {0}, real = {0};
@@ -215,9 +218,10 @@ int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
                         mdc_skelmap_apply(clip.map, seq->bvh, fr->pos + (size_t) f * nj * 3,
                                           fr->rot + (size_t) f * nj * 9, P, NULL);
                         for (int j = 0; j < 17; j++) {
-                            double d = sqrt((P[3 * j] - T[3 * j]) * (P[3 * j] - T[3 * j]) +
-                                            (P[3 * j + 1] - T[3 * j + 1]) * (P[3 * j + 1] - T[3 * j + 1]) +
-                                            (P[3 * j + 2] - T[3 * j + 2]) * (P[3 * j + 2] - T[3 * j + 2]));
+                            double d =
+                                sqrt((P[3 * j] - T[3 * j]) * (P[3 * j] - T[3 * j]) +
+                                     (P[3 * j + 1] - T[3 * j + 1]) * (P[3 * j + 1] - T[3 * j + 1]) +
+                                     (P[3 * j + 2] - T[3 * j + 2]) * (P[3 * j + 2] - T[3 * j + 2]));
                             fm += d, fw = fmax(fw, d), fn++;
                         }
                     }
@@ -229,7 +233,8 @@ int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
                 double wr = 0;
                 int wj = -1;
                 for (int s = 0; s < 2; s++) {
-                    if (rs.seam[s].worst_ratio > wr) wr = rs.seam[s].worst_ratio, wj = rs.seam[s].worst_joint;
+                    if (rs.seam[s].worst_ratio > wr)
+                        wr = rs.seam[s].worst_ratio, wj = rs.seam[s].worst_joint;
                     n_seam++;
                     n_within += rs.seam[s].acc <= a95;
                     if (have_real) {
@@ -243,14 +248,15 @@ int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
                 ratio_max = fmax(ratio_max, wr);
                 fit_sum += fm, fit_n += fn, fit_worst = fmax(fit_worst, fw);
                 char who[128];
-                snprintf(who, sizeof who, "%.40s x%.2f", wj >= 0 ? seq->bvh->joints[wj].name : "-", wr);
+                snprintf(who, sizeof who, "%.40s x%.2f", wj >= 0 ? seq->bvh->joints[wj].name : "-",
+                         wr);
                 printf("%-38.38s %5.2f %5g %6.0f/%-6.0f %6.0f/%-6.0f %6.0f/%-6.0f %6.0f/%-6.0f "
                        "%-22s %5.1f/%-5.1f\n",
                        base, s0 / rate, mdc_rig_rate(rig), rs.seam[0].vel, rs.seam[0].acc,
                        rs.seam[1].vel, rs.seam[1].acc,
                        have_real ? fmax(real.seam[0].vel, real.seam[1].vel) : NAN,
-                       have_real ? fmax(real.seam[0].acc, real.seam[1].acc) : NAN, v95, a95,
-                       who, fn ? 1000 * fm / fn : 0, 1000 * fw);
+                       have_real ? fmax(real.seam[0].acc, real.seam[1].acc) : NAN, v95, a95, who,
+                       fn ? 1000 * fm / fn : 0, 1000 * fw);
                 n_win++;
             }
             mdc_rig_rot_stats_free(&rs);

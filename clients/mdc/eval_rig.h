@@ -16,7 +16,7 @@
 
 /* Runs the evaluation and prints a table and a summary; 0 on success, 1 after printing an
  * error. windows: at most this many windows over all clips (0: one per clip, mid-clip). */
-int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds,
-                     const char *const *data, int n_data, int split,
-                     const mdc_transition_params_t *tp, int windows, int quiet);
+int mdc_cli_eval_rig(const mdc_engine_t *eng, const mdc_dataset_t *ds, const char *const *data,
+                     int n_data, int split, const mdc_transition_params_t *tp, int windows,
+                     int quiet);
 #endif

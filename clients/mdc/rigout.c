@@ -55,8 +55,7 @@ int mdc_cli_rig_open(const char *cmd, const char *spec, const char *const *paths
             fprintf(stderr,
                     "mdc %s: --rig %s: clip %c (%s) is not a BVH file, so it has no rig; pass "
                     "--rig %s, --rig FILE.bvh or --rig none\n",
-                    cmd, spec, 'A' + k, k < n_clips ? paths[k] : "absent",
-                    k == 0 ? "b" : "a");
+                    cmd, spec, 'A' + k, k < n_clips ? paths[k] : "absent", k == 0 ? "b" : "a");
             return 2;
         }
         bvh = clips[k].bvh, map = clips[k].map, name = paths[k];
@@ -127,8 +126,8 @@ static int write_joints(const mdc_cli_rig_t *r, const mdc_rig_seq_t *seq, const 
     fprintf(f, "],\n\"points17\": [");
     for (int i = 0; i < b->n_frames; i++) {
         double out[51];
-        mdc_skelmap_apply(r->map, b, fr->pos + (size_t) i * nj * 3,
-                          fr->rot + (size_t) i * nj * 9, out, NULL);
+        mdc_skelmap_apply(r->map, b, fr->pos + (size_t) i * nj * 3, fr->rot + (size_t) i * nj * 9,
+                          out, NULL);
         fprintf(f, "%s\n[", i ? "," : "");
         for (int h = 0; h < 17; h++) put_vec(f, out + 3 * h, h == 0);
         fprintf(f, "]");
@@ -183,8 +182,8 @@ int mdc_cli_rig_write(const char *cmd, const mdc_cli_rig_t *r, const mdc_rig_par
     for (int k = 0; k < n_clips; k++) {
         double v, a;
         if (!clips[k].bvh) continue;
-        if (mdc_rig_clip_p95(clips[k].bvh, clips[k].map ? clips[k].map->drop_frames : 0, &v,
-                             &a) == MDC_OK)
+        if (mdc_rig_clip_p95(clips[k].bvh, clips[k].map ? clips[k].map->drop_frames : 0, &v, &a) ==
+            MDC_OK)
             v95 = v > v95 ? v : v95, a95 = a > a95 ? a : a95, n_own++;
     }
     if (n_own == 0) v95 = rs.clip_vel_p95, a95 = rs.clip_acc_p95;
@@ -251,8 +250,8 @@ static void placement(const mdc_motion_t *a, int f, const mdc_motion_t *b, int g
 
 int mdc_cli_rig_write_compose(const char *cmd, const mdc_cli_rig_t *r, const mdc_compose_t *c,
                               const mdc_compose_clip_t *clips, const mdc_cli_bvh_t *bvhs,
-                              int n_clips, int sample, const char *path,
-                              const char *joints_path, int verbose) {
+                              int n_clips, int sample, const char *path, const char *joints_path,
+                              int verbose) {
     int n_parts = 2 * n_clips - 1, status = 1;
     double rate = mdc_compose_rate(c);
     mdc_rig_part_t *parts = calloc((size_t) n_parts, sizeof *parts);
@@ -278,8 +277,8 @@ int mdc_cli_rig_write_compose(const char *cmd, const mdc_cli_rig_t *r, const mdc
             parts[2 * k + 1].pos = gaps[k];
         }
     }
-    status = mdc_cli_rig_write(cmd, r, parts, n_parts, rate, path, joints_path, bvhs, n_clips,
-                               verbose);
+    status =
+        mdc_cli_rig_write(cmd, r, parts, n_parts, rate, path, joints_path, bvhs, n_clips, verbose);
 done:
     for (int k = 0; gaps && k < n_clips; k++) mdc_motion_free(gaps[k]);
     free(gaps);

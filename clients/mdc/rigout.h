@@ -16,8 +16,8 @@
 #include "rig.h"
 
 typedef struct mdc_cli_bvh {
-    mdc_bvh_t *bvh;            /* NULL when the clip is not a .bvh file */
-    const mdc_skelmap_t *map;  /* its table (static, from mdc_skelmap_detect) */
+    mdc_bvh_t *bvh;           /* NULL when the clip is not a .bvh file */
+    const mdc_skelmap_t *map; /* its table (static, from mdc_skelmap_detect) */
 } mdc_cli_bvh_t;
 
 /* Loads path and detects its table when it ends in .bvh; leaves out zeroed otherwise. */
@@ -27,9 +27,9 @@ void mdc_cli_bvh_close(mdc_cli_bvh_t *b);
 int mdc_cli_is_bvh(const char *path);
 
 typedef struct mdc_cli_rig {
-    mdc_rig_t *rig;     /* NULL: --rig none (the 17-joint skeleton) */
-    char label[64];     /* "clip A's skeleton (walk.bvh)", for the report */
-    mdc_cli_bvh_t own;  /* a --rig FILE's BVH */
+    mdc_rig_t *rig;           /* NULL: --rig none (the 17-joint skeleton) */
+    char label[64];           /* "clip A's skeleton (walk.bvh)", for the report */
+    mdc_cli_bvh_t own;        /* a --rig FILE's BVH */
     const mdc_skelmap_t *map; /* the rig's table */
 } mdc_cli_rig_t;
 
@@ -55,16 +55,16 @@ int mdc_cli_rig_write(const char *cmd, const mdc_cli_rig_t *r, const mdc_rig_par
  * mdc_compose_new (unplaced motions and trims at the model rate), bvhs their files. */
 struct mdc_compose;
 struct mdc_compose_clip;
-int mdc_cli_rig_write_compose(const char *cmd, const mdc_cli_rig_t *r,
-                              const struct mdc_compose *c, const struct mdc_compose_clip *clips,
-                              const mdc_cli_bvh_t *bvhs, int n_clips, int sample,
-                              const char *path, const char *joints_path, int verbose);
+int mdc_cli_rig_write_compose(const char *cmd, const mdc_cli_rig_t *r, const struct mdc_compose *c,
+                              const struct mdc_compose_clip *clips, const mdc_cli_bvh_t *bvhs,
+                              int n_clips, int sample, const char *path, const char *joints_path,
+                              int verbose);
 
-#define MDC_CLI_RIG_USAGE                                                                     \
-    "  --rig a|b|none|FILE.bvh  skeleton of a .bvh output: clip A's (a) or B's (b) own rig,\n" \
-    "                   any humanoid BVH, or none (mdc's 17 joints at the model rate);\n"      \
+#define MDC_CLI_RIG_USAGE                                                                          \
+    "  --rig a|b|none|FILE.bvh  skeleton of a .bvh output: clip A's (a) or B's (b) own rig,\n"     \
+    "                   any humanoid BVH, or none (mdc's 17 joints at the model rate);\n"          \
     "                   a rig output runs at the rig's frame rate (docs/RIGS.md)\n"
-#define MDC_CLI_RIG_JOINTS_USAGE                                                              \
-    "  --rig-joints F.json  also every rig joint's position per frame, and the 17 points\n"   \
+#define MDC_CLI_RIG_JOINTS_USAGE                                                                   \
+    "  --rig-joints F.json  also every rig joint's position per frame, and the 17 points\n"        \
     "                   against the solve's targets (for checks in other tools)\n"
 #endif

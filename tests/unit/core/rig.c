@@ -113,8 +113,7 @@ static void self_reconstruction(const char *path, const char *what) {
         }
         printf("self reconstruction on %s: %d solved frames, mapped points mean %.2f mm, worst "
                "%.2f mm (%s); limb directions worst %.4f deg\n",
-               what, ng, 1000 * sum / (ng * 17), 1000 * worst,
-               mdc_h36m_names[worst_j], worst_dir);
+               what, ng, 1000 * sum / (ng * 17), 1000 * worst, mdc_h36m_names[worst_j], worst_dir);
         T_CHECK(worst < 0.01, "worst mapped point %.2f mm >= 10 mm", 1000 * worst);
         T_CHECK(worst_dir < 0.05, "limb direction off by %.4f deg", worst_dir);
         mdc_rig_rot_stats_t rs;
@@ -173,8 +172,8 @@ static void test_retarget(void) {
     T_CHECK(mdc_rig_sequence(rig, parts, 3, 50, NULL, &seq, &err) == 0, "%s", err.msg);
     if (seq) {
         double s = seq->scale[0];
-        printf("retarget Bandai -> CMU rig: scale %.3f (rig legs %.3f m), %d frames at %g Hz\n",
-               s, mdc_rig_leg_length(rig), seq->bvh->n_frames, mdc_rig_rate(rig));
+        printf("retarget Bandai -> CMU rig: scale %.3f (rig legs %.3f m), %d frames at %g Hz\n", s,
+               mdc_rig_leg_length(rig), seq->bvh->n_frames, mdc_rig_rate(rig));
         T_CHECK(!seq->copied[0] && s > 0.5 && s < 2, "scale %.3f", s);
         mdc_motion_t *o = positions(seq->bvh, mc, 0);
         /* Clip A's first output frame against its scaled positions: limb directions exact,
@@ -189,8 +188,8 @@ static void test_retarget(void) {
             const float *P = pa->pos + (size_t) fi * 51;
             for (int k = 0; k < 8; k++) {
                 int j = limbs[k], pj = mdc_h36m_parents[j];
-                double d = angle_deg(mdc_motion_at(o, f - drop, pj), mdc_motion_at(o, f - drop, j), P + 3 * pj,
-                                     P + 3 * j);
+                double d = angle_deg(mdc_motion_at(o, f - drop, pj), mdc_motion_at(o, f - drop, j),
+                                     P + 3 * pj, P + 3 * j);
                 if (d > worst_dir) worst_dir = d;
             }
             double want = s * fmin(P[3 * MDC_J_R_ANKLE + 1], P[3 * MDC_J_L_ANKLE + 1]);
@@ -216,15 +215,16 @@ static void test_retarget(void) {
             }
             const float *oth = mdc_motion_at(o, f - drop, MDC_J_THORAX),
                         *ohd = mdc_motion_at(o, f - drop, MDC_J_HEAD);
-            head_worst = fmax(head_worst, angle_deg(oth, ohd, T + 3 * MDC_J_THORAX,
-                                                    T + 3 * MDC_J_HEAD));
-            hipline_worst = fmax(hipline_worst,
-                                 angle_deg(mdc_motion_at(o, f - drop, MDC_J_R_HIP),
-                                           mdc_motion_at(o, f - drop, MDC_J_L_HIP),
-                                           T + 3 * MDC_J_R_HIP, T + 3 * MDC_J_L_HIP));
+            head_worst =
+                fmax(head_worst, angle_deg(oth, ohd, T + 3 * MDC_J_THORAX, T + 3 * MDC_J_HEAD));
+            hipline_worst =
+                fmax(hipline_worst, angle_deg(mdc_motion_at(o, f - drop, MDC_J_R_HIP),
+                                              mdc_motion_at(o, f - drop, MDC_J_L_HIP),
+                                              T + 3 * MDC_J_R_HIP, T + 3 * MDC_J_L_HIP));
         }
         printf("retargeted, every bone's worst direction error (deg):");
-        for (int j = 1; j < MDC_H36M_JOINTS; j++) printf(" %s %.1f", mdc_h36m_names[j], bone_worst[j]);
+        for (int j = 1; j < MDC_H36M_JOINTS; j++)
+            printf(" %s %.1f", mdc_h36m_names[j], bone_worst[j]);
         printf("\n(neck and head points mean different things in the two tables; solved: thorax "
                "-> head top worst %.4f deg, hip line worst %.4f deg)\n",
                head_worst, hipline_worst);
@@ -280,8 +280,8 @@ static void test_fixed_root(void) {
     mdc_rig_t *rig = NULL;
     int rc = mdc_rig_new(b, mdc_skelmap_builtin("bandai"), "fixed.bvh", &rig, &err);
     printf("fixed root: %s\n", err.msg);
-    T_CHECK(rc < 0 && !rig && strstr(err.msg, "Hips") && strstr(err.msg, "position"),
-            "rc %d: %s", rc, err.msg);
+    T_CHECK(rc < 0 && !rig && strstr(err.msg, "Hips") && strstr(err.msg, "position"), "rc %d: %s",
+            rc, err.msg);
     mdc_rig_free(rig);
     mdc_bvh_free(b);
 }
