@@ -3,8 +3,10 @@
  *
  * A virtual sensor sits on a body segment of the 17-joint skeleton (skeleton.h), at a joint,
  * with an optional position offset and mounting rotation. From the joint trajectories this
- * module builds each segment's orientation (a frame from its bone and a neighbouring bone,
- * kept continuous through straight limbs), fits smooth quintic splines to the sensor's
+ * module smooths the joints with the derivative estimator (a zero-phase finite-support
+ * low-pass, smooth.h; on by default, params.raw turns it off), builds each segment's
+ * orientation (a frame from its bone and a neighbouring bone, kept continuous through
+ * straight limbs), fits smooth quintic splines to the sensor's
  * position and orientation over the WHOLE motion (so derivatives run across transition
  * seams), samples them at any rate, and outputs in the sensor frame:
  *   accelerometer  specific force R^T (a - g), m/s^2, g = (0, -9.80665, 0) in our +Y-up world,
