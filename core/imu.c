@@ -1,8 +1,12 @@
 /*
  * imu.c - virtual IMU synthesis: segment frames, sensor tracks, spline derivatives, output.
  *
- * Design. Synthesis runs in three passes over the whole motion (never per window, so the
- * derivatives are continuous across transition seams):
+ * Design. Unless params.raw, the joint positions first go through the derivative estimator
+ * (smooth.h mdc_smooth_fir_zero_phase at params.cutoff_hz or mdc_imu_auto_cutoff): captured
+ * motion carries jitter that a second derivative would amplify by (2 pi f)^2, and frames and
+ * tracks built from one smoothed skeleton keep the gyroscope consistent with the
+ * accelerometer. Then synthesis runs in three passes over the whole motion (never per
+ * window, so the derivatives are continuous across transition seams):
  *   1. At every motion frame, each sensor's segment frame R_seg is built from joint
  *      positions (frame definitions below and in docs/IMU.md), its world position
  *      p = joint + R_seg offset, and its orientation R = R_seg mount as a unit quaternion,

@@ -6,9 +6,9 @@
  * module smooths the joints with the derivative estimator (a zero-phase finite-support
  * low-pass, smooth.h; on by default, params.raw turns it off), builds each segment's
  * orientation (a frame from its bone and a neighbouring bone, kept continuous through
- * straight limbs), fits smooth quintic splines to the sensor's
- * position and orientation over the WHOLE motion (so derivatives run across transition
- * seams), samples them at any rate, and outputs in the sensor frame:
+ * straight limbs), fits smooth quintic splines to the sensor's position and orientation
+ * over the WHOLE motion (so derivatives run across transition seams), samples them at any
+ * rate, and outputs in the sensor frame:
  *   accelerometer  specific force R^T (a - g), m/s^2, g = (0, -9.80665, 0) in our +Y-up world,
  *                  so a sensor at rest reads +9.80665 on its up axis; or, with free_accel,
  *                  the world-frame free acceleration a (DIP / TransPose style), no gravity;
