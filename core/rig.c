@@ -1200,8 +1200,7 @@ static int has_rot(const mdc_bvh_joint_t *j) {
     return 0;
 }
 
-int mdc_rig_joint_rates(const mdc_bvh_t *bvh, int k, int translation, double *vel, double *acc) {
-    (void) translation;
+int mdc_rig_joint_rates(const mdc_bvh_t *bvh, int k, double *vel, double *acc) {
     if (!bvh || k < 0 || k >= bvh->n_joints || bvh->n_frames < 2) return MDC_EINVAL;
     int n = bvh->n_frames;
     double *w = malloc((size_t) (n - 1) * 3 * sizeof(double));
@@ -1247,7 +1246,7 @@ int mdc_rig_seams(const mdc_rig_seq_t *seq, mdc_rig_rot_stats_t *out, mdc_error_
     /* Inside the clip parts: velocity stencils f..f+1, acceleration f..f+2. */
     for (int k = 0; k < nj; k++) {
         if (!has_rot(&b->joints[k])) continue;
-        mdc_rig_joint_rates(b, k, 0, vel, acc);
+        mdc_rig_joint_rates(b, k, vel, acc);
         int no = 0;
         for (int c = 0; c < seq->n_parts; c += 2) {
             int a = seq->first[c], e = seq->first[c + 1];
@@ -1274,7 +1273,7 @@ int mdc_rig_seams(const mdc_rig_seq_t *seq, mdc_rig_rot_stats_t *out, mdc_error_
     for (int sidx = 0; sidx < out->n_seams; sidx++) out->seam[sidx].worst_joint = -1;
     for (int k = 0; k < nj; k++) {
         if (!has_rot(&b->joints[k])) continue;
-        mdc_rig_joint_rates(b, k, 0, vel, acc);
+        mdc_rig_joint_rates(b, k, vel, acc);
         double ref = fmax(jp95[k], floor_p);
         if (!(ref > 0)) continue;
         for (int g = 0; g < n_gaps; g++)
@@ -1308,7 +1307,7 @@ int mdc_rig_clip_p95(const mdc_bvh_t *bvh, int first, double *vel95, double *acc
     size_t iv = 0, ia = 0;
     for (int k = 0; k < nj; k++) {
         if (!has_rot(&bvh->joints[k])) continue;
-        mdc_rig_joint_rates(&view, k, 0, v + iv, a + ia);
+        mdc_rig_joint_rates(&view, k, v + iv, a + ia);
         iv += (size_t) (n - 1), ia += (size_t) (n - 2);
     }
     *vel95 = p95(v, (int) iv);

@@ -141,7 +141,7 @@ void mdc_rig_rot_stats_free(mdc_rig_rot_stats_t *rs);
 
 /* Per-frame angular speed (deg/s) and acceleration (deg/s^2) of joint k of a BVH (its local
  * rotations): vel (n_frames - 1), acc (n_frames - 2). For tests and mdc eval. */
-int mdc_rig_joint_rates(const mdc_bvh_t *bvh, int k, int translation, double *vel, double *acc);
+int mdc_rig_joint_rates(const mdc_bvh_t *bvh, int k, double *vel, double *acc);
 
 /* 95th percentiles of angular speed (deg/s) and acceleration (deg/s^2) over every joint
  * with rotation channels and every frame from first on: a clip's own yardstick. */

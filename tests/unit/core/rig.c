@@ -286,11 +286,87 @@ static void test_fixed_root(void) {
     mdc_bvh_free(b);
 }
 
+/* Edge shapes: a lone clip part; one-frame clips around a one-frame gap; a placed clip keeps
+ * every channel but the root's, and its root carries the placement. */
+static void test_edges(void) {
+    mdc_error_t err = {{0}};
+    mdc_bvh_t *b = NULL;
+    T_CHECK(mdc_bvh_load(path_walk, &b, &err) == 0, "%s", err.msg);
+    if (!b) return;
+    const mdc_skelmap_t *map = mdc_skelmap_builtin("bandai");
+    mdc_rig_t *rig = NULL;
+    T_CHECK(mdc_rig_new(b, map, "walk", &rig, &err) == 0, "%s", err.msg);
+    mdc_motion_t *m = positions(b, map, 0);
+    if (!rig || !m) goto out;
+    double r = mdc_rig_rate(rig);
+    mdc_motion_t *one_a = mdc_motion_slice(m, 10, 1), *one_g = mdc_motion_slice(m, 11, 1),
+                 *one_b = mdc_motion_slice(m, 12, 1), *many = mdc_motion_slice(m, 0, 40);
+    mdc_rig_part_t lone = {.pos = many, .bvh = b, .map = map};
+    mdc_rig_seq_t *seq = NULL;
+    T_CHECK(mdc_rig_sequence(rig, &lone, 1, r, NULL, &seq, &err) == 0, "%s", err.msg);
+    T_CHECK(seq && seq->bvh->n_frames == 40 && seq->copied[0], "lone clip: %d frames",
+            seq ? seq->bvh->n_frames : -1);
+    mdc_rig_rot_stats_t rs;
+    T_CHECK(seq && mdc_rig_seams(seq, &rs, &err) == 0 && rs.n_seams == 0, "lone clip seams");
+    mdc_rig_seq_free(seq), seq = NULL;
+    mdc_rig_part_t tiny[3] = {{.pos = one_a}, {.pos = one_g}, {.pos = one_b}};
+    T_CHECK(mdc_rig_sequence(rig, tiny, 3, r, NULL, &seq, &err) == 0, "%s", err.msg);
+    T_CHECK(seq && seq->bvh->n_frames == 3, "one-frame parts: %d frames",
+            seq ? seq->bvh->n_frames : -1);
+    if (seq) {
+        int finite = 1;
+        for (size_t k = 0; k < (size_t) 3 * b->n_channels; k++)
+            finite &= isfinite(seq->bvh->values[k]);
+        T_CHECK(finite, "non-finite channel values");
+        T_CHECK(mdc_rig_seams(seq, &rs, &err) == 0, "%s", err.msg);
+        mdc_rig_rot_stats_free(&rs);
+    }
+    mdc_rig_seq_free(seq), seq = NULL;
+    /* Placement: turned 90 degrees about +Y and moved 1 m along x. */
+    mdc_motion_t *placed = mdc_motion_copy(many);
+    for (int f = 0; placed && f < placed->n_frames; f++)
+        for (int j = 0; j < MDC_H36M_JOINTS; j++) {
+            float *p = mdc_motion_at(placed, f, j), x = p[0], z = p[2];
+            p[0] = z + 1.0f, p[2] = -x; /* yaw 90: x' = z, z' = -x */
+        }
+    mdc_rig_part_t pl = {.pos = placed, .bvh = b, .map = map, .yaw = 1.5707963267948966, .dx = 1};
+    T_CHECK(mdc_rig_sequence(rig, &pl, 1, r, NULL, &seq, &err) == 0, "%s", err.msg);
+    if (seq) {
+        int nc = b->n_channels, same = 1, root_changed = 0;
+        const mdc_bvh_joint_t *root = &b->joints[0];
+        for (int f = 0; f < 40; f++)
+            for (int c = 0; c < nc; c++) {
+                double x = seq->bvh->values[(size_t) f * nc + c], y = b->values[(size_t) f * nc + c];
+                int is_root = c >= root->first_channel && c < root->first_channel + root->n_channels;
+                if (is_root)
+                    root_changed |= fabs(x - y) > 1e-6;
+                else
+                    same &= x == y;
+            }
+        T_CHECK(same && root_changed, "placed rows: others same %d, root changed %d", same,
+                root_changed);
+        mdc_motion_t *o = positions(seq->bvh, map, 0);
+        double worst = 0;
+        for (int k = 0; o && k < 40 * 51; k++) worst = fmax(worst, fabs(o->pos[k] - placed->pos[k]));
+        printf("placed clip: 17 points %.4f mm from the placed positions\n", 1000 * worst);
+        T_CHECK(o && worst < 1e-4, "placed clip off by %.4f mm", 1000 * worst);
+        mdc_motion_free(o);
+    }
+    mdc_rig_seq_free(seq);
+    mdc_motion_free(placed);
+    mdc_motion_free(one_a), mdc_motion_free(one_g), mdc_motion_free(one_b), mdc_motion_free(many);
+out:
+    mdc_motion_free(m);
+    mdc_rig_free(rig);
+    mdc_bvh_free(b);
+}
+
 int main(void) {
     if (!have_data()) T_SKIP("../shared/data is absent (needs the Bandai and CMU clips)");
     T_RUN(test_self_reconstruction);
     T_RUN(test_retarget);
     T_RUN(test_missing_joint);
     T_RUN(test_fixed_root);
+    T_RUN(test_edges);
     return T_DONE();
 }
