@@ -122,6 +122,8 @@ typedef struct conn {
 
 typedef struct stats {
     long long sent, ok, errors, violations, timeouts, lost, stray;
+    long long unaccepted; /* sent, no accepted and no error before it ended: never the server's */
+    long long unsent;     /* open-loop arrivals still waiting for a connection at the end */
     long long frames, imu_rows, bytes_rx, msgs_rx;
     long long err_by_code[MDC_PROTO_CODE_COUNT + 1]; /* index -code; last = client timeout */
     long long backlog_max, backlog_events;
@@ -832,6 +834,16 @@ static void on_binary(conn_t *c, const void *data, size_t len) {
 
 /* ------------------------------------------------------------------ connections */
 
+/* A request that can no longer end: lost when the server had accepted it (an accepted request
+ * must get a terminal message), else never accepted (the connection closed, or the run
+ * stopped, before the server took it: a drain's last moments, not a loss). */
+static void drop_request(conn_t *c, req_t *r) {
+    if (r->accepted) g.st.lost++;
+    else g.st.unaccepted++;
+    r->used = 0;
+    c->n_inflight--;
+}
+
 static void conn_lost(conn_t *c, const char *why) {
     if (c->closed) return;
     c->closed = 1;
@@ -843,11 +855,7 @@ static void conn_lost(conn_t *c, const char *why) {
             fprintf(stderr, "mdc-load: connection %d failed: %s\n", c->idx, why);
     } else if (!g.finished) {
         for (int i = 0; i < g.o.depth; i++)
-            if (c->reqs[i].used) {
-                c->reqs[i].used = 0;
-                c->n_inflight--;
-                g.st.lost++;
-            }
+            if (c->reqs[i].used) drop_request(c, &c->reqs[i]);
         if (!g.o.quiet && !g.stopping_send)
             fprintf(stderr, "mdc-load: connection %d closed by the server (%s)\n", c->idx, why);
     }
@@ -1031,9 +1039,13 @@ static void on_arrival(uv_timer_t *t) {
 
 static void maybe_finish(void) {
     if (g.finished || !g.started) return;
-    int inflight = 0;
-    for (int i = 0; i < g.o.connections; i++) inflight += g.conns[i].n_inflight;
-    int sending_over = !may_issue();
+    int inflight = 0, open = 0;
+    for (int i = 0; i < g.o.connections; i++) {
+        inflight += g.conns[i].n_inflight;
+        open += !g.conns[i].closed;
+    }
+    /* Every connection closed (a server's drain ends with that): nothing more can be sent. */
+    int sending_over = !may_issue() || open == 0;
     if (sending_over && !g.t_end_send) g.t_end_send = now_s();
     if (sending_over && inflight == 0 && g.backlog == 0) {
         g.finished = 1;
@@ -1074,12 +1086,8 @@ static void on_tick(uv_timer_t *t) {
     if (g.t_end_send && now - g.t_end_send > g.o.timeout_s + 10) {
         for (int i = 0; i < g.o.connections; i++)
             for (int k = 0; k < g.o.depth; k++)
-                if (g.conns[i].reqs[k].used) {
-                    g.conns[i].reqs[k].used = 0;
-                    g.conns[i].n_inflight--;
-                    g.st.lost++;
-                }
-        g.st.lost += g.backlog;
+                if (g.conns[i].reqs[k].used) drop_request(&g.conns[i], &g.conns[i].reqs[k]);
+        g.st.unsent += g.backlog;
         g.backlog = 0;
         maybe_finish();
     }
@@ -1106,15 +1114,11 @@ static void on_sigint(uv_signal_t *h, int sig) {
     (void) h, (void) sig;
     if (g.stopping_send) {
         fprintf(stderr, "\nmdc-load: interrupted again, stopping now\n");
-        g.st.lost += g.backlog;
+        g.st.unsent += g.backlog;
         g.backlog = 0;
         for (int i = 0; i < g.o.connections; i++)
             for (int k = 0; k < g.o.depth; k++)
-                if (g.conns[i].reqs[k].used) {
-                    g.conns[i].reqs[k].used = 0;
-                    g.conns[i].n_inflight--;
-                    g.st.lost++;
-                }
+                if (g.conns[i].reqs[k].used) drop_request(&g.conns[i], &g.conns[i].reqs[k]);
         if (!g.started) g.started = 1;
         maybe_finish();
         return;
@@ -1122,7 +1126,7 @@ static void on_sigint(uv_signal_t *h, int sig) {
     fprintf(stderr, "\nmdc-load: interrupted: no new requests, waiting for those in flight "
                     "(Ctrl-C again to stop now)\n");
     g.stopping_send = 1;
-    g.st.lost += g.backlog;
+    g.st.unsent += g.backlog;
     g.backlog = 0;
     maybe_finish();
 }
@@ -1188,7 +1192,7 @@ static void report(void) {
     double rps = span > 0 ? s->ok / span : 0, fps = span > 0 ? s->frames / span : 0;
     double lag99 = mdc_hist_quantile(&s->loop_lag, 0.99) / 1e3;
     double send99 = mdc_hist_quantile(&s->send_lag, 0.99) / 1e3;
-    long long ended = s->ok + s->errors + s->violations + s->lost;
+    long long ended = s->ok + s->errors + s->violations + s->lost + s->unaccepted;
     double err_rate = ended ? (double) (s->errors + s->lost) / (double) ended : 0;
 
     /* Was the client the bottleneck? */
@@ -1226,6 +1230,11 @@ static void report(void) {
                 "\n  requests    %lld sent, %lld ok, %lld errors, %lld violations, %lld lost "
                 "(%lld timed out)\n",
                 s->sent, s->ok, s->errors, s->violations, s->lost, s->timeouts);
+        if (s->unaccepted || s->unsent)
+            fprintf(f,
+                    "              %lld never accepted (the connection closed or the run stopped "
+                    "before the server took them; not lost), %lld never sent\n",
+                    s->unaccepted, s->unsent);
         fprintf(f,
                 "  throughput  %.2f req/s, %.0f frames/s, %.0f IMU rows/s over %.2f s; %.1f "
                 "MB received\n",
@@ -1294,6 +1303,8 @@ static void report(void) {
         cJSON_AddNumberToObject(rq, "errors", (double) s->errors);
         cJSON_AddNumberToObject(rq, "violations", (double) s->violations);
         cJSON_AddNumberToObject(rq, "lost", (double) s->lost);
+        cJSON_AddNumberToObject(rq, "never_accepted", (double) s->unaccepted);
+        cJSON_AddNumberToObject(rq, "never_sent", (double) s->unsent);
         cJSON_AddNumberToObject(rq, "timeouts", (double) s->timeouts);
         cJSON_AddNumberToObject(rq, "stray_messages", (double) s->stray);
         cJSON *ec = cJSON_AddObjectToObject(o, "errors_by_code");

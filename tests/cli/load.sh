@@ -146,6 +146,30 @@ rc=$?
 check "client timeout: exit 1, errors_by_code.client_timeout == 1" \
     "[[ $rc == 1 && \$(jget $tmp/t.json \"['errors_by_code'].get('client_timeout', 0)\") == 1 ]]"
 
+# --- a drain under load: the server loses nothing. Requests sent while the drain ends get no
+# answer before the close; they are "never accepted", not "lost" (which fails the run).
+start_mdcd "$tmp/mdcd3.log" "$tmp/default.safetensors" --workers 1 --drain_timeout 5
+srv3=127.0.0.1:$port
+drain_pid=${pids[-1]}
+mdc-load --server "$srv3" --connections 8 --requests 1000000 --gap 8 --steps 20 \
+    --max-error-rate 1 --json "$tmp/drain.json" >"$tmp/drain.txt" 2>&1 &
+load_pid=$!
+sleep 1.5
+kill -TERM "$drain_pid"
+wait "$load_pid"
+rc=$?
+wait "$drain_pid"
+sed 's/^/    /' "$tmp/drain.txt"
+check "drain: none lost, every request ok, refused or never accepted (mdc-load exit $rc)" \
+    "[[ $rc == 0 ]] && /usr/bin/python3 - $tmp/drain.json <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))['requests']
+sys.exit(0 if r['lost'] == 0 and r['violations'] == 0 and r['ok'] > 0 and
+         r['ok'] + r['errors'] + r['never_accepted'] == r['sent'] else 1)
+PY"
+check "drain: the daemon ended no accepted request as failed" \
+    "! grep -q 'outcome=failed' $tmp/mdcd3.log && grep -q 'msg=\"exit\" code=0' $tmp/mdcd3.log"
+
 # --- nobody listening
 mdc-load --server 127.0.0.1:1 --requests 3 2>"$tmp/err" >/dev/null
 rc=$?
