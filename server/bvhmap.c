@@ -208,8 +208,13 @@ static void work_run(uv_work_t *w) {
     free(json);
 }
 
+/* Uploads open at once (from the request line to the reply's free), across connections: each
+ * may buffer up to SRV_BVHMAP_MAX_BYTES, so this bounds the memory uploads can take. */
+static int g_open;
+
 static void req_free(bvhreq_t *q) {
     if (!q) return;
+    g_open--;
     free(q->body);
     free(q->reply);
     free(q);
@@ -279,8 +284,13 @@ int srv_bvhmap_callback(struct lws *wsi, int reason, void *in, size_t len, void 
             lws_return_http_status(wsi, 503, "a BVH upload on this connection is still mapping");
             return -1;
         }
+        if (g_open >= SRV_BVHMAP_MAX_OPEN) {
+            lws_return_http_status(wsi, 503, "too many BVH uploads at once; try again");
+            return -1;
+        }
         q = calloc(1, sizeof *q);
         if (!q) return -1;
+        g_open++;
         q->wsi = wsi;
         *slot = q;
         return 0; /* the body follows */

@@ -10,6 +10,8 @@
  *                           metres, +Y up, the file's own rate (snapped, bvh.h)
  *   422 text/plain          the parse or mapping error ("not a humanoid skeleton: ...")
  *   413 text/plain          body too large
+ *   503 text/plain          SRV_BVHMAP_MAX_OPEN uploads are open already
+ *   401                     the server requires a token and the request has none (server.c)
  *
  * The server's lws callback hands every HTTP reason to srv_bvhmap_callback first; it claims
  * the POST requests to /v1/bvh and the body, completion, writeable and close events of those
@@ -27,7 +29,8 @@
 #include <uv.h>
 
 #define SRV_BVHMAP_PATH "/v1/bvh"
-#define SRV_BVHMAP_MAX_BYTES (64u << 20)
+#define SRV_BVHMAP_MAX_BYTES (32u << 20)
+#define SRV_BVHMAP_MAX_OPEN 4 /* uploads at once, all connections together (503 beyond) */
 
 /* Handles reason for wsi when it belongs to a POST /v1/bvh request; *slot is the
  * connection's state pointer (NULL at first; the function owns what it stores there).

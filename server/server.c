@@ -58,6 +58,7 @@
 #include "log.h"
 #include "metrics.h"
 #include "outq.h"
+#include "bvhmap.h"
 #include "proto.h"
 #include "rxcheck.h"
 #include "sched.h"
@@ -84,6 +85,7 @@ typedef struct sess {
     int is_ws;
     int dead; /* closing: drop output, ignore input */
     int going_away; /* the drain is over: close 1001 sent, counted in srv_t.goodbyes */
+    void *bvh;      /* a POST /v1/bvh upload of this connection (bvhmap.h) */
     /* reassembly of one client message */
     char *rx;
     size_t rx_len, rx_cap;
@@ -970,6 +972,18 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
                     size_t len) {
     srv_t *s = g_srv;
     sess_t *ss = user;
+    /* POST /v1/bvh (the viewer's upload, mapped by core) claims its own events; it does the
+     * work of a request, so it needs the token like a WebSocket does. */
+    if (ss && reason != LWS_CALLBACK_EVENT_WAIT_CANCELLED &&
+        reason != LWS_CALLBACK_FILTER_NETWORK_CONNECTION) {
+        if (reason == LWS_CALLBACK_HTTP && !authorized(s, wsi) &&
+            lws_hdr_total_length(wsi, WSI_TOKEN_POST_URI) > 0)
+            return refuse_http(s, wsi, HTTP_STATUS_UNAUTHORIZED, "token",
+                               "POST without the Authorization: Bearer token");
+        int handled = 0;
+        int r = srv_bvhmap_callback(wsi, reason, in, len, &ss->bvh, s->loop, &handled);
+        if (handled) return r;
+    }
     switch (reason) {
     case LWS_CALLBACK_EVENT_WAIT_CANCELLED:
         return 0; /* user is NULL here (upstream issue #2168): never touch it */
