@@ -116,6 +116,31 @@ static void self_reconstruction(const char *path, const char *what) {
                what, ng, 1000 * sum / (ng * 17), 1000 * worst, mdc_h36m_names[worst_j], worst_dir);
         T_CHECK(worst < 0.01, "worst mapped point %.2f mm >= 10 mm", 1000 * worst);
         T_CHECK(worst_dir < 0.05, "limb direction off by %.4f deg", worst_dir);
+        /* Euler curves of the generated frames run on without wraps (importers interpolate
+         * channel values; a 360-degree wrap would spin a joint). Near gimbal lock, which the
+         * Bandai rig's channel order reaches at the spine (middle angle 87-88 degrees in the
+         * file itself), the outer angles of any continuous curve swing fast, so the bound is
+         * loose; the clip's own figure is printed beside it. */
+        double gen = 0, own = 0;
+        for (int f = 1; f < seq->bvh->n_frames; f++)
+            for (int k = 0; k < b->n_joints; k++) {
+                const mdc_bvh_joint_t *jt = &b->joints[k];
+                for (int c = 0; c < jt->n_channels; c++) {
+                    if (jt->channel[c] < 3) continue;
+                    int col = jt->first_channel + c;
+                    double d = fabs(seq->bvh->values[(size_t) f * nc + col] -
+                                    seq->bvh->values[(size_t) (f - 1) * nc + col]);
+                    int both_gen = f - 1 >= na && f < na + ng;
+                    if (both_gen)
+                        gen = fmax(gen, d);
+                    else if (f < na || f > na + ng)
+                        own = fmax(own, fmin(d, fabs(360 - fmod(d, 360)))); /* on the circle */
+                }
+            }
+        printf("largest frame-to-frame change of a rotation channel: generated %.1f deg, the "
+               "clip's own (modulo 360) %.1f deg\n",
+               gen, own);
+        T_CHECK(gen < 90, "generated Euler curves jump %.1f deg (clip %.1f)", gen, own);
         mdc_rig_rot_stats_t rs;
         T_CHECK(mdc_rig_seams(seq, &rs, &err) == 0, "%s", err.msg);
         printf("rotation seams: vel %.0f/%.0f deg/s acc %.0f/%.0f deg/s^2; clip p95 vel %.0f acc "
