@@ -48,6 +48,7 @@
 #include <strings.h>
 #include <dirent.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <time.h>
 
 #ifdef MDC_HAVE_SYSTEMD
@@ -843,6 +844,13 @@ static int load_token(srv_t *s, const char *path, char *why, size_t n) {
         snprintf(why, n, "token_file %s: %s", path, strerror(errno));
         return -1;
     }
+    /* A secret that every local user can read is no secret; say so (the operator may have a
+     * reason, e.g. a read-only mount, so this warns rather than refuses). */
+    struct stat sb;
+    if (fstat(fileno(f), &sb) == 0 && (sb.st_mode & (S_IROTH | S_IWOTH)))
+        srv_log(SRV_LOG_WARN, "token file is readable by other users",
+                "token_file=\"%s\" mode=%04o hint=\"chmod 600 the file, or use systemd "
+                "LoadCredential=\"", path, (unsigned) (sb.st_mode & 07777));
     char buf[1026];
     size_t len = fread(buf, 1, sizeof buf - 1, f);
     int big = !feof(f);

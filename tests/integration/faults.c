@@ -20,6 +20,9 @@
  *   served); a handshake without our subprotocol, or with another one, is answered 400 (it
  *   was dropped with no status); a text frame that is not UTF-8 closes with 1007; at the end
  *   of a drain every open connection gets close 1001 before the exit (clients saw 1006).
+ * probes_while_loading: the model path is a FIFO, so the load blocks in open() until the test
+ *   opens the other end: meanwhile /healthz answers 200 and /readyz 503 "loading model"
+ *   (docs/SERVER.md); then the load fails (not a regular file) and mdcd exits 1.
  */
 #include <math.h>
 #include <signal.h>
@@ -388,6 +391,57 @@ static void test_rfc6455(void) {
     printf("  RFC 6455: unmasked -> 1002, bad subprotocol -> 400, bad UTF-8 -> 1007, drain -> 1001\n");
 }
 
+static void test_probes_while_loading(void) {
+    char fifo[600];
+    mdcd_t d = {0};
+    snprintf(fifo, sizeof fifo, "%s/slow.safetensors", g_dir);
+    snprintf(d.log, sizeof d.log, "%.400s/loading.log", g_dir);
+    const char *log = d.log;
+    if (mkfifo(fifo, 0600) < 0) {
+        T_CHECK(0, "mkfifo %s", fifo);
+        return;
+    }
+    const char *bd = getenv("MDC_BUILD_DIR");
+    char bin[512];
+    snprintf(bin, sizeof bin, "%s/server/mdcd", bd && *bd ? bd : "build");
+    pid_t pid = fork();
+    if (pid == 0) {
+        int fd = open(log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        dup2(fd, 1), dup2(fd, 2), close(fd);
+        execl(bin, bin, "--listen", "127.0.0.1", "--port", "0", "--model", fifo, "--web_root",
+              g_dir, (char *) NULL);
+        _exit(127);
+    }
+    d.pid = pid;
+    double end = itest_now() + 10.0;
+    while (!d.port && itest_now() < end) {
+        char *t = itest_read_file(log, NULL);
+        const char *p = t ? strstr(t, "msg=\"listening\"") : NULL;
+        const char *q = p ? strstr(p, " port=") : NULL;
+        if (q) d.port = atoi(q + 6);
+        free(t);
+        itest_sleep_ms(20);
+    }
+    T_CHECK(d.port > 0, "listening while the model loads");
+    int st = 0;
+    char *body = NULL;
+    T_CHECK(itest_http_get(d.port, "/healthz", &st, &body) == 0 && st == 200,
+            "/healthz during the load: %d", st);
+    free(body);
+    body = NULL;
+    T_CHECK(itest_http_get(d.port, "/readyz", &st, &body) == 0 && st == 503 && body &&
+                strstr(body, "loading model"),
+            "/readyz during the load: %d '%s'", st, body ? body : "");
+    free(body);
+    int w = open(fifo, O_WRONLY); /* lets the blocked open() return; EOF at once */
+    if (w >= 0) close(w);
+    int code = -1;
+    T_CHECK(mdcd_stop(&d, 0, 15000, &code) == 0 && code == 1, "exit code %d after the failed load",
+            code);
+    T_CHECK(mdcd_log_count(&d, "not a regular file") == 1, "the failure says why");
+    unlink(fifo);
+}
+
 int main(void) {
     signal(SIGPIPE, SIG_IGN);
     if (itest_tmpdir(g_dir, sizeof g_dir) < 0) T_SKIP("no temp dir");
@@ -397,5 +451,6 @@ int main(void) {
     T_RUN(test_reload_rss);
     T_RUN(test_fd_limit);
     T_RUN(test_rfc6455);
+    T_RUN(test_probes_while_loading);
     return T_DONE();
 }

@@ -62,6 +62,19 @@ static void test_token(void) {
     char tok[300];
     snprintf(tok, sizeof tok, "%s/token", g_dir);
     T_CHECK(write_file(tok, TOKEN "\n") == 0, "write %s", tok); /* trailing newline ignored */
+    /* readable by others: the daemon starts, and warns naming the mode */
+    chmod(tok, 0644);
+    mdcd_t w;
+    if (mdcd_start(&w, g_dir, g_model, (const char *[]){"--token_file", tok, NULL}) == 0) {
+        T_CHECK(mdcd_log_count(&w, "msg=\"token file is readable by other users\"") == 1 &&
+                    mdcd_log_count(&w, "mode=0644") == 1,
+                "a 0644 token file is warned about");
+        int wc = -1;
+        T_CHECK(mdcd_stop(&w, SIGTERM, 15000, &wc) == 0 && wc == 0, "exit code %d", wc);
+    } else {
+        T_CHECK(0, "daemon start with a 0644 token file");
+    }
+    chmod(tok, 0600);
     mdcd_t d;
     const char *extra[] = {"--token_file", tok, NULL};
     if (mdcd_start(&d, g_dir, g_model, extra) < 0) {
@@ -90,6 +103,8 @@ static void test_token(void) {
     }
     T_CHECK(mdcd_log_count(&d, "msg=\"connection refused\" reason=token status=401") == 4,
             "4 token refusals logged");
+    T_CHECK(mdcd_log_count(&d, "token file is readable by other users") == 0,
+            "no permission warning for a 0600 token file");
     /* probes stay open, /metrics needs the token */
     char *body = NULL;
     T_CHECK(itest_http_get(d.port, "/healthz", &st, &body) == 0 && st == 200, "/healthz without token: %d", st);
