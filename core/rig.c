@@ -846,6 +846,7 @@ void mdc_rig_seq_free(mdc_rig_seq_t *seq) {
     mdc_bvh_free(seq->bvh);
     free(seq->first);
     free(seq->copied);
+    free(seq->row0);
     free(seq->scale);
     free(seq->target);
     free(seq);
@@ -906,9 +907,10 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
     seq->n_parts = n_parts;
     seq->first = calloc((size_t) n_parts + 1, sizeof(int));
     seq->copied = calloc((size_t) n_parts, sizeof(int));
+    seq->row0 = malloc((size_t) n_parts * sizeof(int));
     seq->scale = calloc((size_t) n_parts, sizeof(double));
     int *i0 = calloc((size_t) n_parts, sizeof(int));
-    if (!seq->first || !seq->copied || !seq->scale || !i0) {
+    if (!seq->first || !seq->copied || !seq->row0 || !seq->scale || !i0) {
         free(i0);
         mdc_rig_seq_free(seq);
         return mdc_error_set(err, MDC_ENOMEM, "rig: out of memory");
@@ -918,6 +920,7 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
     for (int k = 0; k < n_parts; k++) {
         const mdc_rig_part_t *pt = &parts[k];
         int n;
+        seq->row0[k] = -1;
         if (k % 2 == 0) {
             double dur = (pt->pos->n_frames - 1) / model_rate;
             int same = pt->bvh && mdc_rig_matches(rig, pt->bvh, pt->map) &&
@@ -931,6 +934,7 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
                 if (a < 0) a = 0;
                 if (b < a) b = a;
                 i0[k] = a + drop;
+                seq->row0[k] = i0[k];
                 n = b - a + 1;
             } else {
                 n = (int) floor(dur * r + 1e-6) + 1;

@@ -104,6 +104,8 @@ typedef struct mdc_rig_seq {
     int n_parts;
     int *first;    /* (n_parts + 1): frame where each part starts; first[n_parts] = frames */
     int *copied;   /* (n_parts): 1 when a clip part's rows are its file's rows */
+    int *row0;     /* (n_parts): the file row (0-based, dropped frames counted) a copied part
+                    * starts at; -1 for other parts */
     double *scale; /* (n_parts): retarget scale of each clip part (gaps: 0) */
     float *target; /* (frames, 17, 3): the positions each solved frame was solved for
                     * (metres, +Y up, retargeted); copied frames: NaN */

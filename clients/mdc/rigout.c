@@ -195,6 +195,10 @@ int mdc_cli_rig_write(const char *cmd, const mdc_cli_rig_t *r, const mdc_rig_par
            n_copied, (n_parts + 1) / 2);
     for (int k = 0; k < n_parts; k += 2)
         if (!seq->copied[k]) printf(", clip %d retargeted x%.3f", k / 2, seq->scale[k]);
+    for (int k = 0; k < n_parts; k += 2)
+        if (seq->copied[k])
+            printf("%s clip %d = rows %d..%d of its file", k ? "," : ";", k / 2, seq->row0[k],
+                   seq->row0[k] + seq->first[k + 1] - seq->first[k] - 1);
     printf("\nrig layout ");
     for (int k = 0; k < n_parts; k++)
         printf("%s%d", k ? "," : "", seq->first[k + 1] - seq->first[k]);

@@ -57,6 +57,9 @@ print("A rows %s (from row %d), B rows %s" % ("equal" if okA else "differ", star
 PY
 cat "$tmp/rows"
 check "clip frames are the files' own rows" "grep -q 'A rows equal .* B rows equal' $tmp/rows"
+start=$(sed -n 's/.*(from row \([0-9]*\)).*/\1/p' "$tmp/rows")
+check "the report names those rows (A from row ${start:-?})" \
+    "grep -q 'clip 0 = rows $start\.\.' $tmp/log && grep -q 'clip 1 = rows 0\.\.' $tmp/log"
 
 # --rig b, --rig none, --rig FILE (another skeleton: retargeted).
 run --rig b --out "$tmp/b.bvh" --quiet >"$tmp/blog" 2>&1

@@ -85,6 +85,9 @@ static void self_reconstruction(const char *path, const char *what) {
         T_CHECK(seq->bvh->n_frames == na + ng + nb, "%d frames, expected %d", seq->bvh->n_frames,
                 na + ng + nb);
         T_CHECK(seq->copied[0] && seq->copied[2], "clip parts not copied");
+        T_CHECK(seq->row0[0] == off + drop && seq->row0[2] == off + na + ng + drop &&
+                    seq->row0[1] == -1,
+                "row0 %d %d %d", seq->row0[0], seq->row0[1], seq->row0[2]);
         T_CHECK(!memcmp(seq->bvh->values, b->values + (size_t) (off + drop) * nc,
                         (size_t) na * nc * sizeof(double)),
                 "A's rows differ from the file's");
@@ -361,8 +364,10 @@ static void test_edges(void) {
         const mdc_bvh_joint_t *root = &b->joints[0];
         for (int f = 0; f < 40; f++)
             for (int c = 0; c < nc; c++) {
-                double x = seq->bvh->values[(size_t) f * nc + c], y = b->values[(size_t) f * nc + c];
-                int is_root = c >= root->first_channel && c < root->first_channel + root->n_channels;
+                double x = seq->bvh->values[(size_t) f * nc + c],
+                       y = b->values[(size_t) f * nc + c];
+                int is_root =
+                    c >= root->first_channel && c < root->first_channel + root->n_channels;
                 if (is_root)
                     root_changed |= fabs(x - y) > 1e-6;
                 else
@@ -372,7 +377,8 @@ static void test_edges(void) {
                 root_changed);
         mdc_motion_t *o = positions(seq->bvh, map, 0);
         double worst = 0;
-        for (int k = 0; o && k < 40 * 51; k++) worst = fmax(worst, fabs(o->pos[k] - placed->pos[k]));
+        for (int k = 0; o && k < 40 * 51; k++)
+            worst = fmax(worst, fabs(o->pos[k] - placed->pos[k]));
         printf("placed clip: 17 points %.4f mm from the placed positions\n", 1000 * worst);
         T_CHECK(o && worst < 1e-4, "placed clip off by %.4f mm", 1000 * worst);
         mdc_motion_free(o);
