@@ -392,6 +392,49 @@ out:
     mdc_bvh_free(b);
 }
 
+/* A clip on the rig's hierarchy at another rate is interpolated per joint: on a 60 Hz copy
+ * of a 30 Hz rig, every other output frame is a clip frame, and its 17 points are the
+ * clip's. */
+static void test_other_rate(void) {
+    mdc_error_t err = {{0}};
+    mdc_bvh_t *b = NULL, *fast = NULL;
+    T_CHECK(mdc_bvh_load(path_walk, &b, &err) == 0, "%s", err.msg);
+    T_CHECK(mdc_bvh_load(path_walk, &fast, &err) == 0, "%s", err.msg);
+    if (!b || !fast) goto out;
+    fast->frame_time = b->frame_time / 2;
+    const mdc_skelmap_t *map = mdc_skelmap_builtin("bandai");
+    mdc_rig_t *rig = NULL;
+    T_CHECK(mdc_rig_new(fast, map, "walk at 60 Hz", &rig, &err) == 0, "%s", err.msg);
+    mdc_motion_t *m = positions(b, map, 0);
+    if (rig && m) {
+        mdc_motion_t *part = mdc_motion_slice(m, 20, 30);
+        mdc_rig_part_t pt = {.pos = part, .bvh = b, .map = map, .t0 = 20 / mdc_bvh_rate(b)};
+        mdc_rig_seq_t *seq = NULL;
+        T_CHECK(mdc_rig_sequence(rig, &pt, 1, mdc_bvh_rate(b), NULL, &seq, &err) == 0, "%s",
+                err.msg);
+        if (seq) {
+            T_CHECK(!seq->copied[0] && seq->bvh->n_frames == 59, "copied %d, %d frames",
+                    seq->copied[0], seq->bvh->n_frames);
+            mdc_motion_t *o = positions(seq->bvh, map, 0);
+            double worst = 0;
+            for (int f = 0; o && f < 30; f++)
+                for (int k = 0; k < 51; k++)
+                    worst =
+                        fmax(worst, fabs(o->pos[(size_t) 2 * f * 51 + k] - part->pos[f * 51 + k]));
+            printf("other rate: clip frames of the 60 Hz output %.4f mm from the clip's\n",
+                   1000 * worst);
+            T_CHECK(o && worst < 1e-4, "interpolated clip off by %.4f mm", 1000 * worst);
+            mdc_motion_free(o);
+        }
+        mdc_rig_seq_free(seq);
+        mdc_motion_free(part);
+    }
+    mdc_motion_free(m);
+    mdc_rig_free(rig);
+out:
+    mdc_bvh_free(b), mdc_bvh_free(fast);
+}
+
 int main(void) {
     if (!have_data()) T_SKIP("../shared/data is absent (needs the Bandai and CMU clips)");
     T_RUN(test_self_reconstruction);
@@ -399,5 +442,6 @@ int main(void) {
     T_RUN(test_missing_joint);
     T_RUN(test_fixed_root);
     T_RUN(test_edges);
+    T_RUN(test_other_rate);
     return T_DONE();
 }
