@@ -177,7 +177,7 @@ static int part_of(const char *s, int side, int is_end) {
         return P_SHIN;
     if (has(s, "hipjoint") || has(s, "buttock")) return P_HIPLINK;
     if (has(s, "hip") || has(s, "pelvis")) return side ? P_HIPSIDE : P_HIPS;
-    if (has(s, "forearm") || has(s, "lowerarm") || has(s, "loarm") || has(s, "elbow") ||
+    if (has(s, "forearm") || has(s, "lowerarm") || has(s, "loarm") || has(s, "lowarm") || has(s, "elbow") ||
         has(s, "radius") || ends(s, "farm"))
         return P_FOREARM;
     if (has(s, "upperarm") || has(s, "uparm") || has(s, "humerus") || has(s, "shldr") ||
@@ -215,11 +215,17 @@ static const family_t families[] = {
                 "LeftArm", "LeftForeArm", "HeadTop_End"}},
     {"CMU cgspeed MotionBuilder-friendly",
      {"Hips", "LHipJoint", "LeftUpLeg", "LowerBack", "Spine1", "Neck1"}},
+    {"Xsens MVN (BVH export)",
+     {"Hips", "Chest", "Chest2", "Chest3", "Chest4", "LeftCollar", "LeftShoulder",
+      "LeftElbow", "LeftWrist", "LeftHip", "LeftKnee", "LeftAnkle"}},
     {"CMU cgspeed 3ds Max-friendly",
      {"Hips", "LeftHip", "LeftKnee", "LeftAnkle", "Chest2", "LeftCollar", "LeftElbow",
       "LeftWrist"}},
     {"Perception Neuron (Axis)",
      {"Hips", "RightUpLeg", "Spine3", "RightArm", "RightHandThumb1", "RightInHandIndex"}},
+    {"Perception Neuron (Axis)",
+     {"Hips", "RightUpLeg", "Spine2", "Neck1", "RightArm", "RightHandThumb1",
+      "RightInHandIndex"}},
     {"Xsens MVN", {"Pelvis", "L5", "L3", "T12", "T8", "RightUpperLeg", "RightLowerLeg",
                    "RightUpperArm", "RightForeArm"}},
     {"OptiTrack Motive", {"Ab", "Chest", "LShoulder", "LUArm", "LFArm", "LThigh", "LShin"}},
@@ -242,6 +248,12 @@ static const family_t families[] = {
      {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "Spine1", "LeftArm"}},
     {"Ubisoft LaFAN1", {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToe", "Spine2",
                         "LeftArm", "LeftForeArm"}},
+    {"Biovision (Chest, LeftUpArm, LeftLowArm, LeftUpLeg, LeftLowLeg)",
+     {"Hips", "Chest", "LeftCollar", "LeftUpArm", "LeftLowArm", "LeftUpLeg", "LeftLowLeg"}},
+    {"Poser / Daz (hip, abdomen, chest, lshldr, lthigh, lshin)",
+     {"hip", "abdomen", "chest", "lcollar", "lshldr", "lforearm", "lthigh", "lshin"}},
+    {"Mixamo-style names without namespace (Hips, LeftUpLeg, LeftArm)",
+     {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftArm", "LeftForeArm", "LeftHand"}},
     {"Xia / CMU ASF names", {"lhipjoint", "lfemur", "ltibia", "lfoot", "lowerback", "lhumerus",
                              "lradius"}},
 };
@@ -780,8 +792,8 @@ int mdc_skelmap_auto(const mdc_bvh_t *b, mdc_skelmap_t **out, mdc_skelmap_explai
         for (int k_ = 0; k_ < 3; k_++) (v)[k_] -= d_ * upv[k_];                                \
     } while (0)
     /* Forward from the toes: ankle -> toe, both feet (topology: the bone after the ankle). */
-    double fwd_toe[3] = {0, 0, 0};
-    int have_toe = 0;
+    double fwd_toe[3] = {0, 0, 0}, toe_shin_cos = 0;
+    int have_toe = 0, toe_samples = 0;
     for (int s = 0; s < 2; s++) {
         int ank = feet[s], toe = F.by_name[LEG][s] ? F.toe[s] : -1;
         if (toe < 0) {
@@ -794,12 +806,23 @@ int mdc_skelmap_auto(const mdc_bvh_t *b, mdc_skelmap_t **out, mdc_skelmap_explai
             const double *P = r.frames + (size_t) i * J * 3;
             double v[3];
             for (int k = 0; k < 3; k++) v[k] = P[3 * toe + k] - P[3 * ank + k];
+            int knee = r.b->joints[ank].parent;
+            if (knee >= 0) {
+                double sh[3];
+                for (int k = 0; k < 3; k++) sh[k] = P[3 * ank + k] - P[3 * knee + k];
+                double nn = mdc__norm3(v) * mdc__norm3(sh);
+                if (nn > 1e-12) toe_shin_cos += mdc__dot3(v, sh) / nn, toe_samples++;
+            }
             HORIZ(v);
             for (int k = 0; k < 3; k++) fwd_toe[k] += v[k];
         }
     }
+    /* Toes say where the body faces only when the foot bone turns forward off the shin. A
+     * foot whose End Site carries on along the shin (Biovision's example file: straight down
+     * in the rest pose) points backwards whenever the knee bends, so it is no toe: on
+     * average within 45 degrees of the shin's direction, it is not used. */
     double ft = mdc__norm3(fwd_toe);
-    have_toe = have_toe && ft > 1e-9;
+    have_toe = have_toe && ft > 1e-9 && !(toe_samples && toe_shin_cos / toe_samples > 0.707);
     /* Left from the names (hips of named legs): left = l_hip - r_hip. */
     double left_named[3] = {0, 0, 0};
     if (legs_named) {

@@ -1,0 +1,152 @@
+#!/usr/bin/env bash
+# Checks the automatic rig mapping (docs/RIGS.md) on every BVH file in a folder, as a user
+# would judge it: is the mapped body a standing adult, on the floor, with its named left on
+# its own left?
+#
+#   bash scripts/check-rigs.sh [--assert] DIR...
+#
+# For each DIR/*.bvh it runs `mdc convert FILE --explain` (family, units, up axis, facing as
+# the mapper states them, how many of the 17 joints were mapped) and `mdc convert FILE --out
+# F.csv` (the 17 joints, metres, +Y up), and measures on the converted frames, independently
+# of how the mapper decided:
+#
+#   height   standing height: head top above the lower ankle, the 95th percentile over the
+#            clip (a clip that sits or bends still stands somewhere; ~1.4-2.0 m for an adult);
+#   facing   the body's front from the legs and arms, not from the hips' left-right line:
+#            knees bend forward (knee ahead of the hip-ankle line), elbows bend forward
+#            (wrist ahead of the shoulder-elbow line); printed as the yaw of that front from
+#            +Z in the output frame, and as 'fwd-knee' etc. when only one cue is present;
+#   l/r      the fraction of frames where the named left hip and left shoulder lie on the
+#            body's left (up x front) of the named right ones;
+#   ankle    the lower ankle's height above y = 0 over the first second (feet on the floor:
+#            ~0.05-0.15 m);
+#   joints   how many of the 17 come from the file's joints (the rest are estimated points).
+#
+# Without --assert it prints the table and exits 0. With --assert a file fails when its
+# height is outside 1.4-2.0 m, l/r below 0.9, the lower ankle outside 0.02-0.20 m, the front
+# not found, or the mapping refused; the exit status is then 1. It exits 77 (skipped) when no
+# BVH file is found in any DIR, and 2 on bad usage. Needs mdc on PATH (or $MDC) and python3.
+set -u
+assert=0
+dirs=()
+for a in "$@"; do
+    case $a in
+        --assert) assert=1 ;;
+        -h | --help) sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -*) echo "check-rigs.sh: unknown option $a" >&2; exit 2 ;;
+        *) dirs+=("$a") ;;
+    esac
+done
+[[ ${#dirs[@]} -gt 0 ]] || { echo "usage: check-rigs.sh [--assert] DIR..." >&2; exit 2; }
+mdc=${MDC:-mdc}
+command -v "$mdc" >/dev/null || { echo "check-rigs.sh: mdc not found (set MDC or PATH)" >&2; exit 2; }
+command -v python3 >/dev/null || { echo "check-rigs.sh: python3 not found" >&2; exit 2; }
+
+files=()
+for d in "${dirs[@]}"; do
+    for f in "$d"/*.bvh; do [[ -f $f ]] && files+=("$f"); done
+done
+if [[ ${#files[@]} == 0 ]]; then
+    echo "check-rigs.sh: no .bvh file in ${dirs[*]}: skipped"
+    exit 77
+fi
+
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+bad=0
+printf '%-34s %-34s %-8s %-3s %6s %5s %6s %-16s %6s %s\n' file family units up height l/r ankle facing joints verdict
+for f in "${files[@]}"; do
+    name=$(basename "$f")
+    if ! "$mdc" convert "$f" --explain >"$tmp/ex.txt" 2>"$tmp/err.txt" ||
+        ! "$mdc" convert "$f" --out "$tmp/m.csv" >/dev/null 2>>"$tmp/err.txt"; then
+        printf '%-34s refused: %s\n' "$name" "$(head -c 200 "$tmp/err.txt" | tr '\n' ' ')"
+        bad=$((bad + 1))
+        continue
+    fi
+    family=$(sed -n 's/^naming    //p' "$tmp/ex.txt" | sed 's/ (.*//' | tr ' ' '_' | cut -c1-34)
+    units=$(sed -n 's/^units     \([a-zA-Z]*\).*/\1/p' "$tmp/ex.txt")
+    [[ $units == CMU ]] && units=ASF
+    up=$(sed -n 's/^up        \([+-][XYZ]\).*/\1/p' "$tmp/ex.txt")
+    [[ -n $up ]] || up=$(sed -n 's/^up        //p' "$tmp/ex.txt" | cut -c1-3)
+    joints=$(grep -cE '^[a-z_]+ +<- joint ' "$tmp/ex.txt")
+    rate=$(sed -n '1s/.*, \([0-9.]*\) Hz$/\1/p' "$tmp/ex.txt")
+    line=$(python3 - "$tmp/m.csv" "${rate:-30}" "$assert" <<'EOF'
+import csv, math, sys
+rows = list(csv.reader(open(sys.argv[1])))
+head, rows = rows[0], [[float(v) for v in r] for r in rows[1:]]
+rate = float(sys.argv[2])
+col = {n: i for i, n in enumerate(head)}
+def P(r, j):
+    return [r[col[j + '_x']], r[col[j + '_y']], r[col[j + '_z']]]
+def sub(a, b): return [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+def dot(a, b): return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+def mix(a, b, t): return [a[i] + (b[i] - a[i]) * t for i in range(3)]
+def bend(a, b, c):
+    # how far b lies off the line a-c, horizontally (x, z)
+    ac = sub(c, a); ab = sub(b, a)
+    t = dot(ab, ac) / max(dot(ac, ac), 1e-12)
+    d = sub(b, mix(a, c, t))
+    return [d[0], d[2]]
+heights, kv, ev, ankles = [], [], [], []
+for k, r in enumerate(rows):
+    la, ra = P(r, 'l_ankle')[1], P(r, 'r_ankle')[1]
+    heights.append(P(r, 'head')[1] - min(la, ra))
+    if k < max(1, int(rate)):
+        ankles.append(min(la, ra))
+    kk, ee = [0.0, 0.0], [0.0, 0.0]
+    for s in ('l', 'r'):
+        d = bend(P(r, s + '_hip'), P(r, s + '_knee'), P(r, s + '_ankle'))
+        kk[0] += d[0]; kk[1] += d[1]
+        # the elbow bends the forearm forward: the elbow lies behind the shoulder-wrist line
+        d = bend(P(r, s + '_shoulder'), P(r, s + '_elbow'), P(r, s + '_wrist'))
+        ee[0] -= d[0]; ee[1] -= d[1]
+    kv.append(kk); ev.append(ee)
+heights.sort()
+height = heights[min(len(heights) - 1, int(0.95 * len(heights)))]
+n = len(rows)
+w = max(1, int(0.5 * rate))
+def wsum(v, i):
+    a, b = max(0, i - w), min(n, i + w + 1)
+    return [sum(x[0] for x in v[a:b]) / (b - a), sum(x[1] for x in v[a:b]) / (b - a)]
+# Per frame, the body's front over +-0.5 s: the knees (which never bend backwards) when they
+# bend by 5 mm or more on average, else the elbows.
+fronts, hows = [], set()
+for i in range(n):
+    f, how = wsum(kv, i), 'knees'
+    if math.hypot(*f) < 0.005:
+        f, how = wsum(ev, i), 'elbows'
+    m = math.hypot(*f)
+    if m < 0.005:
+        fronts.append(None)
+        continue
+    fronts.append([f[0] / m, f[1] / m]); hows.add(how)
+valid = [i for i in range(n) if fronts[i]]
+lr, ok = 'n/a', bool(valid)
+if valid:
+    good = 0
+    for i in valid:
+        r, fr = rows[i], fronts[i]
+        left = [fr[1], -fr[0]]  # up x front in (x, z): (0,1,0) x (fx,0,fz) = (fz,0,-fx)
+        h = sub(P(r, 'l_hip'), P(r, 'r_hip'))
+        s = sub(P(r, 'l_shoulder'), P(r, 'r_shoulder'))
+        if h[0] * left[0] + h[2] * left[1] > 0 and s[0] * left[0] + s[2] * left[1] > 0:
+            good += 1
+    lrf = good / len(valid)
+    lr = '%.2f' % lrf
+    ok = lrf >= 0.9
+    fr = fronts[valid[0]]
+    yaw = '%+.0f(%s)' % (math.degrees(math.atan2(fr[0], fr[1])), '+'.join(sorted(hows)))
+else:
+    yaw = 'none'
+ankle = min(ankles)
+ok = ok and 1.4 <= height <= 2.0 and 0.02 <= ankle <= 0.20
+print('%.2f %s %.3f %s %s' % (height, lr, ankle, yaw, 'ok' if ok else 'WRONG'))
+EOF
+)
+    read -r height lr ankle facing verdict <<<"$line"
+    printf '%-34s %-34s %-8s %-3s %6s %5s %6s %-16s %6s %s\n' "$name" "$family" "$units" "$up" \
+        "$height" "$lr" "$ankle" "$facing" "$joints/17" "$verdict"
+    [[ $verdict == ok ]] || bad=$((bad + 1))
+done
+echo "${#files[@]} file(s), $bad wrong"
+[[ $assert == 0 || $bad == 0 ]]
