@@ -35,6 +35,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/socket.h>
 #include <sys/time.h>
 #include <time.h>
@@ -1203,6 +1204,18 @@ int main(int argc, char **argv) {
         if (access(p, R_OK) != 0) {
             fprintf(stderr, "mdc-stream: %s: %s\n", p, strerror(errno));
             return EX_LOCAL;
+        }
+        /* A BVH skeleton that nothing maps is bad input (exit 2), told before connecting. */
+        size_t n = strlen(p);
+        if (n > 4 && !strcasecmp(p + n - 4, ".bvh")) {
+            mdc_motion_t *m = NULL;
+            mdc_error_t e = {{0}};
+            int rc = mdc_motion_read_rate(p, 0, &m, &e);
+            mdc_motion_free(m);
+            if (rc == MDC_ENOTFOUND) {
+                fprintf(stderr, "mdc-stream: %s\n", e.msg); /* e.msg names the file */
+                return EX_USAGE;
+            }
         }
     }
     /* ... and on an output folder that cannot take the result, before the server works. */

@@ -134,12 +134,12 @@ static int run(int argc, char **argv) {
         fprintf(stderr, "mdc complete: %s: %s\n", model, err.msg);
         goto done;
     }
-    if (mdc_motion_read_opts(from, &ro, mdc_model_get_config(eng->model)->rate_hz, &a, &err) < 0) {
+    int rd = mdc_motion_read_opts(from, &ro, mdc_model_get_config(eng->model)->rate_hz, &a, &err);
+    if (rd >= 0)
+        rd = mdc_motion_read_opts(to, &ro, mdc_model_get_config(eng->model)->rate_hz, &b, &err);
+    if (rd < 0) {
         fprintf(stderr, "mdc complete: %s\n", err.msg);
-        goto done;
-    }
-    if (mdc_motion_read_opts(to, &ro, mdc_model_get_config(eng->model)->rate_hz, &b, &err) < 0) {
-        fprintf(stderr, "mdc complete: %s\n", err.msg);
+        if (rd == MDC_ENOTFOUND) status = 2; /* a skeleton nothing maps: input error */
         goto done;
     }
     if (mdc_transition_new(eng, a, b, &p, &tr, &err) < 0) {

@@ -333,9 +333,11 @@ static int run(int argc, char **argv) {
     for (int k = 0; k < n_clips; k++) {
         /* At the model rate (BVH resampled at the channel level, so bone lengths stay exact);
          * trims then count frames at that rate. */
-        if (mdc_motion_read_opts(ca[k].path, &ca[k].ro, mdc_model_get_config(eng->model)->rate_hz,
-                                 &m[k], &err) < 0) {
+        int rd = mdc_motion_read_opts(ca[k].path, &ca[k].ro,
+                                      mdc_model_get_config(eng->model)->rate_hz, &m[k], &err);
+        if (rd < 0) {
             fprintf(stderr, "mdc compose: clip %d: %s\n", k, err.msg);
+            if (rd == MDC_ENOTFOUND) status = 2; /* a skeleton nothing maps: input error */
             goto done;
         }
         clips[k] = (mdc_compose_clip_t){m[k], 0, 0};

@@ -778,6 +778,7 @@ static int run(int argc, char **argv) {
     for (int i = 0; i < o.n_data; i++)
         if ((rc = mdc_dataset_add_path(ds, o.data[i], MDC_SPLIT_AUTO, &err)) < 0) {
             fprintf(stderr, "mdc eval: %s\n", err.msg);
+            if (rc == MDC_ENOTFOUND) status = 2; /* a skeleton nothing maps: input error */
             goto done;
         }
     int n_clips = 0;

@@ -425,7 +425,8 @@ static int run(int argc, char **argv) {
         fprintf(stderr, "mdc train: --resume continues in its own folder; drop --out\n");
         return 2;
     }
-    if (!o.resume && mkdir(run_dir, 0755) != 0 && errno != EEXIST) {
+    int made_dir = !o.resume && mkdir(run_dir, 0755) == 0;
+    if (!o.resume && !made_dir && errno != EEXIST) {
         fprintf(stderr, "mdc train: cannot create %s: %s\n", run_dir, strerror(errno));
         return 1;
     }
@@ -592,7 +593,8 @@ static int run(int argc, char **argv) {
     goto done;
 fail:
     fprintf(stderr, "mdc train: %s\n", err.msg);
-    status = rc == MDC_EINVAL || rc == MDC_ECONFIG ? 2 : 1;
+    status = usage_error(rc) ? 2 : 1;
+    if (status == 2 && made_dir) rmdir(run_dir); /* bad input: leave nothing behind */
 done:
     if (log) fclose(log);
     free(x0), free(cond);

@@ -4,7 +4,9 @@
 # rigs of tests/data/rigs; the automatic mapping's table, saved and passed back with
 # --skeleton, gives the same motion; every command that reads motion takes --skeleton (a table
 # that does not fit is refused naming its missing joints); a skeleton that is not humanoid
-# exits 2 with a message naming the missing chain and --skeleton FILE, and writes nothing.
+# exits 2 with a message naming the missing chain and --skeleton FILE, and writes nothing, in
+# every command that reads motion (convert, render, imu, complete, compose, eval, train,
+# mdc-stream).
 set -u
 command -v mdc >/dev/null || { echo "SKIP: mdc is not built"; exit 77; }
 src=${MDC_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
@@ -75,6 +77,32 @@ refused() { # refused FILE TEXT: convert, render and imu each exit 2 naming TEXT
 check "no legs: exit 2, names the legs, nothing written" refused bad_no_legs.bvh "no legs found"
 check "no arms: exit 2, names the arms, nothing written" refused bad_no_arms.bvh "two arms and a neck"
 check "snake: exit 2, no hips, nothing written" refused bad_snake.bvh "found no hips"
+
+# The same for the commands that read clips for the model, and mdc-stream (which tells it
+# before connecting): exit 2, the message naming the legs and --skeleton FILE, nothing written.
+mdc init --config tiny --seed 3 --out "$tmp/tiny.safetensors" >/dev/null 2>&1
+mkdir -p "$tmp/bad" && cp "$rigs/bad_no_legs.bvh" "$tmp/bad/"
+model_refuses() { # model_refuses COMMAND...: run with outputs under $tmp/w
+    rm -rf "$tmp/w" && mkdir "$tmp/w"
+    "$@" >/dev/null 2>"$tmp/err.txt"
+    local rc=$?
+    [[ $rc == 2 ]] && grep -q "no legs found" "$tmp/err.txt" &&
+        grep -q -- "--skeleton FILE" "$tmp/err.txt" && [[ -z $(ls -A "$tmp/w") ]]
+}
+M=$tmp/tiny.safetensors
+check "complete, A without legs: exit 2, nothing written" model_refuses \
+    mdc complete --model "$M" --from "$rigs/bad_no_legs.bvh" --to "$rigs/mixamo.bvh" --gap 10 --out "$tmp/w/c.bvh"
+check "complete, B without legs: exit 2, nothing written" model_refuses \
+    mdc complete --model "$M" --from "$rigs/mixamo.bvh" --to "$rigs/bad_no_legs.bvh" --gap 10 --out "$tmp/w/c.json"
+check "compose, a clip without legs: exit 2, nothing written" model_refuses \
+    mdc compose --model "$M" "$rigs/mixamo.bvh" --gap 10 "$rigs/bad_no_legs.bvh" --out "$tmp/w/k.json"
+check "eval, data without legs: exit 2" model_refuses mdc eval --model "$M" --data "$tmp/bad"
+check "train, data without legs: exit 2, no run folder left" model_refuses \
+    mdc train --config tiny --data "$tmp/bad" --steps 2 --out "$tmp/w/run"
+if command -v mdc-stream >/dev/null; then
+    check "mdc-stream, A without legs: exit 2 before connecting, nothing written" model_refuses \
+        mdc-stream --server 127.0.0.1:1 --from "$rigs/bad_no_legs.bvh" --to "$rigs/mixamo.bvh" --gap 10 --out "$tmp/w/s.json"
+fi
 
 echo "$((total - fail)) passed, $fail failed"
 [[ $fail == 0 ]]
