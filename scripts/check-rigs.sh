@@ -3,7 +3,10 @@
 # would judge it: is the mapped body a standing adult, on the floor, with its named left on
 # its own left?
 #
-#   bash scripts/check-rigs.sh [--assert] DIR...
+#   bash scripts/check-rigs.sh [--assert] [--skeleton MAP] DIR...
+#
+# --skeleton MAP is passed to mdc convert (check your own table instead of the automatic
+# mapping).
 #
 # For each DIR/*.bvh it runs `mdc convert FILE --explain` (family, units, up axis, facing as
 # the mapper states them, how many of the 17 joints were mapped) and `mdc convert FILE --out
@@ -11,7 +14,9 @@
 # of how the mapper decided:
 #
 #   height   standing height: head top above the lower ankle, the 95th percentile over the
-#            clip (a clip that sits or bends still stands somewhere; ~1.4-2.0 m for an adult);
+#            clip (a clip that sits or bends still stands somewhere); ~1.4-1.8 m for an adult
+#            (the head top is the point the mapping gives: on CMU-derived skeletons the Head
+#            End Site, some 10 cm below a real head top, so 1.36-1.56 m there);
 #   facing   the body's front from the legs and arms, not from the hips' left-right line:
 #            knees bend forward (knee ahead of the hip-ankle line), elbows bend forward
 #            (wrist ahead of the shoulder-elbow line); printed as the yaw of that front from
@@ -23,21 +28,29 @@
 #   joints   how many of the 17 come from the file's joints (the rest are estimated points).
 #
 # Without --assert it prints the table and exits 0. With --assert a file fails when its
-# height is outside 1.4-2.0 m, l/r below 0.9, the lower ankle outside 0.02-0.20 m, the front
-# not found, or the mapping refused; the exit status is then 1. It exits 77 (skipped) when no
+# height is outside 1.3-2.1 m, l/r below 0.9, the lower ankle outside 0.01-0.20 m, the front
+# not found (knees and elbows never bend), or the mapping refused; the exit status is then
+# 1; a file whose knees and elbows never bend (a rest pose) is 'unchecked', which --assert
+# counts as a failure too. The bounds catch a wrong unit (inches read as cm are 2.54 times off), a wrong up axis, a
+# mirrored body and a floor that is not y = 0. It exits 77 (skipped) when no
 # BVH file is found in any DIR, and 2 on bad usage. Needs mdc on PATH (or $MDC) and python3.
 set -u
 assert=0
 dirs=()
-for a in "$@"; do
+skel=()
+while [[ $# -gt 0 ]]; do
+    a=$1; shift
     case $a in
         --assert) assert=1 ;;
-        -h | --help) sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        --skeleton)
+            [[ $# -gt 0 ]] || { echo "check-rigs.sh: --skeleton needs a value" >&2; exit 2; }
+            skel=(--skeleton "$1"); shift ;;
+        -h | --help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
         -*) echo "check-rigs.sh: unknown option $a" >&2; exit 2 ;;
         *) dirs+=("$a") ;;
     esac
 done
-[[ ${#dirs[@]} -gt 0 ]] || { echo "usage: check-rigs.sh [--assert] DIR..." >&2; exit 2; }
+[[ ${#dirs[@]} -gt 0 ]] || { echo "usage: check-rigs.sh [--assert] [--skeleton MAP] DIR..." >&2; exit 2; }
 mdc=${MDC:-mdc}
 command -v "$mdc" >/dev/null || { echo "check-rigs.sh: mdc not found (set MDC or PATH)" >&2; exit 2; }
 command -v python3 >/dev/null || { echo "check-rigs.sh: python3 not found" >&2; exit 2; }
@@ -54,21 +67,25 @@ fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 bad=0
-printf '%-34s %-34s %-8s %-3s %6s %5s %6s %-16s %6s %s\n' file family units up height l/r ankle facing joints verdict
+unchecked=0
+printf '%-30s %-40s %-8s %-3s %6s %5s %6s %-16s %6s %s\n' file family units up height l/r ankle facing joints verdict
 for f in "${files[@]}"; do
     name=$(basename "$f")
-    if ! "$mdc" convert "$f" --explain >"$tmp/ex.txt" 2>"$tmp/err.txt" ||
-        ! "$mdc" convert "$f" --out "$tmp/m.csv" >/dev/null 2>>"$tmp/err.txt"; then
+    if ! "$mdc" convert "$f" "${skel[@]}" --explain >"$tmp/ex.txt" 2>"$tmp/err.txt" ||
+        ! "$mdc" convert "$f" "${skel[@]}" --out "$tmp/m.csv" >/dev/null 2>>"$tmp/err.txt"; then
         printf '%-34s refused: %s\n' "$name" "$(head -c 200 "$tmp/err.txt" | tr '\n' ' ')"
         bad=$((bad + 1))
         continue
     fi
-    family=$(sed -n 's/^naming    //p' "$tmp/ex.txt" | sed 's/ (.*//' | tr ' ' '_' | cut -c1-34)
+    family=$(sed -n 's/^naming    //p' "$tmp/ex.txt" | sed 's/ (.*//' | tr ' ' '_' | cut -c1-40)
+    # a built-in table names itself on its 'table' line, and states no units or up axis
+    [[ -n $family ]] || family=$(sed -n 's/^table     \([^ ]*\) (built-in).*/built-in:\1/p' "$tmp/ex.txt")
     units=$(sed -n 's/^units     \([a-zA-Z]*\).*/\1/p' "$tmp/ex.txt")
     [[ $units == CMU ]] && units=ASF
     up=$(sed -n 's/^up        \([+-][XYZ]\).*/\1/p' "$tmp/ex.txt")
     [[ -n $up ]] || up=$(sed -n 's/^up        //p' "$tmp/ex.txt" | cut -c1-3)
-    joints=$(grep -cE '^[a-z_]+ +<- joint ' "$tmp/ex.txt")
+    # joints taken from a file joint: 'joint NAME' (automatic) or a one-name table rule
+    joints=$(grep -cE '^[a-z_]+ +<- (joint [^ ]+:|[^ ]+ \(table rule\))' "$tmp/ex.txt")
     rate=$(sed -n '1s/.*, \([0-9.]*\) Hz$/\1/p' "$tmp/ex.txt")
     line=$(python3 - "$tmp/m.csv" "${rate:-30}" "$assert" <<'EOF'
 import csv, math, sys
@@ -139,14 +156,21 @@ if valid:
 else:
     yaw = 'none'
 ankle = min(ankles)
-ok = ok and 1.4 <= height <= 2.0 and 0.02 <= ankle <= 0.20
-print('%.2f %s %.3f %s %s' % (height, lr, ankle, yaw, 'ok' if ok else 'WRONG'))
+ok = ok and 1.3 <= height <= 2.1 and 0.01 <= ankle <= 0.20
+verdict = 'ok' if ok else 'WRONG'
+if not valid and 1.3 <= height <= 2.1 and 0.01 <= ankle <= 0.20:
+    verdict = 'unchecked'  # knees and elbows straight throughout (a rest pose): sides untested
+print('%.2f %s %.3f %s %s' % (height, lr, ankle, yaw, verdict))
 EOF
 )
     read -r height lr ankle facing verdict <<<"$line"
-    printf '%-34s %-34s %-8s %-3s %6s %5s %6s %-16s %6s %s\n' "$name" "$family" "$units" "$up" \
+    printf '%-30s %-40s %-8s %-3s %6s %5s %6s %-16s %6s %s\n' "$name" "$family" "$units" "$up" \
         "$height" "$lr" "$ankle" "$facing" "$joints/17" "$verdict"
-    [[ $verdict == ok ]] || bad=$((bad + 1))
+    case $verdict in
+        ok) ;;
+        unchecked) unchecked=$((unchecked + 1)) ;;
+        *) bad=$((bad + 1)) ;;
+    esac
 done
-echo "${#files[@]} file(s), $bad wrong"
-[[ $assert == 0 || $bad == 0 ]]
+echo "${#files[@]} file(s), $bad wrong or refused, $unchecked with sides unchecked (no bent knee or elbow)"
+[[ $assert == 0 || $((bad + unchecked)) == 0 ]]
