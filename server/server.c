@@ -1325,30 +1325,38 @@ static int count_open_fds(void) {
     return n - 1;
 }
 
-/* The descriptor budget: raises the soft RLIMIT_NOFILE to the hard limit, keeps a reserve
- * for what is open now plus FD_RESERVE (a model reload, TLS files, /proc reads), gives lws
- * the rest (lws stops polling the listening socket when its table is full, so the loop
- * cannot spin on EMFILE), and clamps max_connections so that HTTP probes (/healthz,
- * /readyz, /metrics) still find descriptors when every WebSocket slot is taken. */
-enum { FD_RESERVE = 16, FD_HTTP_ROOM = 16 };
+/* The descriptor budget: keeps a reserve for what is open now plus FD_RESERVE (a model
+ * reload, TLS files, /proc reads), gives lws room for max_connections WebSockets and
+ * FD_HTTP_ROOM HTTP requests (lws stops polling the listening socket when its table is full,
+ * so the loop cannot spin on EMFILE), raises the soft RLIMIT_NOFILE towards the hard limit as
+ * far as that needs, and when the limit is too small clamps max_connections so that HTTP
+ * probes (/healthz, /readyz, /metrics) still find descriptors with every WebSocket slot
+ * taken. */
+enum { FD_RESERVE = 16, FD_HTTP_ROOM = 16, FD_HTTP_EXTRA = 240 };
 static void fd_budget(srv_t *s) {
+    int open_now = count_open_fds();
+    if (open_now < 0) open_now = 16;
+    long need = (long) s->cfg->max_connections + FD_HTTP_ROOM + FD_HTTP_EXTRA + open_now +
+                FD_RESERVE;
     struct rlimit rl;
     long soft = 1024;
     if (getrlimit(RLIMIT_NOFILE, &rl) == 0) {
-        long before = (long) rl.rlim_cur;
-        if (rl.rlim_cur != rl.rlim_max) {
-            rlim_t want = rl.rlim_max == RLIM_INFINITY ? (rlim_t) 1048576 : rl.rlim_max;
+        long before = rl.rlim_cur == RLIM_INFINITY ? need : (long) rl.rlim_cur;
+        if (before < need && rl.rlim_cur != rl.rlim_max) {
+            rlim_t want = rl.rlim_max == RLIM_INFINITY || (long) rl.rlim_max > need
+                              ? (rlim_t) need
+                              : rl.rlim_max;
             struct rlimit nr = {want, rl.rlim_max};
-            if (setrlimit(RLIMIT_NOFILE, &nr) == 0) rl.rlim_cur = want;
+            if (setrlimit(RLIMIT_NOFILE, &nr) == 0) {
+                srv_log(SRV_LOG_INFO, "descriptor limit raised", "soft=%ld was=%ld hard=%ld",
+                        (long) want, before,
+                        rl.rlim_max == RLIM_INFINITY ? -1L : (long) rl.rlim_max);
+                rl.rlim_cur = want;
+            }
         }
-        soft = rl.rlim_cur == RLIM_INFINITY ? 1048576 : (long) rl.rlim_cur;
-        if (soft > 1048576) soft = 1048576;
-        if (soft != before)
-            srv_log(SRV_LOG_INFO, "descriptor limit raised", "soft=%ld was=%ld hard=%ld", soft,
-                    before, rl.rlim_max == RLIM_INFINITY ? -1L : (long) rl.rlim_max);
+        soft = rl.rlim_cur == RLIM_INFINITY || (long) rl.rlim_cur > need ? need
+                                                                        : (long) rl.rlim_cur;
     }
-    int open_now = count_open_fds();
-    if (open_now < 0) open_now = 16;
     long budget = soft - open_now - FD_RESERVE;
     if (budget < 8) budget = 8;
     s->fd_budget = (int) budget;
