@@ -7,8 +7,9 @@
 #     the two done counters add up to what mdc-load counted.
 #  2. SIGTERM mid-run: mdc-load runs 8 connections for 6 s; after 2 s instance B gets
 #     SIGTERM (drain_timeout 0.3 s). B exits 0; its in-flight and newly sent requests end with
-#     an explicit error (`shutting_down`) or, when B closes the connection, are counted lost
-#     by the client; no protocol violation; the run ends on time (nothing hangs); A keeps
+#     an explicit error (`shutting_down`) or, when B closes the connection before taking
+#     them, are counted never accepted by the client (none accepted is lost); no protocol
+#     violation; the run ends on time (nothing hangs); A keeps
 #     serving during and after. Then a fresh run of 40 requests through nginx all go to A
 #     (A's done counter grows by exactly 40).
 #  3. SIGKILL mid-run: B is started again on its port, nginx sends it work again, then B is
@@ -178,21 +179,24 @@ a3=$(done_count "$pa")
 ok=$(field "$tmp/term.json" requests ok)
 err=$(field "$tmp/term.json" requests errors)
 lost=$(field "$tmp/term.json" requests lost)
+unacc=$(field "$tmp/term.json" requests never_accepted)
 viol=$(field "$tmp/term.json" requests violations)
 codes=$(field "$tmp/term.json" errors_by_code)
 sent=$(field "$tmp/term.json" requests sent)
 b_done=$(grep -c 'msg="request done"' "$tmp/b.log") # B's process is gone: its log counts
-echo "phase 2: run of ${dur} s: sent=$sent ok=$ok errors=$err lost=$lost violations=$viol codes=$codes; done on A +$((a3 - a2)), on B +$((b_done - b1))"
+echo "phase 2: run of ${dur} s: sent=$sent ok=$ok errors=$err lost=$lost never_accepted=$unacc violations=$viol codes=$codes; done on A +$((a3 - a2)), on B +$((b_done - b1))"
 check "phase 2: the run ended on time (${dur} s < 30 s: nothing hung)" awk -v d="$dur" 'BEGIN { exit !(d < 30) }'
-check "phase 2: B's requests ended with errors or were reported lost ($err errors, $lost lost)" test $((err + lost)) -gt 0
+check "phase 2: B's requests ended with errors or were never accepted ($err errors, $unacc never accepted, $lost lost)" \
+    test $((err + unacc)) -gt 0
 check "phase 2: every error is shutting_down" \
     /usr/bin/python3 -c "import json,sys; c=json.load(open('$tmp/term.json'))['errors_by_code']; sys.exit(any(k != 'shutting_down' for k in c))"
 check "phase 2: no protocol violation" test "$viol" = 0
 check "phase 2: A kept serving (done +$((a3 - a2)))" test $((a3 - a2)) -gt 0
 check "phase 2: client's ok = done on A + done on B ($((a3 - a2)) + $((b_done - b1)))" \
     test "$ok" -eq $((a3 - a2 + b_done - b1))
-check "phase 2: every request sent is accounted for (ok + errors + lost = sent)" \
-    test $((ok + err + lost)) -eq "$sent"
+check "phase 2: every request sent is accounted for (ok + errors + lost + never accepted = sent)" \
+    test $((ok + err + lost + unacc)) -eq "$sent"
+check "phase 2: nothing accepted was lost" test "$lost" = 0
 a4=$(done_count "$pa")
 load after_term --connections 4 --requests 40 --steps 50
 a5=$(done_count "$pa")

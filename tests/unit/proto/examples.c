@@ -2,7 +2,8 @@
  * Keeps the documentation and the seed corpus honest: every ```json block of proto/PROTOCOL.md
  * that is a message parses (as a client message, or else as a server message), and every file
  * of tests/fuzz/corpus/proto parses with the parser its prefix names (c_ client, s_ server,
- * b_ binary). A doc example that drifts from the code fails here.
+ * b_ binary), except x_ files: client messages that must be refused (inputs of earlier
+ * faults, kept as fuzz seeds). A doc example that drifts from the code fails here.
  */
 #include <dirent.h>
 #include <stdio.h>
@@ -92,6 +93,12 @@ static void test_corpus(void) {
             rc = mdc_proto_parse_server(s, len, NULL, &sm, &e), mdc_proto_smsg_free(&sm);
         else if (de->d_name[0] == 'b')
             rc = mdc_proto_decode_bin(s, len, NULL, &sm, &e), mdc_proto_smsg_free(&sm);
+        if (de->d_name[0] == 'x') { /* client messages that must be refused (earlier faults) */
+            rc = mdc_proto_parse_client(s, len, NULL, &m, &e);
+            mdc_proto_msg_free(&m);
+            T_CHECK(rc < 0, "%s: a message that must be refused parsed", de->d_name);
+            rc = 0;
+        }
         T_CHECK(rc == 0, "%s: rc %d %s", de->d_name, rc, e.msg);
         mdc_proto_fuzz_one((const uint8_t *) s, len);
         free(s);
