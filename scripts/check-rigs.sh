@@ -17,23 +17,25 @@
 #            clip (a clip that sits or bends still stands somewhere); ~1.4-1.8 m for an adult
 #            (the head top is the point the mapping gives: on CMU-derived skeletons the Head
 #            End Site, some 10 cm below a real head top, so 1.36-1.56 m there);
-#   facing   the body's front from the legs and arms, not from the hips' left-right line:
-#            knees bend forward (knee ahead of the hip-ankle line), elbows bend forward
-#            (wrist ahead of the shoulder-elbow line); printed as the yaw of that front from
-#            +Z in the output frame, and as 'fwd-knee' etc. when only one cue is present;
+#   facing   the body's front from how the knees bend, not from the hips' left-right line:
+#            a bent knee lies ahead of its hip-ankle line (both knees 4 cm or more off it and
+#            agreeing, or one 6 cm or more: beyond any overextension), summed over +-0.5 s;
+#            from the elbows only in a clip whose knees never bend; printed as the yaw of the
+#            front in the first judged frame, from +Z in the output frame;
 #   l/r      the fraction of frames where the named left hip and left shoulder lie on the
-#            body's left (up x front) of the named right ones;
+#            body's left (up x front) of the named right ones, among the frames where the
+#            front could be judged ('judged': their share of all frames);
 #   ankle    the lower ankle's height above y = 0 over the first second (feet on the floor:
 #            ~0.05-0.15 m);
 #   joints   how many of the 17 come from the file's joints (the rest are estimated points).
 #
 # Without --assert it prints the table and exits 0. With --assert a file fails when its
-# height is outside 1.3-2.1 m, l/r below 0.9, the lower ankle outside 0.01-0.20 m, the front
-# not found (knees and elbows never bend), or the mapping refused; the exit status is then
-# 1; a file whose knees and elbows never bend (a rest pose) is 'unchecked', which --assert
-# counts as a failure too. The bounds catch a wrong unit (inches read as cm are 2.54 times off), a wrong up axis, a
-# mirrored body and a floor that is not y = 0. It exits 77 (skipped) when no
-# BVH file is found in any DIR, and 2 on bad usage. Needs mdc on PATH (or $MDC) and python3.
+# height is outside 1.3-2.1 m, l/r below 0.9, the lower ankle outside 0.01-0.20 m, or the
+# mapping is refused (exit status 1); a file whose knees and elbows never bend (a rest pose)
+# is 'unchecked', which --assert counts as a failure too. The bounds catch a wrong unit
+# (inches read as centimetres are 2.54 times off), a wrong up axis, a mirrored body and a
+# floor that is not y = 0. It exits 77 (skipped) when no BVH file is found in any DIR, and 2
+# on bad usage. Needs mdc on PATH (or $MDC) and python3.
 set -u
 assert=0
 dirs=()
@@ -68,7 +70,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 bad=0
 unchecked=0
-printf '%-30s %-40s %-8s %-3s %6s %5s %6s %-16s %6s %s\n' file family units up height l/r ankle facing joints verdict
+printf '%-30s %-40s %-8s %-3s %6s %5s %6s %6s %-16s %6s %s\n' file family units up height l/r judged ankle facing joints verdict
 for f in "${files[@]}"; do
     name=$(basename "$f")
     if ! "$mdc" convert "$f" "${skel[@]}" --explain >"$tmp/ex.txt" 2>"$tmp/err.txt" ||
@@ -110,13 +112,21 @@ for k, r in enumerate(rows):
     heights.append(P(r, 'head')[1] - min(la, ra))
     if k < max(1, int(rate)):
         ankles.append(min(la, ra))
+    # Only a clear bend counts, more than a knee overextends (up to some 10 degrees: a knee
+    # L*sin(5 deg) = 4 cm behind the hip-ankle line of 0.43 m bones): both knees 4 cm or more
+    # off the line and agreeing within 60 degrees, or one knee 6 cm or more (16 degrees).
     kk, ee = [0.0, 0.0], [0.0, 0.0]
+    kd = [bend(P(r, s + '_hip'), P(r, s + '_knee'), P(r, s + '_ankle')) for s in ('l', 'r')]
+    km = [math.hypot(*d) for d in kd]
+    if min(km) >= 0.04 and kd[0][0] * kd[1][0] + kd[0][1] * kd[1][1] >= 0.5 * km[0] * km[1]:
+        kk = [kd[0][0] + kd[1][0], kd[0][1] + kd[1][1]]
+    elif max(km) >= 0.06:
+        kk = kd[0] if km[0] >= km[1] else kd[1]
     for s in ('l', 'r'):
-        d = bend(P(r, s + '_hip'), P(r, s + '_knee'), P(r, s + '_ankle'))
-        kk[0] += d[0]; kk[1] += d[1]
         # the elbow bends the forearm forward: the elbow lies behind the shoulder-wrist line
         d = bend(P(r, s + '_shoulder'), P(r, s + '_elbow'), P(r, s + '_wrist'))
-        ee[0] -= d[0]; ee[1] -= d[1]
+        if math.hypot(*d) >= 0.03:
+            ee[0] -= d[0]; ee[1] -= d[1]
     kv.append(kk); ev.append(ee)
 heights.sort()
 height = heights[min(len(heights) - 1, int(0.95 * len(heights)))]
@@ -125,15 +135,17 @@ w = max(1, int(0.5 * rate))
 def wsum(v, i):
     a, b = max(0, i - w), min(n, i + w + 1)
     return [sum(x[0] for x in v[a:b]) / (b - a), sum(x[1] for x in v[a:b]) / (b - a)]
-# Per frame, the body's front over +-0.5 s: the knees (which never bend backwards) when they
-# bend by 5 mm or more on average, else the elbows.
+# Per frame, the body's front over +-0.5 s: the clearly bent knees (which never bend
+# backwards) in that window, else the clearly bent elbows; else the frame is not judged.
 fronts, hows = [], set()
+# elbows only for a clip whose knees never bend: a raised arm turns the elbow's bend anywhere
+knees_anywhere = any(math.hypot(*v) > 0 for v in kv)
 for i in range(n):
     f, how = wsum(kv, i), 'knees'
-    if math.hypot(*f) < 0.005:
+    if math.hypot(*f) < 1e-6 and not knees_anywhere:
         f, how = wsum(ev, i), 'elbows'
     m = math.hypot(*f)
-    if m < 0.005:
+    if m < 1e-6:
         fronts.append(None)
         continue
     fronts.append([f[0] / m, f[1] / m]); hows.add(how)
@@ -160,12 +172,12 @@ ok = ok and 1.3 <= height <= 2.1 and 0.01 <= ankle <= 0.20
 verdict = 'ok' if ok else 'WRONG'
 if not valid and 1.3 <= height <= 2.1 and 0.01 <= ankle <= 0.20:
     verdict = 'unchecked'  # knees and elbows straight throughout (a rest pose): sides untested
-print('%.2f %s %.3f %s %s' % (height, lr, ankle, yaw, verdict))
+print('%.2f %s %d%% %.3f %s %s' % (height, lr, round(100 * len(valid) / n), ankle, yaw, verdict))
 EOF
 )
-    read -r height lr ankle facing verdict <<<"$line"
-    printf '%-30s %-40s %-8s %-3s %6s %5s %6s %-16s %6s %s\n' "$name" "$family" "$units" "$up" \
-        "$height" "$lr" "$ankle" "$facing" "$joints/17" "$verdict"
+    read -r height lr judged ankle facing verdict <<<"$line"
+    printf '%-30s %-40s %-8s %-3s %6s %5s %6s %6s %-16s %6s %s\n' "$name" "$family" "$units" "$up" \
+        "$height" "$lr" "$judged" "$ankle" "$facing" "$joints/17" "$verdict"
     case $verdict in
         ok) ;;
         unchecked) unchecked=$((unchecked + 1)) ;;
