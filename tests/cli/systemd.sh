@@ -212,10 +212,15 @@ grep -oE 'open(at)?\((AT_FDCWD, )?"[^"]*", [A-Z_|]+' "$tmp/trace.txt" |
     sed -E 's/^open(at)?\((AT_FDCWD, )?"([^"]*)", ([A-Z_|]+)$/\3 \4/' | sort -u >"$tmp/opens"
 awk '$2 ~ /O_WRONLY|O_RDWR|O_CREAT/ && $1 !~ /^(\/run\/mdcd|\/var\/lib\/mdcd|\/tmp|\/dev\/null)/ { print $1 }' \
     "$tmp/opens" | grep -v "^$tmp" >"$tmp/writes"
-grep -E "^/proc/" "$tmp/opens" | awk '{ print $1 }' | grep -vE "^/proc/(self|thread-self|[0-9]+)/" >"$tmp/procs"
+# glibc's malloc reads /proc/sys/vm/overcommit_memory when it shrinks a thread's arena (to
+# choose between remapping and madvise); under ProcSubset=pid the open fails and glibc uses
+# madvise, which returns the memory just the same. Nothing of mdcd's own reads /proc/sys.
+grep -E "^/proc/" "$tmp/opens" | awk '{ print $1 }' | grep -vE "^/proc/(self|thread-self|[0-9]+)/" |
+    grep -vx "/proc/sys/vm/overcommit_memory" >"$tmp/procs"
 grep -E "^/home/" "$tmp/opens" | awk '{ print $1 }' >"$tmp/homes"
 echo "files opened: $(wc -l <"$tmp/opens") distinct; for writing outside the state/runtime folders: $(wc -l <"$tmp/writes"); /proc outside its own pid: $(wc -l <"$tmp/procs")"
 check "no file opened for writing outside StateDirectory/RuntimeDirectory/PrivateTmp (ProtectSystem=strict)" test ! -s "$tmp/writes"
+[[ -s $tmp/procs ]] && echo "    /proc files: $(tr "\n" " " <"$tmp/procs")"
 check "no /proc file outside its own process (ProcSubset=pid, ProtectProc=invisible)" test ! -s "$tmp/procs"
 check "nothing under /home (ProtectHome)" test ! -s "$tmp/homes"
 
