@@ -11,7 +11,9 @@
 #   /usr/share/mdcd/models/default.safetensors  bundled model, when models/ holds one
 #   /usr/share/mdcd/web/                        browser viewer, when clients/web/ exists
 #   /usr/share/mdcd/skeletons/*.map             skeleton mapping tables (mdc convert --skeleton)
-#   /usr/share/doc/mdcd/                        docs, PROTOCOL.md, nginx and Kubernetes examples
+#   /usr/share/doc/mdcd/                        docs, PROTOCOL.md, MODEL_CARD.md, nginx and
+#                                               Kubernetes examples, copyright, changelog.gz
+#   /usr/share/man/man8/mdcd.8.gz, man1/mdc*.1.gz  manual pages (scripts/gen-man.sh)
 #
 #   cmake --install build --prefix /usr                        the real thing (as root)
 #   DESTDIR=/tmp/stage cmake --install build --prefix /usr     a staging root (tests/cli/install.sh)
@@ -98,15 +100,50 @@ if(MDC_SKELETON_MAPS)
             DESTINATION ${MDC_INSTALL_PKGDATADIR}/skeletons)
 endif()
 
+# Manual pages (section 8 for the daemon, 1 for the tools), written at build time from the
+# programs just linked: `mdcd --man` from its option table, the tools' pages from their
+# --help (scripts/gen-man.sh), so a page cannot drift from the binary it describes.
+if(TARGET mdcd AND TARGET mdc AND TARGET mdc-load AND TARGET mdc-stream)
+    set(MDC_MAN_DIR ${CMAKE_BINARY_DIR}/man)
+    set(MDC_MAN_PAGES ${MDC_MAN_DIR}/mdcd.8.gz ${MDC_MAN_DIR}/mdc.1.gz
+                      ${MDC_MAN_DIR}/mdc-load.1.gz ${MDC_MAN_DIR}/mdc-stream.1.gz)
+    add_custom_command(OUTPUT ${MDC_MAN_PAGES}
+        COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/gen-man.sh ${MDC_MAN_DIR} $<TARGET_FILE:mdcd>
+                $<TARGET_FILE:mdc> $<TARGET_FILE:mdc-load> $<TARGET_FILE:mdc-stream>
+        DEPENDS mdcd mdc mdc-load mdc-stream ${CMAKE_SOURCE_DIR}/scripts/gen-man.sh
+        COMMENT "Writing the manual pages (scripts/gen-man.sh)" VERBATIM)
+    add_custom_target(man ALL DEPENDS ${MDC_MAN_PAGES})
+    install(FILES ${MDC_MAN_DIR}/mdcd.8.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man8)
+    install(FILES ${MDC_MAN_DIR}/mdc.1.gz ${MDC_MAN_DIR}/mdc-load.1.gz
+                  ${MDC_MAN_DIR}/mdc-stream.1.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+else()
+    message(STATUS "mdcd install: no manual pages (mdcd, mdc-load or mdc-stream not built)")
+endif()
+
+# Debian's copyright and changelog files: /usr/share/doc/mdcd/copyright (which also carries
+# the bundled model's non-commercial licence) and the changelog, gzip -9n as Debian policy
+# wants. mdcd is a native package (the repository is its upstream and its version has no
+# Debian revision), so the file is changelog.gz: lintian names changelog.Debian.gz in a native
+# package a mistake (wrong-name-for-changelog-of-native-package). debian/changelog's version
+# must be the project's (tests/cli/package.sh checks it).
+set(MDC_DEB_CHANGELOG ${CMAKE_BINARY_DIR}/changelog.gz)
+add_custom_command(OUTPUT ${MDC_DEB_CHANGELOG}
+    COMMAND sh -c "gzip -9n -c < \"$1\" > \"$2\"" sh ${CMAKE_SOURCE_DIR}/debian/changelog
+            ${MDC_DEB_CHANGELOG}
+    DEPENDS ${CMAKE_SOURCE_DIR}/debian/changelog VERBATIM)
+add_custom_target(deb_changelog ALL DEPENDS ${MDC_DEB_CHANGELOG})
+
 # Documentation and deployment examples.
 set(MDC_INSTALL_DOCDIR ${CMAKE_INSTALL_DATADIR}/doc/mdcd)
 file(GLOB MDC_DOCS ${CMAKE_SOURCE_DIR}/docs/*.md)
-foreach(f README.md proto/PROTOCOL.md)
+foreach(f README.md proto/PROTOCOL.md models/MODEL_CARD.md)
     if(EXISTS ${CMAKE_SOURCE_DIR}/${f})
         list(APPEND MDC_DOCS ${CMAKE_SOURCE_DIR}/${f})
     endif()
 endforeach()
 install(FILES ${MDC_DOCS} DESTINATION ${MDC_INSTALL_DOCDIR})
+install(FILES ${CMAKE_SOURCE_DIR}/debian/copyright ${MDC_DEB_CHANGELOG}
+        DESTINATION ${MDC_INSTALL_DOCDIR})
 foreach(d nginx k8s)
     if(IS_DIRECTORY ${CMAKE_SOURCE_DIR}/deploy/${d})
         install(DIRECTORY ${CMAKE_SOURCE_DIR}/deploy/${d} DESTINATION ${MDC_INSTALL_DOCDIR}/examples

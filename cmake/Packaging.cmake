@@ -15,15 +15,27 @@
 # /etc/mdcd/mdcd.conf is a conffile (a local edit survives upgrades). The maintainer scripts
 # reload systemd's view of the unit and stop the service before removal; they do not enable
 # it (the default config listens on loopback only; `systemctl enable --now mdcd` when ready).
+#
+# Lintian (tests/cli/package.sh runs it and fails on any error or warning): the copyright file,
+# changelog and manual pages come from cmake/Install.cmake (debian/copyright, debian/changelog,
+# scripts/gen-man.sh). The maintainer address uses the reserved top-level domain .invalid
+# (RFC 2606): the project has no mailing list, and an address that cannot exist is more
+# honest than a guessed one; lintian refuses localhost addresses
+# (maintainer-address-is-on-localhost) but accepts this one. Put a real list here once one
+# exists. The maintainer scripts restart and stop the unit through deb-systemd-invoke, as
+# lintian asks (maintainer-script-calls-systemctl); only daemon-reload and the is-active test
+# call systemctl.
 set(CPACK_PACKAGE_NAME mdcd)
 set(CPACK_PACKAGE_VENDOR "mdcd project")
-set(CPACK_PACKAGE_CONTACT "mdcd maintainers <mdcd@localhost>")
+set(CPACK_PACKAGE_CONTACT "mdcd maintainers <maintainers@mdcd.invalid>")
 set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "real-time motion-transition daemon (diffusion model)")
 string(CONCAT CPACK_PACKAGE_DESCRIPTION
-    "mdcd keeps an MDC-Net diffusion model resident and serves motion transitions between\n"
-    "two clips over WebSocket, with batching, streaming, /healthz, /readyz and /metrics.\n"
-    "Includes the offline CLI `mdc`, the load generator and the browser viewer.")
+    "mdcd keeps an MDC-Net diffusion model resident and serves motion\n"
+    "transitions between two clips over WebSocket, with batching, streaming,\n"
+    "/healthz, /readyz and /metrics. Includes the offline CLI `mdc`, the load\n"
+    "generator, the browser viewer and a bundled model for non-commercial use\n"
+    "only (see /usr/share/doc/mdcd/copyright).")
 set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_STRIP_FILES ON)
@@ -46,9 +58,10 @@ file(WRITE ${_src}/postinst [[#!/bin/sh
 set -e
 if [ "$1" = "configure" ] && [ -d /run/systemd/system ]; then
     systemctl daemon-reload >/dev/null 2>&1 || true
-    # a running daemon picks up the new binary on restart, not on reload
+    # a running daemon picks up the new binary on restart, not on reload; one that is not
+    # running stays stopped (deb-systemd-invoke: init-system-helpers, essential in Debian)
     if systemctl is-active --quiet mdcd.service; then
-        systemctl try-restart mdcd.service >/dev/null 2>&1 || true
+        deb-systemd-invoke restart mdcd.service >/dev/null 2>&1 || true
     fi
 fi
 exit 0
@@ -56,7 +69,7 @@ exit 0
 file(WRITE ${_src}/prerm [[#!/bin/sh
 set -e
 if [ "$1" = "remove" ] && [ -d /run/systemd/system ]; then
-    systemctl stop mdcd.service >/dev/null 2>&1 || true
+    deb-systemd-invoke stop mdcd.service >/dev/null 2>&1 || true
 fi
 exit 0
 ]])

@@ -8,13 +8,13 @@ set -euo pipefail
 # build: compilers, CMake, the four libraries (and the libuv glue of libwebsockets), zlib
 #        (the .npz reader)
 # tests: chromium + node (browser end-to-end), nginx (scale-out), systemd (unit checks),
-#        dpkg-dev + file (CPack .deb), strace (unit syscall check), python3-yaml (k8s
+#        dpkg-dev + file + lintian (CPack .deb and its lint), strace (unit syscall check), python3-yaml (k8s
 #        manifest check), openssl (TLS test certificates), python3-numpy (the Human3.6M
 #        converter)
 pkgs=(build-essential cmake pkg-config clang
       libopenblas-dev libuv1-dev libwebsockets-dev libwebsockets-evlib-uv libcjson-dev zlib1g-dev
       libsystemd-dev python3 python3-numpy
-      chromium nodejs nginx systemd dpkg-dev strace python3-yaml file openssl)
+      chromium nodejs nginx systemd dpkg-dev lintian strace python3-yaml file openssl)
 if [[ "${1:-}" == "--torch" ]]; then pkgs+=(python3-torch); fi
 
 # Node packages of the browser test (pinned in tests/e2e/package-lock.json).

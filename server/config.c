@@ -259,6 +259,10 @@ int srv_config_parse_args(srv_config_t *cfg, int argc, char **argv, int *action,
             *action = SRV_CONFIG_PRINT;
             continue;
         }
+        if (strcmp(a, "--man") == 0) {
+            *action = SRV_CONFIG_MAN;
+            continue;
+        }
         if (strcmp(a, "--config") == 0) {
             i++;
             continue;
@@ -329,6 +333,71 @@ void srv_config_help(FILE *f, const char *prog) {
     }
     fprintf(f, "\nSignals: SIGTERM/SIGINT drain and exit 0; SIGHUP reloads the model.\n"
                "HTTP: /healthz /readyz /metrics, static files from web_root at /.\n");
+}
+
+/* Writes s with roff's special characters escaped: backslash, hyphen-minus (so options stay
+ * searchable and copyable), and a leading '.' or '\'' that would start a request. */
+static void roff(FILE *f, const char *s) {
+    if (*s == '.' || *s == '\'') fputs("\\&", f);
+    for (; *s; s++) {
+        if (*s == '\\') fputs("\\e", f);
+        else if (*s == '-') fputs("\\-", f);
+        else fputc(*s, f);
+    }
+}
+
+void srv_config_man(FILE *f) {
+    fprintf(f, ".\\\" mdcd.8, written by `mdcd --man` from the option table in server/config.c.\n"
+               ".TH MDCD 8 \"\" \"mdcd %s\" \"System Administration\"\n", MDC_VERSION);
+    fputs(".SH NAME\nmdcd \\- real\\-time motion\\-transition daemon (WebSocket + HTTP on one port)\n"
+          ".SH SYNOPSIS\n.B mdcd\n[\\fB\\-\\-config\\fR \\fIFILE\\fR] [\\fB\\-\\-\\fR\\fIkey\\fR "
+          "\\fIvalue\\fR ...] [\\fB\\-\\-print\\-config\\fR] [\\fB\\-\\-help\\fR]\n"
+          ".SH DESCRIPTION\n"
+          "mdcd keeps an MDC\\-Net diffusion model resident and serves motion transitions over\n"
+          "WebSocket (subprotocol mdc.v1): a client sends the end of one clip and the start of\n"
+          "another, mdcd generates the frames between them on its compute workers and streams the\n"
+          "frames and synthetic IMU signals back. The same port serves /healthz, /readyz,\n"
+          "/metrics and the browser viewer (static files from web_root at /).\n"
+          ".PP\n"
+          "Every option below is also a `key = value' line of the configuration file. Flags\n"
+          "override the file wherever they appear; \\fB\\-\\-config\\fR is read first.\n"
+          "Unknown keys and out\\-of\\-range values are errors naming the line or flag.\n"
+          ".SH OPTIONS\n"
+          ".TP\n\\fB\\-\\-config\\fR \\fIFILE\\fR\nread a configuration file of `key = value' lines "
+          "(# starts a comment).\n"
+          ".TP\n\\fB\\-\\-print\\-config\\fR\nprint the effective configuration as loadable "
+          "`key = value' lines and exit.\n"
+          ".TP\n\\fB\\-\\-help\\fR, \\fB\\-h\\fR\nprint the option summary and exit.\n",
+          f);
+    for (size_t k = 0; k < N_OPTS; k++) {
+        const opt_t *o = &opts[k];
+        fputs(".TP\n\\fB\\-\\-", f);
+        roff(f, o->name);
+        fprintf(f, "\\fR \\fI%s\\fR\n",
+                o->type == OPT_STRING ? "TEXT" : o->type == OPT_INT ? "N" : "X");
+        roff(f, o->help);
+        fputs("\n.br\ndefault ", f);
+        roff(f, *o->def ? o->def : "\"\"");
+        if (o->type == OPT_INT) fprintf(f, ", range [%.0f, %.0f]", o->min, o->max);
+        else if (o->type == OPT_DOUBLE) fprintf(f, ", range [%g, %g]", o->min, o->max);
+        fputs("\n", f);
+    }
+    fputs(".SH SIGNALS\n"
+          ".TP\nSIGTERM, SIGINT\ndrain: new requests are refused with shutting_down, accepted ones\n"
+          "run to the end (at most drain_timeout), then mdcd exits 0.\n"
+          ".TP\nSIGHUP\nreload the model; running requests finish on the old one.\n"
+          ".SH EXIT STATUS\n"
+          "0 after a drain, 1 when start\\-up fails (the port cannot be bound, the model does not\n"
+          "load), 2 for a usage error (a bad flag or configuration file).\n"
+          ".SH FILES\n"
+          ".TP\n/etc/mdcd/mdcd.conf\nthe configuration the systemd unit mdcd.service starts with.\n"
+          ".TP\n/usr/share/mdcd/models/default.safetensors\nthe bundled model "
+          "(non\\-commercial use only, see /usr/share/doc/mdcd/copyright).\n"
+          ".TP\n/usr/share/doc/mdcd/\nSERVER.md (the daemon), PROTOCOL.md (the wire protocol), "
+          "DEPLOY.md.\n"
+          ".SH SEE ALSO\n\\fBmdc\\fR(1), \\fBmdc\\-stream\\fR(1), \\fBmdc\\-load\\fR(1), "
+          "\\fBsystemctl\\fR(1)\n",
+          f);
 }
 
 void srv_config_print(const srv_config_t *cfg, FILE *f) {

@@ -66,6 +66,7 @@ typedef enum srv_config_action {
     SRV_CONFIG_RUN = 0,
     SRV_CONFIG_HELP = 1,
     SRV_CONFIG_PRINT = 2,
+    SRV_CONFIG_MAN = 3, /* --man: not in --help; the build writes mdcd.8 with it */
 } srv_config_action_t;
 
 void srv_config_defaults(srv_config_t *cfg);
@@ -83,5 +84,7 @@ int srv_config_check(const srv_config_t *cfg, char *why, size_t n);
 
 void srv_config_help(FILE *f, const char *prog);
 void srv_config_print(const srv_config_t *cfg, FILE *f);
+/* The manual page mdcd.8 (roff) from the same table as --help, so the two cannot drift. */
+void srv_config_man(FILE *f);
 
 #endif

@@ -67,6 +67,11 @@ int main(int argc, char **argv) {
         srv_config_close(&cfg);
         return 0;
     }
+    if (action == SRV_CONFIG_MAN) {
+        srv_config_man(stdout);
+        srv_config_close(&cfg);
+        return 0;
+    }
     if (srv_config_check(&cfg, why, sizeof why) < 0) {
         fprintf(stderr, "mdcd: %s\n", why);
         srv_config_close(&cfg);

@@ -10,15 +10,21 @@
 #  - contents: /usr/sbin/mdcd, /usr/bin/mdc, /etc/mdcd/mdcd.conf, the unit under
 #    /usr/lib/systemd/system, the docs; unpacked with dpkg-deb -x, the unit and config are the
 #    checked-in files and the packaged mdcd accepts the packaged config (--print-config);
+#  - Debian's files: /usr/share/doc/mdcd/copyright with the bundled model's CC BY-NC 4.0 and
+#    the CMU and Bandai Namco acknowledgements, changelog.gz whose latest version is the
+#    package's, a Maintainer that is not a localhost address, manual pages for mdcd (8) and
+#    mdc, mdc-load, mdc-stream (1), where mdcd.8 names every option `mdcd --help` does;
+#  - lintian on the .deb reports no error and no warning (when lintian is not installed that
+#    one check is counted as skipped; scripts/install-deps.sh installs it);
 #  - the time it took (15 s here on 2 cores; a note is printed past 60 s).
 set -u
-fail=0 passed=0 failed=0
+fail=0 passed=0 failed=0 skipped=0
 check() { # check DESCRIPTION COMMAND... : the command must succeed
     local what=$1; shift
     if "$@"; then echo "ok      $what"; passed=$((passed + 1))
     else echo "not ok  $what"; fail=1; failed=$((failed + 1)); fi
 }
-finish() { echo "$passed passed, $failed failed"; exit $fail; }
+finish() { echo "$passed passed, $failed failed, $skipped skipped"; exit $fail; }
 src=${MDC_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
 build=${MDC_BUILD_DIR:-$src/build}
 for tool in cpack dpkg-deb dpkg-shlibdeps; do
@@ -99,6 +105,42 @@ check "packaged config is deploy/mdcd.conf" cmp -s "$src/deploy/mdcd.conf" "$tmp
 "$tmp/root/usr/sbin/mdcd" --config "$tmp/root/etc/mdcd/mdcd.conf" --print-config >"$tmp/print.txt" 2>&1
 check "packaged mdcd accepts the packaged config" test $? -eq 0
 check "packaged binaries are stripped" bash -c "file '$tmp/root/usr/sbin/mdcd' | grep -q ', stripped'"
+
+# Debian's files and the manual pages.
+doc=$tmp/root/usr/share/doc/mdcd
+check "contains /usr/share/doc/mdcd/copyright" test -s "$doc/copyright"
+check "copyright: the model's CC BY-NC 4.0 and the model card" \
+    bash -c "grep -q '^License: CC-BY-NC-4.0' '$doc/copyright' && grep -q 'MODEL_CARD.md' '$doc/copyright' && test -s '$doc/MODEL_CARD.md'"
+check "copyright: the CMU and Bandai Namco acknowledgements" \
+    bash -c "grep -q 'NSF EIA-0196217' '$doc/copyright' && grep -q 'arXiv:2306.08861' '$doc/copyright'"
+cl_version=$(zcat "$doc/changelog.gz" 2>/dev/null | sed -n '1s/^mdcd (\([^)]*\)).*/\1/p')
+check "changelog.gz: latest entry is version $version (found '${cl_version}')" test "$cl_version" = "$version"
+maint=$(dpkg-deb -f "$deb" Maintainer)
+echo "Maintainer: $maint"
+check "Maintainer: a name and an address, not on localhost" \
+    bash -c "[[ '$maint' =~ ^[^\<]+\ \<[^@\>]+@[^@\>]+\>$ ]] && ! [[ '$maint' =~ localhost ]]"
+for p in man8/mdcd.8.gz man1/mdc.1.gz man1/mdc-load.1.gz man1/mdc-stream.1.gz; do
+    check "contains /usr/share/man/$p" test -s "$tmp/root/usr/share/man/$p"
+done
+"$tmp/root/usr/sbin/mdcd" --help | grep -oE '^  --[a-z_]+' | sed 's/^  --//' >"$tmp/options.txt"
+zcat "$tmp/root/usr/share/man/man8/mdcd.8.gz" | sed -n 's/^\\fB\\-\\-\([a-z_]*\)\\fR.*/\1/p' >"$tmp/man-options.txt"
+missing=$(grep -vxF -f "$tmp/man-options.txt" "$tmp/options.txt" | tr '\n' ' ')
+check "mdcd.8 names all $(wc -l <"$tmp/options.txt") options of mdcd --help${missing:+ (missing: $missing)}" \
+    test -z "$missing" -a -s "$tmp/options.txt"
+
+# lintian: no error, no warning. Info and pedantic tags are printed, not judged.
+if command -v lintian >/dev/null; then
+    lintian --info --display-info --pedantic "$deb" >"$tmp/lintian.txt" 2>&1
+    lrc=$?
+    grep -v 'running with root privileges' "$tmp/lintian.txt" | grep -E '^[EWIPX]: ' | sed 's/^/    /'
+    bad=$(grep -cE '^[EW]: ' "$tmp/lintian.txt")
+    check "lintian $(lintian --version | awk '{print $2}'): $bad errors or warnings (exit $lrc)" \
+        test "$bad" -eq 0 -a $lrc -eq 0
+else
+    echo "skip    lintian not installed (apt-get install lintian; scripts/install-deps.sh does)"
+    skipped=$((skipped + 1))
+fi
+
 awk -v s="$secs" 'BEGIN { exit !(s >= 60) }' &&
     echo "note: cpack took $secs s (over 60 s: this test would belong in the slow label)"
 finish
