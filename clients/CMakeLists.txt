@@ -3,6 +3,11 @@
 mdc_glob_sources(MDC_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/mdc)
 add_executable(mdc ${MDC_CLI_SOURCES})
 target_link_libraries(mdc PRIVATE mdc_core Threads::Threads m)
+# `mdc info` finds the default model in the source tree when run from this build folder
+# (clients/mdc/cmd_info.c); an installed mdc looks beside itself instead.
+set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/mdc/cmd_info.c APPEND PROPERTY COMPILE_DEFINITIONS
+             "MDC_BUILD_CLIENTS_DIR=\"${CMAKE_CURRENT_BINARY_DIR}\""
+             "MDC_SOURCE_DIR=\"${CMAKE_SOURCE_DIR}\"")
 install(TARGETS mdc RUNTIME DESTINATION bin)
 
 # WebSocket clients (load generator, streaming CLI) live in their own folders.

@@ -2,14 +2,25 @@
  * cmd_info.c - `mdc info`: a model's configuration and parameter count.
  *
  * The count is summed over the tensors the model actually allocated (and checked against
- * the closed-form mdc_model_config_n_params), then broken down per component in the layout
- * of reference §1.9 so it can be compared line by line with the paper figures
- * (16,838,704 for MDC-Net, 28,401,712 for HumanMAC). Components are recognised by tensor
- * name, so the breakdown also describes files converted from the official checkpoints.
+ * the closed-form mdc_model_config_n_params), then broken down per component (embeddings,
+ * output, and per block: attention, FFN, their Stylization, the gate) so it can be compared
+ * line by line with the published figures (16,838,704 for MDC-Net, 28,401,712 for
+ * HumanMAC). Components are recognised by tensor name, so the breakdown also describes files
+ * converted from the official checkpoints.
+ *
+ * With neither --config nor --model it describes the default model, the file mdcd and the
+ * other commands use: the one installed beside this executable
+ * (<bindir>/../share/mdcd/models/default.safetensors, which is
+ * /usr/share/mdcd/models/default.safetensors for the .deb), or, when this executable runs from
+ * the build tree it was built in, the source tree's models/default.safetensors. A missing
+ * file is a runtime failure (exit 1) that names the path and the alternatives.
  */
+#include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "cmd.h"
 #include "model.h"
@@ -54,10 +65,36 @@ static int classify(const char *name, int *block) {
 static void usage(FILE *f) {
     fprintf(f, "usage: mdc info [--config NAME | --model FILE] [--tensors]\n\n"
                "Prints a model's configuration, its parameter count summed over the allocated\n"
-               "tensors, and the per-component breakdown of reference §1.9.\n"
-               "  --config NAME   paper (default), humanmac, default, tiny\n"
+               "tensors, and the per-component breakdown (embeddings, output, one block).\n"
+               "With neither option: the installed default model\n"
+               "(../share/mdcd/models/default.safetensors beside the executable; in a build\n"
+               "tree, the source tree's models/default.safetensors).\n"
+               "  --config NAME   a built-in configuration: paper, humanmac, default, tiny\n"
                "  --model FILE    a weights file (safetensors written by mdc)\n"
                "  --tensors       also list every tensor with its shape\n");
+}
+
+/* The default model's path into out (see the file comment); 0, or -1 when the executable's
+ * own path cannot be read. The file itself may be absent. */
+static int default_model(char *out, size_t n) {
+    char exe[PATH_MAX];
+    ssize_t len = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (len <= 0) return -1;
+    exe[len] = 0;
+    char *slash = strrchr(exe, '/');
+    if (!slash) return -1;
+    *slash = 0; /* exe is now the executable's folder */
+#if defined(MDC_BUILD_CLIENTS_DIR) && defined(MDC_SOURCE_DIR)
+    char built[PATH_MAX];
+    if (realpath(MDC_BUILD_CLIENTS_DIR, built) && strcmp(built, exe) == 0) {
+        snprintf(out, n, "%s/models/default.safetensors", MDC_SOURCE_DIR);
+        return 0;
+    }
+#endif
+    snprintf(out, n, "%s/../share/mdcd/models/default.safetensors", exe);
+    char real[PATH_MAX];
+    if (realpath(out, real)) snprintf(out, n, "%s", real); /* "/usr/share/..." when present */
+    return 0;
 }
 
 static int run(int argc, char **argv) {
@@ -85,6 +122,23 @@ static int run(int argc, char **argv) {
     }
     mdc_error_t err = {0};
     mdc_model_t *m = NULL;
+    char def_path[PATH_MAX + 64];
+    if (!path && !config) {
+        struct stat st;
+        if (default_model(def_path, sizeof def_path) < 0) {
+            fprintf(stderr, "mdc info: cannot tell where this executable lives (/proc/self/exe); "
+                            "give --model FILE or --config NAME\n");
+            return 1;
+        }
+        if (stat(def_path, &st) != 0) {
+            fprintf(stderr,
+                    "mdc info: no installed default model at %s; give --model FILE, or "
+                    "--config paper for the built-in paper configuration\n",
+                    def_path);
+            return 1;
+        }
+        path = def_path;
+    }
     if (path) {
         if (mdc_model_load(path, &m, &err) < 0) {
             fprintf(stderr, "mdc info: %s\n", err.msg);
@@ -93,7 +147,6 @@ static int run(int argc, char **argv) {
         printf("model: %s\n", path);
     } else {
         mdc_model_config_t cfg;
-        if (!config) config = "paper";
         if (mdc_model_config_named(config, &cfg, &err) < 0) {
             fprintf(stderr, "mdc info: --config: %s\n", err.msg);
             return 2;

@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # tests/cli/info.sh - `mdc info` parameter counts and file reading, `mdc bench` output shape.
 #
-# The counts are the paper's (reference §1.9/§1.10): MDC-Net 16,838,704, HumanMAC 28,401,712.
+# The counts are the published ones: MDC-Net 16,838,704, HumanMAC 28,401,712.
 # --model reads a file written by Python (tests/ref fixtures), and refuses a truncated copy
-# with a message. `mdc bench` on the tiny config must write one well-formed JSON line per
+# with a message. `mdc info` with no option describes the default model: in the build tree
+# the source's models/default.safetensors, in an installed layout (mdc copied to
+# PREFIX/bin) PREFIX/share/mdcd/models/default.safetensors, and with none there it exits 1
+# naming the path. `mdc bench` on the tiny config must write one well-formed JSON line per
 # batch size.
 set -u
-fail=0
+fail=0 skipped=0
 check() { # check DESCRIPTION COMMAND... : the command must succeed
     local what=$1; shift
     if "$@"; then echo "ok      $what"; else echo "not ok  $what"; fail=1; fi
@@ -44,7 +47,37 @@ if [ -f "$fx" ]; then
     check "--model truncated: says so" grep -q "truncated" "$tmp/tr.txt"
 else
     echo "skip    --model checks ($fx absent)"
+    skipped=$((skipped + 1))
 fi
+
+# No option: the default model, where the build tree or the install layout puts it.
+model="$src/models/default.safetensors"
+if [ -f "$model" ]; then
+    mdc info >"$tmp/none.txt" 2>&1
+    check "no option: exit 0" test $? -eq 0
+    check "no option: the source tree's models/default.safetensors" \
+        grep -qx "model: $(realpath "$model")" "$tmp/none.txt"
+    check "no option: the bundled model's 4,373,043 parameters, not the paper's" \
+        grep -q "^parameters: 4,373,043 " "$tmp/none.txt"
+    mkdir -p "$tmp/prefix/bin" "$tmp/prefix/share/mdcd/models"
+    cp "$(command -v mdc)" "$tmp/prefix/bin/mdc"
+    "$tmp/prefix/bin/mdc" info >"$tmp/noinst.txt" 2>&1
+    check "installed, no model: exit 1" test $? -eq 1
+    check "installed, no model: names the path and --config paper" \
+        grep -q "no installed default model at $tmp/prefix/bin/../share/mdcd/models/default.safetensors; .*--config paper" "$tmp/noinst.txt"
+    cp "$src/tests/ref/fixtures/tiny_weights.safetensors" "$tmp/prefix/share/mdcd/models/default.safetensors" 2>/dev/null ||
+        cp "$model" "$tmp/prefix/share/mdcd/models/default.safetensors"
+    "$tmp/prefix/bin/mdc" info >"$tmp/inst.txt" 2>&1
+    check "installed: exit 0" test $? -eq 0
+    check "installed: PREFIX/share/mdcd/models/default.safetensors" \
+        grep -qx "model: $(realpath "$tmp/prefix/share/mdcd/models/default.safetensors")" "$tmp/inst.txt"
+else
+    echo "skip    no-option checks ($model absent)"
+    skipped=$((skipped + 1))
+fi
+mdc info --config paper >"$tmp/p2.txt" 2>&1
+check "--config paper: unchanged (config: paper, 16,838,704)" \
+    bash -c "grep -qx 'config: paper' '$tmp/p2.txt' && cmp -s '$tmp/p2.txt' '$tmp/paper.txt'"
 
 mdc bench --config tiny --batches 1,3 --reps 2 --warmup 1 --threads 1 --json "$tmp/b.json" >"$tmp/b.txt" 2>&1
 check "bench: exit 0" test $? -eq 0
@@ -54,4 +87,5 @@ check "bench: table" grep -q "sgemm GFLOP/s" "$tmp/b.txt"
 mdc bench --case nosuch >/dev/null 2>&1
 check "bench: unknown case exit 2" test $? -eq 2
 
+echo "skipped: $skipped"
 exit $fail
