@@ -89,8 +89,12 @@ static inline float sqdev_lanes(const float *x, float m, size_t n) {
  * "zero" for every use here: sigmoid, SiLU, softmax). k is rounded with the 1.5*2^23 trick,
  * which is exact without -ffast-math and needs no SSE4.1 round instruction. */
 static inline float exp_approx(float x) {
-    x = x < -87.0f ? -87.0f : x;
-    x = x > 88.0f ? 88.0f : x;
+    /* The clamps map NaN to -87 (a comparison with NaN is false), so the integer conversion
+     * below never sees NaN, which would be undefined behaviour; the NaN itself is returned
+     * at the end, so a non-finite network still reads as non-finite. */
+    const float x_in = x;
+    x = x > -87.0f ? x : -87.0f;
+    x = x < 88.0f ? x : 88.0f;
     float kf = x * 1.44269504f + 12582912.0f;
     kf -= 12582912.0f;
     float r = x - kf * 0.693145751953125f; /* ln2 high part: exact product for |k| < 2^11 */
@@ -107,7 +111,7 @@ static inline float exp_approx(float x) {
         int32_t i;
         float f;
     } two_k = {((int32_t) kf + 127) << 23};
-    return p * two_k.f;
+    return x_in == x_in ? p * two_k.f : x_in;
 }
 
 /* erf(x), branch-free for vectorisation: erf(x) = x P(x^2) / Q(x^2) on [-3.92, 3.92] with

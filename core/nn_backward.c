@@ -47,8 +47,12 @@
  * x = k ln2 + r (two-part ln2), e^r by its degree-7 Taylor polynomial on |r| <= ln2/2
  * (relative truncation error < 5e-9), 2^k from the exponent bits; x clamped to [-87, 88]. */
 static inline float fexp(float x) {
-    x = x < -87.0f ? -87.0f : x;
-    x = x > 88.0f ? 88.0f : x;
+    /* The clamps map NaN to -87 (a comparison with NaN is false), so the integer conversion
+     * below never sees NaN, which would be undefined behaviour; the NaN itself is returned
+     * at the end, so a non-finite network still reads as non-finite. */
+    const float x_in = x;
+    x = x > -87.0f ? x : -87.0f;
+    x = x < 88.0f ? x : 88.0f;
     float kf = x * 1.44269504f + 12582912.0f; /* round to nearest via 1.5 * 2^23 */
     kf -= 12582912.0f;
     float r = x - kf * 0.693145751953125f;
@@ -65,7 +69,7 @@ static inline float fexp(float x) {
         int32_t i;
         float f;
     } two_k = {((int32_t) kf + 127) << 23};
-    return q * two_k.f;
+    return x_in == x_in ? q * two_k.f : x_in;
 }
 
 static inline float fsigmoid(float x) {
