@@ -136,6 +136,9 @@ add_custom_target(deb_changelog ALL DEPENDS ${MDC_DEB_CHANGELOG})
 # Documentation and deployment examples.
 set(MDC_INSTALL_DOCDIR ${CMAKE_INSTALL_DATADIR}/doc/mdcd)
 file(GLOB MDC_DOCS ${CMAKE_SOURCE_DIR}/docs/*.md)
+# docs/README.md is the index of the repository's docs/ folder; the doc folder's README.md is
+# the project's own README.
+list(REMOVE_ITEM MDC_DOCS ${CMAKE_SOURCE_DIR}/docs/README.md)
 foreach(f README.md proto/PROTOCOL.md models/MODEL_CARD.md)
     if(EXISTS ${CMAKE_SOURCE_DIR}/${f})
         list(APPEND MDC_DOCS ${CMAKE_SOURCE_DIR}/${f})

@@ -2,7 +2,7 @@
  * train.h - training of the denoiser: forward with saved activations, full backward, Adam,
  * EMA, learning-rate schedule, condition dropout, dropout, checkpoints (reference §1.11, §3).
  *
- * A trainer wraps a model it does not own and adds, each in one allocation (STYLE §7): the
+ * A trainer wraps a model it does not own and adds, each in one allocation (docs/STYLE.md §3): the
  * gradient block (n_params floats, the model's table order), Adam's first and second
  * moments (same layout), the EMA copy (a second mdc_model_t), and ONE activation block sized
  * for max_batch that the training forward fills and the backward reads.

@@ -165,7 +165,7 @@ typedef enum mdc_proto_type {
     /* client -> server ("hello" and "status" are also server replies) */
     MDC_PROTO_T_HELLO,
     MDC_PROTO_T_COMPLETE,
-    MDC_PROTO_T_COMPOSE, /* issue 8: many clips and gaps; parsed now, server may say unsupported */
+    MDC_PROTO_T_COMPOSE, /* many clips and gaps, served since minor version 1 */
     MDC_PROTO_T_CANCEL,
     MDC_PROTO_T_STATUS,
     /* server -> client */

@@ -5,8 +5,8 @@
     mdc train --config paper --data OUT/train --val-data OUT/val --out run
 
 Why a converter: the npz stores `positions_3d` as a pickled Python dict
-{subject: {action: (frames, 32, 3) float32}} (VideoPose3D prepare_data_h36m.py, reference
-section 5), which only Python's pickle can read; a C reader would have to implement pickle.
+{subject: {action: (frames, 32, 3) float32}} (as VideoPose3D's prepare_data_h36m.py
+writes it), which only Python's pickle can read; a C reader would have to implement pickle.
 This script needs numpy only and writes the format core/motion.h reads (.csv):
 
     frame,time,pelvis_x,pelvis_y,pelvis_z,r_hip_x,...   one row per frame, metres

@@ -30,7 +30,8 @@ typedef struct srv srv_t;
 
 /* 0 or -1 (the reason is logged). cfg must outlive the server. */
 int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out);
-/* Frees what is left after uv_run returned (second lws_context_destroy, see stack notes). */
+/* Frees what is left after uv_run returned (the second lws_context_destroy of the two-step
+ * teardown, docs/ARCHITECTURE.md). */
 void srv_free(srv_t *srv);
 /* 0 after a clean drain, 1 when start-up failed (e.g. the first model did not load). */
 int srv_exit_code(const srv_t *srv);

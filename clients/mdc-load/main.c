@@ -1824,7 +1824,7 @@ int main(int argc, char **argv) {
     uv_timer_start(&g.tick, on_tick, 1000, 1000);
     if (g.n_failed == g.o.connections) start_run();
     uv_run(&g.loop, UV_RUN_DEFAULT);
-    lws_context_destroy(g.ctx); /* second half of the teardown (stack-notes) */
+    lws_context_destroy(g.ctx); /* second half of the teardown (docs/ARCHITECTURE.md) */
     uv_run(&g.loop, UV_RUN_DEFAULT);
     uv_loop_close(&g.loop);
     for (int i = 0; i < g.o.connections; i++) {

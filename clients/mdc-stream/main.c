@@ -743,7 +743,7 @@ static void close_cb(uv_handle_t *h) {
 }
 
 /* Runs on the loop, outside any lws callback: the first half of lws's two-step teardown
- * (stack-notes: destroy once inside the loop, once more after uv_run returns). */
+ * (destroy once inside the loop, once more after uv_run returns; docs/ARCHITECTURE.md). */
 static void on_stop(uv_timer_t *t) {
     (void) t;
     if (g.ctx) lws_context_destroy(g.ctx);
@@ -1282,7 +1282,7 @@ int main(int argc, char **argv) {
         die_later(EX_DOWN, "cannot connect to %s:%d", g.o.host, g.o.port);
     uv_timer_start(&g.timer, on_tick, 250, 250);
     uv_run(&g.loop, UV_RUN_DEFAULT);
-    lws_context_destroy(g.ctx); /* second half (stack-notes), then let the closes finish */
+    lws_context_destroy(g.ctx); /* second half (ARCHITECTURE.md), then the closes finish */
     uv_close((uv_handle_t *) &stop_timer, close_cb);
     uv_run(&g.loop, UV_RUN_DEFAULT);
     uv_loop_close(&g.loop);

@@ -28,7 +28,7 @@ void mdc_cli_register(const mdc_cmd_t *cmd);
         mdc_cli_register(&mdc_cmd_def_##name_);                                                \
     }
 
-/* Shared helpers for commands (cli_util.c). */
+/* Shared helpers for commands (defined in main.c). */
 /* Parses a base-10 int in [lo, hi]; prints "mdc NAME: --flag: ..." and returns -1 on error. */
 int mdc_cli_int(const char *cmd, const char *flag, const char *s, long lo, long hi, long *out);
 int mdc_cli_double(const char *cmd, const char *flag, const char *s, double lo, double hi,

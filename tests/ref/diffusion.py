@@ -1,4 +1,4 @@
-"""Reference schedule, DCT, padding and DDIM masked completion (humanmac-mdcnet.md §2, §4).
+"""Reference schedule, DCT, padding and DDIM masked completion (specification §2, §4).
 
 A test oracle for core/dct.c and core/diffusion.c, written from the specification:
 

@@ -1,7 +1,7 @@
 """PyTorch reference of the MDC-Net / HumanMAC denoiser, written from the specification.
 
-Source: /work/shared/reference/humanmac-mdcnet.md §1 (network) and §1.10 (MDC-Net's gate and
-MDM time embedder). This is a test oracle for core/model.c, not a training codebase: it is
+Source: the specification's §1 (network) and §1.10 (MDC-Net's gate and MDM time embedder);
+see docs/ARCHITECTURE.md, "References in comments". This is a test oracle for core/model.c, not a training codebase: it is
 kept short and literal, and every parameter carries exactly the authors' state_dict name,
 which core/model.c uses too, so a state_dict written here loads in C unchanged.
 
