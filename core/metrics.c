@@ -185,6 +185,24 @@ double mdc_metric_skating(const mdc_motion_t *m, int first, int count, double fl
     return (double) skating / (t1 - t0 + 1);
 }
 
+double mdc_metric_penetration(const mdc_motion_t *m, int first, int count, double floor_y,
+                              double tol, double *below) {
+    int f0 = first < 0 ? 0 : first, f1 = first + count > m->n_frames ? m->n_frames : first + count;
+    double depth = 0;
+    int n_below = 0;
+    for (int f = f0; f < f1; f++) {
+        int any = 0;
+        for (int k = 0; k < 2; k++) {
+            double d = floor_y - mdc_motion_at(m, f, feet[k])[1];
+            if (d > depth) depth = d;
+            any |= d > tol;
+        }
+        n_below += any;
+    }
+    if (below) *below = f1 > f0 ? (double) n_below / (f1 - f0) : 0;
+    return depth;
+}
+
 /* ------------------------------------------------------------------ jerk */
 
 int mdc_metric_jerk_curve(const mdc_motion_t *m, int first, int count, double *out) {

@@ -21,7 +21,7 @@
  *   - bone-length error against reference lengths (the clip's own: mdc_metric_bone_lengths
  *     of the ground truth);
  *   - foot-skating ratio (CondMDI/GMD's definition on the ankles, thresholds in
- *     mdc_skate_params_t);
+ *     mdc_skate_params_t) and floor penetration (depth and frames below the clip's floor);
  *   - the jerk curve (FlowMDM: third difference, L1 over xyz, max over joints) and from
  *     curves the peak jerk and the area between a curve and the ground truth's;
  *   - frame-to-frame acceleration change of real motion (the statistic of
@@ -103,6 +103,12 @@ double mdc_metric_floor(const mdc_motion_t *m);
  * avg_window steps centred on it. In [0, 1]; 0 when no step is in range. */
 double mdc_metric_skating(const mdc_motion_t *m, int first, int count, double floor_y,
                           const mdc_skate_params_t *p);
+
+/* Floor penetration over frames [first, first + count) (clipped to the motion): returns the
+ * deepest ankle depth below floor_y (m, 0 when no ankle is below it) and writes to below (may
+ * be NULL) the share of those frames in which either ankle is more than tol under floor_y. */
+double mdc_metric_penetration(const mdc_motion_t *m, int first, int count, double floor_y,
+                              double tol, double *below);
 
 /* ------------------------------------------------------------------ jerk */
 

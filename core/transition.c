@@ -31,6 +31,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "footfix.h"
 #include "skeleton.h"
 
 /* ------------------------------------------------------------------ engine */
@@ -211,6 +212,7 @@ mdc_transition_params_t mdc_transition_default_params(void) {
     p.sample = mdc_sample_default_params();
     p.seam_blend = 1;
     p.bone_fix = 1;
+    p.foot_fix = 1;
     return p;
 }
 
@@ -577,6 +579,13 @@ int mdc_transition_next(mdc_transition_t *tr, mdc_error_t *err) {
     free_jobs(tr);
     tr->stage++;
     if (tr->stage >= tr->n_stages) {
+        if (tr->p.foot_fix) {
+            mdc_footfix_params_t fp = mdc_footfix_default_params();
+            for (int s = 0; s < tr->p.n_samples; s++) {
+                rc = mdc_footfix_apply(tr->samples[s].gen, tr->gap, tr->a, tr->b, &fp, NULL, err);
+                if (rc < 0) return rc;
+            }
+        }
         tr->finished = 1;
         return 0;
     }

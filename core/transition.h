@@ -47,6 +47,13 @@
  * next to a seam the blended frames already have the known frames' lengths, so it moves them
  * little there.
  *
+ * Foot contacts. With foot_fix on, once every stage is done the whole gap of each sample goes
+ * through the contact-aware foot solve (footfix.h): feet near the floor and slow are pinned
+ * (contacts at a seam where the clip's foot is), every ankle is kept at or above the clips'
+ * floor, and the moved legs are re-solved with two-bone IK from the hips. It runs after
+ * seam blending and the bone fix, so what the daemon, `mdc complete`, `mdc compose` and
+ * `mdc eval` return already has it. Off, the frames are those of the steps above, bit for bit.
+ *
  * Threads: an engine is shared by all threads; a transition belongs to one at a time.
  */
 #ifndef MDC_TRANSITION_H
@@ -84,6 +91,7 @@ typedef struct mdc_transition_params {
     int seam_blend;   /* 1 (default): blend the generated frames into the known ones at each
                        * seam (below); 0: the network's frames as they are */
     int bone_fix;     /* 1 (default): give generated frames the clips' bone lengths (below) */
+    int foot_fix;     /* 1 (default): contact-aware foot solve on the whole gap (below) */
 } mdc_transition_params_t;
 
 mdc_transition_params_t mdc_transition_default_params(void);

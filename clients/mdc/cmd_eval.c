@@ -78,6 +78,7 @@ static void usage(FILE *f) {
             "                   joint against the clip's own p95; one gap, 1 sample; docs/RIGS.md)\n"
             "  --no-blend       the network's frames without seam blending (core/transition.h)\n"
             "  --no-bone-fix    the network's bone lengths (default: the clips', transition.h)\n"
+            "  --no-foot-fix    no contact-aware foot solve (core/footfix.h)\n"
             "  --quiet          no progress on stderr\n",
             MDC_TRANSITION_MAX_GAP);
 }
@@ -107,6 +108,9 @@ typedef struct score {
     const char *name;
     double apd, ade, fde, mmade, mmfde, pade, pfde; /* sums over windows */
     double bone, skate;                             /* sums over windows x samples */
+    double pen_frames, pen_depth;                   /* sums over windows x samples */
+    double pen_max;                                 /* deepest ankle below the floor (m) */
+    long n_pen;                                     /* transitions with an ankle > 1 cm below */
     double pos[2], vel[2], acc[2];                  /* sums over windows x samples */
     long n_seams_over, n_seams;
     double *jerk; /* (gap + 3) sum of jerk curves */
@@ -129,6 +133,10 @@ typedef struct eval {
     const float **mm_gts;
     double *curve;
 } eval_t;
+
+/* Floor penetration counts an ankle more than this below the clip's floor (m; issue 16's
+ * "never more than 1 cm below the floor"). */
+#define PEN_TOL 0.01
 
 /* Scores K finished motions (L frames each) of window w for method s. */
 static void score_window(eval_t *e, score_t *s, int w, mdc_motion_t *const *res, int K) {
@@ -153,6 +161,10 @@ static void score_window(eval_t *e, score_t *s, int w, mdc_motion_t *const *res,
         const mdc_motion_t *m = res[k];
         s->bone += mdc_metric_bone_error(m, his, gap, e->gt.bones + (size_t) w * 17);
         s->skate += mdc_metric_skating(m, his, gap, e->gt.floor_[e->win[w].clip_no], &e->skate);
+        double below, depth = mdc_metric_penetration(m, his, gap, e->gt.floor_[e->win[w].clip_no],
+                                                     PEN_TOL, &below);
+        s->pen_frames += below, s->pen_depth += depth, s->n_pen += depth > PEN_TOL;
+        if (depth > s->pen_max) s->pen_max = depth;
         int nj = mdc_metric_jerk_curve(m, his, gap, e->curve);
         for (int i = 0; i < nj; i++) s->jerk[i] += e->curve[i];
         mdc_seam_stats_t st;
@@ -282,6 +294,7 @@ done:
 
 typedef struct summary {
     double apd, ade, fde, mmade, mmfde, pade, pfde, bone, skate, pj, auj;
+    double pen_tr, pen_frames, pen_depth, pen_max;
     double pos[2], vel[2], acc[2], over;
 } summary_t;
 
@@ -291,6 +304,8 @@ static void summarise(const eval_t *e, const score_t *s, summary_t *o) {
     o->mmade = s->mmade / nw, o->mmfde = s->mmfde / nw;
     o->pade = s->pade / nw, o->pfde = s->pfde / nw;
     o->bone = s->bone / ns, o->skate = s->skate / ns;
+    o->pen_tr = s->n_pen / ns, o->pen_frames = s->pen_frames / ns;
+    o->pen_depth = s->pen_depth / ns, o->pen_max = s->pen_max;
     for (int q = 0; q < 2; q++)
         o->pos[q] = s->pos[q] / ns, o->vel[q] = s->vel[q] / ns, o->acc[q] = s->acc[q] / ns;
     o->over = s->n_seams ? (double) s->n_seams_over / s->n_seams : 0;
@@ -361,6 +376,8 @@ static void print_json(const eval_t *e, const char *split, const char *sampler, 
         jnum("mmade", o.mmade, 0), jnum("mmfde", o.mmfde, 0);
         jnum("pelvis_ade", o.pade, 0), jnum("pelvis_fde", o.pfde, 0);
         jnum("bone_error_m", o.bone, 0), jnum("foot_skate_ratio", o.skate, 0);
+        jnum("floor_below_transitions", o.pen_tr, 0), jnum("floor_below_frames", o.pen_frames, 0);
+        jnum("floor_depth_mean_m", o.pen_depth, 0), jnum("floor_depth_max_m", o.pen_max, 0);
         jnum("peak_jerk", o.pj, 0), jnum("auj", o.auj, 0);
         jpair("seam_pos_m", o.pos), jpair("seam_vel_ms", o.vel), jpair("seam_acc_ms2", o.acc);
         jnum("seam_acc_over_p95", o.over, 0);
@@ -394,6 +411,14 @@ static void print_tables(const eval_t *e) {
         printf("%-22.22s %7.3f %7.2f %9.1f %9.2f %15s %15s %17s %7.1f\n", e->sc[m].name,
                o[m].bone * 100, o[m].skate * 100, o[m].pj, o[m].auj, p, v, a, o[m].over * 100);
     }
+    printf("\nfeet in the generated frames (floor: the clip's lowest ankle; below: an ankle more "
+           "than 1 cm under it;\ntransitions and frames with one, mean and largest depth of the "
+           "deepest ankle)\n");
+    printf("%-22s %7s %9s %9s %10s %9s\n", "method", "skate%", "below_tr%", "below_fr%",
+           "depth_cm", "max_cm");
+    for (int m = 0; m < N_METHODS; m++)
+        printf("%-22.22s %7.2f %9.1f %9.2f %10.2f %9.2f\n", e->sc[m].name, o[m].skate * 100,
+               o[m].pen_tr * 100, o[m].pen_frames * 100, o[m].pen_depth * 100, o[m].pen_max * 100);
     printf("\nreal motion: 95th percentile of the frame-to-frame acceleration change %.1f m/s^2 "
            "(seams above it: >p95%%)\n",
            e->p95);
@@ -414,7 +439,7 @@ typedef struct opts {
     int split; /* MDC_SPLIT_TRAIN, MDC_SPLIT_VAL, or 2 = all */
     const char *split_name;
     int json;
-    int no_blend, no_bone_fix;
+    int no_blend, no_bone_fix, no_foot_fix;
     int list;
     int rig; /* --rig: the clips' own rigs, seams in rotation space (eval_rig.h) */
 } opts_t;
@@ -447,6 +472,10 @@ static int parse(int argc, char **argv, opts_t *o) {
         }
         if (!strcmp(a, "--no-bone-fix")) {
             o->no_bone_fix = 1;
+            continue;
+        }
+        if (!strcmp(a, "--no-foot-fix")) {
+            o->no_foot_fix = 1;
             continue;
         }
         if (!strcmp(a, "--list")) {
@@ -682,6 +711,7 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
     tp.sample.seed = (uint64_t) o->seed;
     tp.seam_blend = !o->no_blend;
     tp.bone_fix = !o->no_bone_fix;
+    tp.foot_fix = !o->no_foot_fix;
     int group = (int) (4 * S->batch / e.K);
     if (group < 1) group = 1;
     if (run_net(&e, &e.sc[M_ZERO], S->zeng, S->zctx, &tp, group, &err) < 0 ||
@@ -822,6 +852,7 @@ static int run(int argc, char **argv) {
         rtp.sample.steps = (int) o.steps, rtp.sample.sampler = o.sampler, rtp.sample.eta = o.eta;
         rtp.sample.seed = (uint64_t) o.seed;
         rtp.seam_blend = !o.no_blend, rtp.bone_fix = !o.no_bone_fix;
+        rtp.foot_fix = !o.no_foot_fix;
         status = mdc_cli_eval_rig(eng, ds, o.data, o.n_data, o.split, &rtp, (int) o.windows,
                                   isatty(STDERR_FILENO) ? 0 : 1);
         goto done;

@@ -19,6 +19,10 @@ int mdc_cli_transition_opt(const char *cmd, int argc, char **argv, int *i,
         p->bone_fix = 0;
         return 1;
     }
+    if (!strcmp(a, "--no-foot-fix")) {
+        p->foot_fix = 0;
+        return 1;
+    }
     static const char *const valued[] = {"--samples", "--steps", "--seed", "--eta",
                                          "--sampler", "--pad",   "--his",  "--fut"};
     int known = 0;

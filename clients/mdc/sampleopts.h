@@ -10,7 +10,8 @@
  *   }
  *
  * Flags: --samples K (1..max_samples), --steps S, --seed S, --eta E, --sampler ddim|ddpm,
- * --pad both|last|repeat|zero|linear, --his H, --fut F, --no-blend, --no-bone-fix.
+ * --pad both|last|repeat|zero|linear, --his H, --fut F, --no-blend, --no-bone-fix,
+ * --no-foot-fix.
  * MDC_CLI_TRANSITION_OPTS_USAGE is their help text.
  */
 #ifndef MDC_CLI_SAMPLEOPTS_H
@@ -32,6 +33,7 @@ int mdc_cli_transition_opt(const char *cmd, int argc, char **argv, int *i,
     "  --his H          context frames before each gap (default: the model's t_his)\n"         \
     "  --fut F          context frames after each gap (default: the model's t_fut)\n"          \
     "  --no-blend       the network's frames without seam blending\n"                          \
-    "  --no-bone-fix    the network's bone lengths (default: the clips')\n"
+    "  --no-bone-fix    the network's bone lengths (default: the clips')\n"                    \
+    "  --no-foot-fix    no contact-aware foot solve (default: feet pinned, above the floor)\n"
 
 #endif

@@ -40,7 +40,8 @@ assert names[0] == "linear interpolation" and names[1].startswith("zero model"),
 assert names[2].startswith("model ") and names[3] == "ground truth", names
 keys = ["apd", "ade", "fde", "mmade", "mmfde", "pelvis_ade", "pelvis_fde", "bone_error_m",
         "foot_skate_ratio", "peak_jerk", "auj", "seam_pos_m", "seam_vel_ms", "seam_acc_ms2",
-        "seam_acc_over_p95", "real_acc_change_p95", "windows", "samples", "his", "gap", "fut"]
+        "seam_acc_over_p95", "real_acc_change_p95", "windows", "samples", "his", "gap", "fut",
+        "floor_below_transitions", "floor_below_frames", "floor_depth_mean_m", "floor_depth_max_m"]
 for r in rows:
     for k in keys:
         assert k in r, (r["method"], k)
@@ -50,6 +51,8 @@ assert lin["apd"] == 0 and lin["samples"] == 1 and lin["ade"] > 0, lin
 assert zero["samples"] == 3 and zero["apd"] > 0, zero
 assert gt["ade"] == 0 and gt["fde"] == 0 and gt["auj"] == 0, gt
 assert gt["bone_error_m"] < 1e-3, gt
+# The floor is the clip's lowest ankle: the real frames never go under it.
+assert gt["floor_depth_max_m"] == 0 and gt["floor_below_frames"] == 0, gt
 # An untrained model outputs eps = 0 exactly: it is the zero model, figure for figure.
 for k in keys:
     assert zero[k] == model[k], (k, zero[k], model[k])
@@ -118,8 +121,9 @@ check "linear ADE/FDE/MMADE match a Python recomputation (1e-4)" "grep -q 'basel
 mdc eval --model "$tmp/tiny.safetensors" --data "$a" --data "$b" --split all --gap 9 \
     --samples 2 --steps 2 --windows 3 --quiet >"$tmp/t" 2>&1
 rc=$?
-check "table: exits 0 with both tables and 4 rows" "[[ $rc == 0 ]] && grep -q 'MMADE' $tmp/t && \
-    grep -q 'skate%' $tmp/t && [[ \$(grep -c '^linear interpolation' $tmp/t) == 2 ]] && \
+check "table: exits 0 with the three tables and 4 rows" "[[ $rc == 0 ]] && grep -q 'MMADE' $tmp/t && \
+    grep -q 'skate%' $tmp/t && grep -q 'below_tr%' $tmp/t && \
+    [[ \$(grep -c '^linear interpolation' $tmp/t) == 3 ]] && \
     grep -q '^ground truth' $tmp/t && grep -q '95th percentile' $tmp/t"
 
 # The paper's layout on the default config (51 features): 20 + 90 + 15.

@@ -1,0 +1,406 @@
+/*
+ * footfix.c - contact-aware foot solve for generated frames (see footfix.h).
+ *
+ * Design. The solve works per foot on one sequence: the last CTX frames of A, the gap, the
+ * first CTX frames of B (the known frames give the detector its context and the seams their
+ * inherited contacts; they are never changed).
+ *
+ * 1. Floor and contacts. floor(t) interpolates A's and B's lowest ankle height across the
+ *    gap. Height h = y - floor(t), horizontal speed v by central differences. A two-threshold
+ *    detector (enter below on_height and on_speed, leave above off_height or off_speed) marks
+ *    contact frames over the whole sequence.
+ * 2. Pins. Every maximal run of contact frames that reaches into the gap is a contact. One
+ *    that contains A's last frame is pinned where A's foot is at that frame, one that
+ *    contains B's first frame where B's foot is (both: from one to the other along a
+ *    smoothstep, the foot cannot stay put); a contact inside the gap (min_frames or longer)
+ *    at the mean of its horizontal positions and at the floor plus the foot's rest height
+ *    (median height above the floor of A's and B's contact frames, interpolated). On its
+ *    frames the ankle's offset from the network's is D = pin - p, faded in over seam_frames
+ *    next to a seam with the quintic smoothstep (zero offset, slope and curvature at the
+ *    seam frame, which seam blending already made continue the clip).
+ * 3. Swings. Between two contacts, D follows the quintic Hermite curve that starts and ends
+ *    with the contacts' own offsets, slopes and curvatures (one-sided differences of D over
+ *    the contact frames), so the corrected foot leaves and lands at rest and its position,
+ *    velocity and acceleration stay continuous; the catch-up is spread over the whole swing.
+ *    Towards a seam D goes to zero the same way; a span longer than 2 max_blend_frames
+ *    returns to zero within max_blend_frames of each contact and is the network's between.
+ * 4. Floor. Where the corrected ankle is below the floor by L(t), the ankle is raised by the
+ *    upper envelope of smooth bumps L(s) K(t - s) (K(0) = 1, zero beyond ramp_frames or at a
+ *    seam, whichever is nearer): at least L everywhere, so no ankle ends below the floor,
+ *    with no step in position. Right next to a seam the ankle may stay up to 1 cm under it
+ *    (fading to 0 over ramp_frames), so a dip at the seam does not become a step.
+ * 5. Legs. Every moved leg is re-solved by two-bone IK from its hip (mdc_footfix_leg_ik):
+ *    lengths kept, the knee in the plane of hip, old knee and new ankle, and on the old knee's
+ *    side, the interior knee angle at most knee_max_deg (a target out of reach is pulled
+ *    towards the hip, so the foot then slips or lifts a little instead of the leg stretching).
+ *
+ * Limits: the pelvis and upper body are the network's; a contact the pelvis outruns is held
+ * only as far as the leg reaches. The ankle's direction to the toes is unknown (17 joints).
+ */
+#include "footfix.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "skeleton.h"
+
+enum { CTX = 50 }; /* known frames of A and B the detector and rest heights look at */
+
+/* How far under the floor an ankle may stay right next to a seam (m): the limit the issue
+ * allows, so a dip at the seam is not turned into a step. */
+#define SEAM_TOL 0.01
+
+mdc_footfix_params_t mdc_footfix_default_params(void) {
+    mdc_footfix_params_t p;
+    memset(&p, 0, sizeof p);
+    p.on_height = 0.03;
+    p.off_height = 0.06;
+    p.on_speed = 0.3;
+    p.off_speed = 0.6;
+    p.min_frames = 3;
+    p.ramp_frames = 6;
+    p.max_blend_frames = 15;
+    p.seam_frames = 12;
+    p.knee_max_deg = 179.5;
+    return p;
+}
+
+/* Quintic smoothstep on [0, 1]: 0 and 1 at the ends with zero first and second derivative. */
+static double smooth5(double x) {
+    if (x <= 0) return 0;
+    if (x >= 1) return 1;
+    return x * x * x * (x * (6 * x - 15) + 10);
+}
+
+/* ------------------------------------------------------------------ leg IK */
+
+static double dot3(const double *a, const double *b) {
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+int mdc_footfix_leg_ik(const float *hip, float *knee, float *ankle, const double *target,
+                       double knee_max_deg) {
+    double k0[3], s0[3], t[3];
+    for (int a = 0; a < 3; a++) {
+        k0[a] = (double) knee[a] - hip[a];
+        s0[a] = (double) ankle[a] - knee[a];
+        t[a] = target[a] - hip[a];
+    }
+    const double L1 = sqrt(dot3(k0, k0)), L2 = sqrt(dot3(s0, s0));
+    double d = sqrt(dot3(t, t));
+    if (L1 < 1e-9 || L2 < 1e-9 || d < 1e-9) return 0;
+    /* reach: |L1 - L2| (folded) to the length at the straightest allowed knee */
+    double cmax = cos(knee_max_deg * M_PI / 180.0);
+    double dmax = sqrt(fmax(0.0, L1 * L1 + L2 * L2 - 2 * L1 * L2 * cmax));
+    double dmin = fabs(L1 - L2) + 1e-6;
+    int clamped = 0;
+    if (d > dmax) d = dmax, clamped = 1;
+    if (d < dmin) d = dmin, clamped = 1;
+    double n0 = sqrt(dot3(t, t)), u[3] = {t[0] / n0, t[1] / n0, t[2] / n0};
+    /* bend direction: perpendicular to the new leg axis and to the old bend plane's normal
+     * n = (knee - hip) x (ankle - hip), on the side the old knee was (the hinge axis is kept) */
+    double a0[3] = {k0[0] + s0[0], k0[1] + s0[1], k0[2] + s0[2]};
+    double nn[3] = {k0[1] * a0[2] - k0[2] * a0[1], k0[2] * a0[0] - k0[0] * a0[2],
+                    k0[0] * a0[1] - k0[1] * a0[0]};
+    double v[3] = {u[1] * nn[2] - u[2] * nn[1], u[2] * nn[0] - u[0] * nn[2],
+                   u[0] * nn[1] - u[1] * nn[0]};
+    double nv = sqrt(dot3(v, v));
+    if (nv < 1e-9 * L1 * L1) {
+        /* a straight old leg has no plane: the old knee offset off the new axis */
+        double ku = dot3(k0, u);
+        for (int a = 0; a < 3; a++) v[a] = k0[a] - ku * u[a];
+        nv = sqrt(dot3(v, v));
+    }
+    double along = (L1 * L1 - L2 * L2 + d * d) / (2 * d);
+    double h = sqrt(fmax(0.0, L1 * L1 - along * along));
+    for (int a = 0; a < 3; a++) {
+        double vn = nv > 1e-9 ? v[a] / nv : 0.0;
+        knee[a] = (float) (hip[a] + along * u[a] + h * vn);
+        ankle[a] = (float) (hip[a] + d * u[a]);
+    }
+    return clamped;
+}
+
+/* ------------------------------------------------------------------ solve */
+
+typedef struct foot_seq {
+    int N, na, n;      /* sequence length, known frames of A first, gap frames */
+    const float **row; /* (N) pose pointers: A tail, gen, B head */
+    double *h, *v;     /* (N) height above the floor, horizontal speed */
+    double *floor_;    /* (N) floor at each frame */
+    unsigned char *c;  /* (N) contact */
+} foot_seq_t;
+
+static double median_inplace(double *x, int n) {
+    /* insertion sort: n <= 2 * CTX */
+    for (int i = 1; i < n; i++) {
+        double k = x[i];
+        int j = i - 1;
+        while (j >= 0 && x[j] > k) x[j + 1] = x[j], j--;
+        x[j + 1] = k;
+    }
+    return n % 2 ? x[n / 2] : 0.5 * (x[n / 2 - 1] + x[n / 2]);
+}
+
+static double clip_floor(const mdc_motion_t *m) {
+    double f = INFINITY;
+    for (int t = 0; t < m->n_frames; t++) {
+        double l = mdc_motion_at(m, t, MDC_J_L_ANKLE)[1], r = mdc_motion_at(m, t, MDC_J_R_ANKLE)[1];
+        f = fmin(f, fmin(l, r));
+    }
+    return f;
+}
+
+/* Heights, speeds and contacts of one ankle over the sequence. */
+static void detect(foot_seq_t *s, int joint, double rate, const mdc_footfix_params_t *p) {
+    for (int i = 0; i < s->N; i++) {
+        s->h[i] = s->row[i][3 * joint + 1] - s->floor_[i];
+        int i0 = i > 0 ? i - 1 : i, i1 = i < s->N - 1 ? i + 1 : i;
+        const float *a = s->row[i0] + 3 * joint, *b = s->row[i1] + 3 * joint;
+        double dx = (double) b[0] - a[0], dz = (double) b[2] - a[2];
+        s->v[i] = i1 > i0 ? sqrt(dx * dx + dz * dz) * rate / (i1 - i0) : 0.0;
+    }
+    int in = 0;
+    for (int i = 0; i < s->N; i++) {
+        if (!in)
+            in = s->h[i] < p->on_height && s->v[i] < p->on_speed;
+        else
+            in = !(s->h[i] > p->off_height || s->v[i] > p->off_speed);
+        s->c[i] = (unsigned char) in;
+    }
+}
+
+/* Median height above the floor of the known contact frames in [i0, i1); def when none. */
+static double rest_height(const foot_seq_t *s, int i0, int i1, double *tmp, double def) {
+    int k = 0;
+    for (int i = i0; i < i1; i++)
+        if (s->c[i]) tmp[k++] = s->h[i];
+    return k ? fmax(0.0, median_inplace(tmp, k)) : def;
+}
+
+/* A knot of the offset curve: gap frame g (-1 and n: the seams), value, slope and curvature
+ * per frame. */
+typedef struct knot {
+    int g;
+    double d[3], m[3], c[3];
+} knot_t;
+
+/* D at gap frame g, zero at the seams and beyond (the known frames are not moved). */
+static double dget(const double *D, int n, int g, int a) {
+    return g < 0 || g >= n ? 0.0 : D[3 * g + a];
+}
+
+/* The knot at contact frame g at the edge of a span on side dir (+1: the span is after g,
+ * -1: before): the offset there, and its slope and curvature from one-sided differences over
+ * the contact's own frames (or the seam, where the offset is zero), so the corrected foot
+ * leaves and reaches the contact with the contact's own velocity and acceleration. */
+static void knot_at(const unsigned char *known, int n, int g, int dir, const double *D, knot_t *k) {
+    int g1 = g - dir, g2 = g - 2 * dir;
+    int has1 = g1 < 0 || g1 >= n || known[g1];
+    int has2 = has1 && (g2 < 0 || g2 >= n || known[g2]);
+    k->g = g;
+    for (int a = 0; a < 3; a++) {
+        double d0 = dget(D, n, g, a), d1 = dget(D, n, g1, a), d2 = dget(D, n, g2, a);
+        k->d[a] = d0;
+        k->m[a] = has1 ? (d0 - d1) * dir : 0.0;
+        k->c[a] = has2 ? d0 - 2 * d1 + d2 : 0.0;
+    }
+}
+
+/* D at the gap frames strictly between knots l and r: the quintic Hermite curve with the
+ * knots' values, slopes and curvatures, so the corrected foot's position, velocity and
+ * acceleration carry on at both ends. */
+static void hermite_fill(double *D, const knot_t *l, const knot_t *r) {
+    const double L = r->g - l->g;
+    for (int g = l->g + 1; g < r->g; g++) {
+        double x = (g - l->g) / L, x2 = x * x, x3 = x2 * x, x4 = x3 * x, x5 = x4 * x;
+        double h0 = 1 - 10 * x3 + 15 * x4 - 6 * x5, h1 = x - 6 * x3 + 8 * x4 - 3 * x5;
+        double h2 = 0.5 * x2 - 1.5 * x3 + 1.5 * x4 - 0.5 * x5, h3 = 0.5 * x3 - x4 + 0.5 * x5;
+        double h4 = -4 * x3 + 7 * x4 - 3 * x5, h5 = 10 * x3 - 15 * x4 + 6 * x5;
+        for (int a = 0; a < 3; a++)
+            D[3 * g + a] = h0 * l->d[a] + h1 * L * l->m[a] + h2 * L * L * l->c[a] +
+                           h3 * L * L * r->c[a] + h4 * L * r->m[a] + h5 * r->d[a];
+    }
+}
+
+int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b,
+                      const mdc_footfix_params_t *p, mdc_footfix_stats_t *stats, mdc_error_t *err) {
+    if (stats) memset(stats, 0, sizeof *stats);
+    if (!a || !b || !p) return mdc_error_set(err, MDC_EINVAL, "foot solve: missing clip or params");
+    if (a->n_joints != MDC_H36M_JOINTS || b->n_joints != MDC_H36M_JOINTS || a->n_frames < 1 ||
+        b->n_frames < 1 || n < 0)
+        return mdc_error_set(err, MDC_ESHAPE,
+                             "foot solve: clips need 17 joints and frames (A %d x %d, B %d x %d), "
+                             "gap %d",
+                             a->n_frames, a->n_joints, b->n_frames, b->n_joints, n);
+    if (n == 0) return MDC_OK;
+    const int J3 = 3 * MDC_H36M_JOINTS, R = p->ramp_frames > 0 ? p->ramp_frames : 1;
+    const int na = a->n_frames < CTX ? a->n_frames : CTX,
+              nb = b->n_frames < CTX ? b->n_frames : CTX;
+    const int N = na + n + nb;
+    const int RS = p->seam_frames > 0 ? p->seam_frames : 1;
+    const double rate = a->rate > 0 ? a->rate : 50.0;
+    /* one block: rows (N ptrs), h, v, floor (N each), 2 feet x (flags, D[3]) (n each), lift (n),
+     * raise (n), new ankle (n x 3), tmp (2 CTX), contact flags (N) */
+    size_t nd = (size_t) 3 * N + (size_t) 2 * 4 * n + (size_t) 2 * n + (size_t) 3 * n + 2 * CTX;
+    char *blk = malloc(sizeof(float *) * (size_t) N + sizeof(double) * nd + (size_t) N);
+    if (!blk) return mdc_error_set(err, MDC_ENOMEM, "foot solve: out of memory for %d frames", n);
+    foot_seq_t s = {.N = N, .na = na, .n = n};
+    s.row = (const float **) blk;
+    double *dp = (double *) (blk + sizeof(float *) * (size_t) N);
+    s.h = dp, s.v = dp + N, s.floor_ = dp + 2 * N;
+    double *Wt = dp + 3 * N;            /* (2, n) contact flags (as bytes) */
+    double *Tg = Wt + 2 * (size_t) n;   /* (2, n, 3) offsets */
+    double *lift = Tg + 6 * (size_t) n; /* (n) */
+    double *raise = lift + n;           /* (n) */
+    double *na3 = raise + n;            /* (n, 3) new ankle */
+    double *tmp = na3 + 3 * (size_t) n; /* (2 CTX) */
+    s.c = (unsigned char *) (tmp + 2 * CTX);
+
+    const double fa = clip_floor(a), fb = clip_floor(b);
+    for (int i = 0; i < na; i++) {
+        s.row[i] = mdc_motion_at(a, a->n_frames - na + i, 0);
+        s.floor_[i] = fa;
+    }
+    for (int g = 0; g < n; g++) {
+        double u = (double) (g + 1) / (n + 1);
+        s.row[na + g] = gen + (size_t) g * J3;
+        s.floor_[na + g] = (1 - u) * fa + u * fb;
+    }
+    for (int i = 0; i < nb; i++) {
+        s.row[na + n + i] = mdc_motion_at(b, i, 0);
+        s.floor_[na + n + i] = fb;
+    }
+    /* gen is read through s.row (both feet detect on the network's frames); the new frames go
+     * to out and replace gen at the end */
+    static const int ankles[2] = {MDC_J_R_ANKLE, MDC_J_L_ANKLE};
+    static const int knees[2] = {MDC_J_R_KNEE, MDC_J_L_KNEE};
+    static const int hips[2] = {MDC_J_R_HIP, MDC_J_L_HIP};
+    float *out = malloc(sizeof(float) * (size_t) n * J3);
+    if (!out) {
+        free(blk);
+        return mdc_error_set(err, MDC_ENOMEM, "foot solve: out of memory for %d frames", n);
+    }
+    memcpy(out, gen, sizeof(float) * (size_t) n * J3);
+    mdc_footfix_stats_t st = {0};
+    for (int f = 0; f < 2; f++) {
+        const int j = ankles[f];
+        detect(&s, j, rate, p);
+        double ra = rest_height(&s, 0, na, tmp, -1.0), rb = rest_height(&s, na + n, N, tmp, -1.0);
+        if (ra < 0) ra = rb < 0 ? 0.0 : rb;
+        if (rb < 0) rb = ra;
+        double *D = Tg + (size_t) f * 3 * n; /* (n, 3) offset from the network's ankle */
+        unsigned char *known = (unsigned char *) (Wt + (size_t) f * n); /* (n) in a contact */
+        memset(D, 0, sizeof(double) * 3 * n);
+        memset(known, 0, (size_t) n);
+        for (int i = 0; i < N;) {
+            if (!s.c[i]) {
+                i++;
+                continue;
+            }
+            int e = i;
+            while (e + 1 < N && s.c[e + 1]) e++;
+            const int s0 = i;
+            i = e + 1;
+            if (e < na || s0 >= na + n) continue; /* all in the known frames */
+            int touch_a = s0 < na, touch_b = e >= na + n;
+            if (!touch_a && !touch_b && e - s0 + 1 < p->min_frames) continue;
+            st.contacts++;
+            int g0 = s0 - na < 0 ? 0 : s0 - na, g1 = e - na > n - 1 ? n - 1 : e - na;
+            double mean[3] = {0, 0, 0};
+            for (int g = g0; g <= g1; g++)
+                for (int k = 0; k < 3; k++) mean[k] += s.row[na + g][3 * j + k];
+            for (int k = 0; k < 3; k++) mean[k] /= (g1 - g0 + 1);
+            const float *pa = s.row[na - 1] + 3 * j, *pb = s.row[na + n] + 3 * j;
+            for (int g = g0; g <= g1; g++) {
+                double q[3];
+                if (touch_a && touch_b) {
+                    double u = smooth5((double) (g + 1) / (n + 1));
+                    for (int k = 0; k < 3; k++) q[k] = (1 - u) * pa[k] + u * pb[k];
+                } else if (touch_a) {
+                    for (int k = 0; k < 3; k++) q[k] = pa[k];
+                } else if (touch_b) {
+                    for (int k = 0; k < 3; k++) q[k] = pb[k];
+                } else {
+                    double u = (double) (g + 1) / (n + 1);
+                    q[0] = mean[0], q[2] = mean[2];
+                    q[1] = s.floor_[na + g] + (1 - u) * ra + u * rb;
+                }
+                /* next to a seam the pin fades in from the network's foot, which the seam
+                 * blending already made continue the clip's (C2: zero offset, slope and
+                 * curvature at the seam frame) */
+                double w =
+                    smooth5((double) (g + 1) / (RS + 1)) * smooth5((double) (n - g) / (RS + 1));
+                for (int k = 0; k < 3; k++) D[3 * g + k] = w * (q[k] - s.row[na + g][3 * j + k]);
+                known[g] = 1;
+                st.pinned++;
+            }
+        }
+        /* between contacts: Hermite curves that leave and reach each contact with the foot at
+         * rest (slope of D = minus the network's ankle velocity) and meet the seams at zero */
+        for (int g = 0; g < n;) {
+            if (known[g]) {
+                g++;
+                continue;
+            }
+            int u0 = g, u1 = g;
+            while (u1 + 1 < n && !known[u1 + 1]) u1++;
+            g = u1 + 1;
+            if (u0 == 0 && u1 == n - 1) break; /* no contact in the gap */
+            knot_t l = {u0 - 1, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+            knot_t r = {u1 + 1, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+            if (u0 > 0) knot_at(known, n, u0 - 1, +1, D, &l);
+            if (u1 < n - 1) knot_at(known, n, u1 + 1, -1, D, &r);
+            const int M = p->max_blend_frames > 0 ? p->max_blend_frames : 1;
+            if (r.g - l.g <= 2 * M) {
+                hermite_fill(D, &l, &r);
+            } else {
+                knot_t lz = {l.g + M, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+                knot_t rz = {r.g - M, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+                hermite_fill(D, &l, &lz);
+                hermite_fill(D, &rz, &r);
+            }
+        }
+        for (int g = 0; g < n; g++) {
+            const float *pg = s.row[na + g] + 3 * j;
+            for (int k = 0; k < 3; k++) na3[3 * g + k] = pg[k] + D[3 * g + k];
+            /* next to a seam the ankle may stay up to SEAM_TOL under the floor, fading to 0
+             * over R frames: a lift right at the seam would be a step */
+            int ds = g + 1 < n - g ? g + 1 : n - g;
+            double tol = SEAM_TOL * (1 - smooth5((double) ds / (R + 1)));
+            lift[g] = fmax(0.0, s.floor_[na + g] - tol - na3[3 * g + 1]);
+        }
+        for (int g = 0; g < n; g++) {
+            double up = 0;
+            int k0 = g - R < 0 ? 0 : g - R, k1 = g + R > n - 1 ? n - 1 : g + R;
+            for (int k = k0; k <= k1; k++) {
+                if (!(lift[k] > 0)) continue;
+                /* the bump reaches zero at a seam at the latest (frames -1 and n) */
+                int w = g < k ? (k + 1 < R + 1 ? k + 1 : R + 1) : (n - k < R + 1 ? n - k : R + 1);
+                up = fmax(up, lift[k] * smooth5(1.0 - (double) abs(g - k) / w));
+            }
+            raise[g] = up;
+            if (up > 1e-6) {
+                st.lifted++;
+                st.max_lift = fmax(st.max_lift, up);
+            }
+        }
+        for (int g = 0; g < n; g++) na3[3 * g + 1] += raise[g];
+        /* legs */
+        for (int g = 0; g < n; g++) {
+            float *pose = out + (size_t) g * J3;
+            const float *old = pose + 3 * j;
+            double dd = 0;
+            for (int k = 0; k < 3; k++) dd = fmax(dd, fabs(na3[3 * g + k] - old[k]));
+            if (dd < 1e-7) continue;
+            st.clamped += mdc_footfix_leg_ik(pose + 3 * hips[f], pose + 3 * knees[f], pose + 3 * j,
+                                             na3 + 3 * g, p->knee_max_deg);
+        }
+    }
+    memcpy(gen, out, sizeof(float) * (size_t) n * J3);
+    free(out);
+    free(blk);
+    if (stats) *stats = st;
+    return MDC_OK;
+}

@@ -1,0 +1,81 @@
+/*
+ * footfix.h - contact-aware foot solve for generated transition frames.
+ *
+ * The network's gait lets a planted foot slide with the pelvis and sink below the floor. This
+ * module post-processes the generated frames of a transition (after seam blending and the
+ * bone-length fix, core/transition.h): it finds foot contacts, pins each foot's horizontal
+ * position and its height during a contact, keeps every ankle at or above the floor, and
+ * re-solves each moved leg with two-bone IK (hip fixed, thigh and shin lengths kept, the knee
+ * in its own bend plane), so the body stays connected:
+ *
+ *   mdc_footfix_params_t p = mdc_footfix_default_params();
+ *   mdc_footfix_stats_t st;
+ *   // gen: the n generated frames (n, 17, 3), between the last frame of a and the first of b
+ *   mdc_footfix_apply(gen, n, a, b, &p, &st, &err);
+ *
+ * Inputs: a and b are 17-joint motions at the rate of gen (the model rate): a's last frame
+ * comes right before gen[0], b's first right after gen[n-1]. Their frames are read, never
+ * written: only gen changes, and only the ankles and knees of legs that are moved.
+ *
+ * Floor: the lowest ankle height of a, of b, interpolated linearly across the gap (two clips
+ * may have been recorded on different floors). Contacts: an ankle enters contact when it is
+ * less than on_height above the floor and its horizontal speed is below on_speed, and leaves
+ * it when above off_height or faster than off_speed (hysteresis), run over the last and
+ * first frames of a and b as well, so a contact at a seam is inherited from the clip: it is
+ * pinned where the clip's foot is. docs/ALGORITHMS.md ("Foot contact") has the whole method.
+ *
+ * Cost: O(n) per foot plus one small allocation; nothing is done for n < 1. Reentrant.
+ */
+#ifndef MDC_FOOTFIX_H
+#define MDC_FOOTFIX_H
+
+#include "motion.h"
+#include "status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct mdc_footfix_params {
+    double on_height;     /* enter contact: ankle less than this above the floor (m), 0.03 */
+    double off_height;    /* leave contact: ankle more than this above the floor (m), 0.06 */
+    double on_speed;      /* enter contact: horizontal ankle speed below this (m/s), 0.3 */
+    double off_speed;     /* leave contact: horizontal ankle speed above this (m/s), 0.6 */
+    int min_frames;       /* shortest contact inside the gap that is pinned, 3 */
+    int ramp_frames;      /* half-width of the floor lift's bump (frames), 6 */
+    int max_blend_frames; /* longest blend from a contact's offset back to the network's foot
+                           * (frames): swings up to twice this long are blended whole, 15 */
+    int seam_frames;      /* a pin next to a seam fades in over this many frames from the
+                           * network's foot (which seam blending made continue the clip's), 12 */
+    double knee_max_deg;  /* straightest knee the IK makes (interior hip-knee-ankle angle), the
+                           * 99.5th percentile of the training data, 179.5 */
+} mdc_footfix_params_t;
+
+mdc_footfix_params_t mdc_footfix_default_params(void);
+
+/* What one call did, summed over both feet. */
+typedef struct mdc_footfix_stats {
+    int contacts;    /* contact intervals that touch the gap (inherited ones included) */
+    int pinned;      /* foot-frames of the gap pulled towards a contact pin (weight > 0) */
+    int lifted;      /* foot-frames raised to keep the ankle at the floor */
+    double max_lift; /* largest lift (m) */
+    int clamped;     /* foot-frames whose target was out of the leg's reach */
+} mdc_footfix_stats_t;
+
+/* Applies the foot solve to gen (n, 17, 3) in place, given the clips before and after it.
+ * stats may be NULL. Errors: shapes (17 joints, n >= 0, a and b with frames) and out of
+ * memory; gen is unchanged on error. */
+int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b,
+                      const mdc_footfix_params_t *p, mdc_footfix_stats_t *stats, mdc_error_t *err);
+
+/* Two-bone IK of one leg: moves knee and ankle (each float[3]) so the ankle reaches target
+ * (clamped to the reach that knee angles in [.., knee_max_deg] and a folded knee allow),
+ * keeping |knee - hip| and |ankle - knee| and the knee on its side of the hip-target line in
+ * the plane of hip, knee and target. Returns 1 when the target was clamped, 0 otherwise. */
+int mdc_footfix_leg_ik(const float *hip, float *knee, float *ankle, const double *target,
+                       double knee_max_deg);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
