@@ -3,8 +3,9 @@
 #
 # Starts mdcd with the bundled model (models/default.safetensors) on 127.0.0.1:${MDC_PORT:-8080}
 # in the foreground (Ctrl-C drains and stops it); extra arguments go to mdcd. Should the model
-# file be missing (a checkout without it), it prints the paper configuration (`mdc info --config paper`) and
-# runs a completion demo between two real clips from ../shared/data with an untrained model.
+# file be missing (a checkout without it), it prints the paper configuration
+# (`mdc info --config paper`) and runs a completion demo between two real clips from
+# ../shared/data with an untrained model.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh

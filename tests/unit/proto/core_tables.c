@@ -1,8 +1,8 @@
 /*
  * proto keeps its own copies of a few core tables so that it depends on nothing of ours
- * (DESIGN.md: proto knows nothing of tensors). This test is what keeps the copies honest:
- * joint names and parents (core/skeleton.h), IMU segment names (core/imu.h), padding names
- * and values (core/diffusion.h mdc_pad_t) and sampler values (mdc_sampler_kind_t).
+ * (docs/ARCHITECTURE.md: proto knows nothing of tensors). This test is what keeps the copies
+ * honest: joint names and parents (core/skeleton.h), IMU segment names (core/imu.h), padding
+ * names and values (core/diffusion.h mdc_pad_t) and sampler values (mdc_sampler_kind_t).
  */
 #include <string.h>
 
