@@ -631,7 +631,14 @@ static void test_speed(void) {
            t * 1e3, t2 * 1e3);
     /* the issue's bound: 5 % of one 90-frame DDIM-100 transition at batch 1, about 2.4 s on
      * the 2-core development machine (mdc bench), i.e. 120 ms; Release builds take ~3 ms */
-    T_CHECK(t > 0 && t < 0.12, "bench %g s (%s)", t, err.msg);
+#if defined(__SANITIZE_THREAD__)
+    /* ThreadSanitizer runs this code 5-15x slower (and the transition the bound stands for
+     * just as much): the same budget, scaled. */
+    const double bound = 1.2;
+#else
+    const double bound = 0.12;
+#endif
+    T_CHECK(t > 0 && t < bound, "bench %g s (%s)", t, err.msg);
 }
 
 static void summary(void) {
