@@ -1552,7 +1552,7 @@ fail:
     uv_close((uv_handle_t *) &s->watchdog_timer, NULL);
     uv_close((uv_handle_t *) &s->sweep_timer, NULL);
     uv_run(loop, UV_RUN_DEFAULT);
-    if (s->ctx) { /* second half (stack notes): frees what the first left for the loop */
+    if (s->ctx) { /* second half (docs/ARCHITECTURE.md): frees what the first left */
         lws_context_destroy(s->ctx);
         uv_run(loop, UV_RUN_DEFAULT);
     }
