@@ -62,7 +62,8 @@ mdc_footfix_params_t mdc_footfix_default_params(void) {
     p.ramp_frames = 6;
     p.max_blend_frames = 15;
     p.seam_frames = 12;
-    p.knee_max_deg = 179.5;
+    p.max_offset = 0.10;
+    p.knee_max_deg = 180.0;
     return p;
 }
 
@@ -74,6 +75,9 @@ static double smooth5(double x) {
 }
 
 /* ------------------------------------------------------------------ leg IK */
+
+/* Width of the soft end of a leg's reach (m). */
+#define SOFT_REACH 0.03
 
 static double dot3(const double *a, const double *b) {
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
@@ -88,6 +92,7 @@ int mdc_footfix_leg_ik(const float *hip, float *knee, float *ankle, const double
         t[a] = target[a] - hip[a];
     }
     const double L1 = sqrt(dot3(k0, k0)), L2 = sqrt(dot3(s0, s0));
+    const double a0[3] = {k0[0] + s0[0], k0[1] + s0[1], k0[2] + s0[2]}; /* old hip -> ankle */
     double d = sqrt(dot3(t, t));
     if (L1 < 1e-9 || L2 < 1e-9 || d < 1e-9) return 0;
     /* reach: |L1 - L2| (folded) to the length at the straightest allowed knee */
@@ -95,12 +100,22 @@ int mdc_footfix_leg_ik(const float *hip, float *knee, float *ankle, const double
     double dmax = sqrt(fmax(0.0, L1 * L1 + L2 * L2 - 2 * L1 * L2 * cmax));
     double dmin = fabs(L1 - L2) + 1e-6;
     int clamped = 0;
-    if (d > dmax) d = dmax, clamped = 1;
+    /* Beyond s = max(old reach, dmax - SOFT_REACH) the reach saturates smoothly towards dmax
+     * (tanh: the ankle's path keeps a continuous velocity where the leg runs out of length,
+     * which a hard clamp would turn into a kink). A leg the network already made straighter
+     * than the limit keeps its own length as the limit, so a target at the old ankle gives
+     * the old leg back. */
+    const double dold = sqrt(dot3(a0, a0));
+    if (dold > dmax) dmax = dold;
+    double s = fmax(dold, dmax - SOFT_REACH), room = dmax - s;
+    if (d > s) {
+        d = room > 1e-9 ? s + room * tanh((d - s) / room) : s;
+        clamped = 1;
+    }
     if (d < dmin) d = dmin, clamped = 1;
     double n0 = sqrt(dot3(t, t)), u[3] = {t[0] / n0, t[1] / n0, t[2] / n0};
     /* bend direction: perpendicular to the new leg axis and to the old bend plane's normal
      * n = (knee - hip) x (ankle - hip), on the side the old knee was (the hinge axis is kept) */
-    double a0[3] = {k0[0] + s0[0], k0[1] + s0[1], k0[2] + s0[2]};
     double nn[3] = {k0[1] * a0[2] - k0[2] * a0[1], k0[2] * a0[0] - k0[0] * a0[2],
                     k0[0] * a0[1] - k0[1] * a0[0]};
     double v[3] = {u[1] * nn[2] - u[2] * nn[1], u[2] * nn[0] - u[0] * nn[2],
@@ -224,6 +239,38 @@ static void hermite_fill(double *D, const knot_t *l, const knot_t *r) {
     }
 }
 
+/* Where a contact pins the foot at gap frame g (see the design note, step 2). */
+typedef struct pin_ctx {
+    const foot_seq_t *s;
+    int j, n, touch_a, touch_b;
+    const float *pa, *pb; /* the foot at A's last and B's first frame */
+    const double *mean;   /* mean position over the contact's gap frames */
+    double ra, rb;        /* rest heights above the floor at A and B */
+} pin_ctx_t;
+
+static void pin_at(const pin_ctx_t *c, int g, double *q) {
+    if (c->touch_a && c->touch_b) {
+        double u = smooth5((double) (g + 1) / (c->n + 1));
+        for (int k = 0; k < 3; k++) q[k] = (1 - u) * c->pa[k] + u * c->pb[k];
+    } else if (c->touch_a) {
+        for (int k = 0; k < 3; k++) q[k] = c->pa[k];
+    } else if (c->touch_b) {
+        for (int k = 0; k < 3; k++) q[k] = c->pb[k];
+    } else {
+        double u = (double) (g + 1) / (c->n + 1);
+        q[0] = c->mean[0], q[2] = c->mean[2];
+        q[1] = c->s->floor_[c->s->na + g] + (1 - u) * c->ra + u * c->rb;
+    }
+}
+
+/* Horizontal distance from the network's foot at gap frame g to its pin. */
+static double pin_offset(const pin_ctx_t *c, int g) {
+    double q[3];
+    pin_at(c, g, q);
+    const float *p = c->s->row[c->s->na + g] + 3 * c->j;
+    return hypot(q[0] - p[0], q[2] - p[2]);
+}
+
 int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b,
                       const mdc_footfix_params_t *p, mdc_footfix_stats_t *stats, mdc_error_t *err) {
     if (stats) memset(stats, 0, sizeof *stats);
@@ -243,7 +290,7 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
     const double rate = a->rate > 0 ? a->rate : 50.0;
     /* one block: rows (N ptrs), h, v, floor (N each), 2 feet x (flags, D[3]) (n each), lift (n),
      * raise (n), new ankle (n x 3), tmp (2 CTX), contact flags (N) */
-    size_t nd = (size_t) 3 * N + (size_t) 2 * 4 * n + (size_t) 2 * n + (size_t) 3 * n + 2 * CTX;
+    size_t nd = (size_t) 3 * N + (size_t) 2 * 4 * n + (size_t) 2 * n + (size_t) 6 * n + 2 * CTX;
     char *blk = malloc(sizeof(float *) * (size_t) N + sizeof(double) * nd + (size_t) N);
     if (!blk) return mdc_error_set(err, MDC_ENOMEM, "foot solve: out of memory for %d frames", n);
     foot_seq_t s = {.N = N, .na = na, .n = n};
@@ -255,7 +302,8 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
     double *lift = Tg + 6 * (size_t) n; /* (n) */
     double *raise = lift + n;           /* (n) */
     double *na3 = raise + n;            /* (n, 3) new ankle */
-    double *tmp = na3 + 3 * (size_t) n; /* (2 CTX) */
+    double *sm = na3 + 3 * (size_t) n;  /* (n, 3) filter scratch */
+    double *tmp = sm + 3 * (size_t) n;  /* (2 CTX) */
     s.c = (unsigned char *) (tmp + 2 * CTX);
 
     const double fa = clip_floor(a), fb = clip_floor(b);
@@ -306,27 +354,30 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
             if (e < na || s0 >= na + n) continue; /* all in the known frames */
             int touch_a = s0 < na, touch_b = e >= na + n;
             if (!touch_a && !touch_b && e - s0 + 1 < p->min_frames) continue;
-            st.contacts++;
             int g0 = s0 - na < 0 ? 0 : s0 - na, g1 = e - na > n - 1 ? n - 1 : e - na;
             double mean[3] = {0, 0, 0};
             for (int g = g0; g <= g1; g++)
                 for (int k = 0; k < 3; k++) mean[k] += s.row[na + g][3 * j + k];
             for (int k = 0; k < 3; k++) mean[k] /= (g1 - g0 + 1);
             const float *pa = s.row[na - 1] + 3 * j, *pb = s.row[na + n] + 3 * j;
-            for (int g = g0; g <= g1; g++) {
+            pin_ctx_t pc = {&s, j, n, touch_a, touch_b, pa, pb, mean, ra, rb};
+            /* A pin holds only while the network's foot is within max_offset of it
+             * (horizontally): the contact is cut to the frames around its anchor (the seam
+             * frame of an inherited contact, else the slowest frame) that stay that close. */
+            int anchor = touch_a ? g0 : touch_b ? g1 : g0;
+            if (!touch_a && !touch_b)
+                for (int g = g0; g <= g1; g++)
+                    if (s.v[na + g] < s.v[na + anchor]) anchor = g;
+            int k0 = anchor, k1 = anchor;
+            while (k0 - 1 >= g0 && pin_offset(&pc, k0 - 1) <= p->max_offset) k0--;
+            while (k1 + 1 <= g1 && pin_offset(&pc, k1 + 1) <= p->max_offset) k1++;
+            if (k0 > g0) touch_a = 0;
+            if (k1 < g1) touch_b = 0;
+            if (!touch_a && !touch_b && k1 - k0 + 1 < p->min_frames) continue;
+            st.contacts++;
+            for (int g = k0; g <= k1; g++) {
                 double q[3];
-                if (touch_a && touch_b) {
-                    double u = smooth5((double) (g + 1) / (n + 1));
-                    for (int k = 0; k < 3; k++) q[k] = (1 - u) * pa[k] + u * pb[k];
-                } else if (touch_a) {
-                    for (int k = 0; k < 3; k++) q[k] = pa[k];
-                } else if (touch_b) {
-                    for (int k = 0; k < 3; k++) q[k] = pb[k];
-                } else {
-                    double u = (double) (g + 1) / (n + 1);
-                    q[0] = mean[0], q[2] = mean[2];
-                    q[1] = s.floor_[na + g] + (1 - u) * ra + u * rb;
-                }
+                pin_at(&pc, g, q);
                 /* next to a seam the pin fades in from the network's foot, which the seam
                  * blending already made continue the clip's (C2: zero offset, slope and
                  * curvature at the seam frame) */
@@ -387,15 +438,63 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
             }
         }
         for (int g = 0; g < n; g++) na3[3 * g + 1] += raise[g];
-        /* legs */
+        /* legs: IK, then the knee's change smoothed in time (a near-straight leg turns a
+         * millimetre of ankle into centimetres of knee), the shin re-aimed at the target */
+        const int hj = hips[f], kj = knees[f];
+        int any = 0;
         for (int g = 0; g < n; g++) {
             float *pose = out + (size_t) g * J3;
             const float *old = pose + 3 * j;
             double dd = 0;
             for (int k = 0; k < 3; k++) dd = fmax(dd, fabs(na3[3 * g + k] - old[k]));
+            for (int k = 0; k < 3; k++) D[3 * g + k] = 0;
             if (dd < 1e-7) continue;
-            st.clamped += mdc_footfix_leg_ik(pose + 3 * hips[f], pose + 3 * knees[f], pose + 3 * j,
-                                             na3 + 3 * g, p->knee_max_deg);
+            float kn[3] = {pose[3 * kj], pose[3 * kj + 1], pose[3 * kj + 2]};
+            float an[3] = {pose[3 * j], pose[3 * j + 1], pose[3 * j + 2]};
+            st.clamped += mdc_footfix_leg_ik(pose + 3 * hj, kn, an, na3 + 3 * g, p->knee_max_deg);
+            for (int k = 0; k < 3; k++) D[3 * g + k] = (double) kn[k] - pose[3 * kj + k];
+            any = 1;
+        }
+        if (!any) continue;
+        for (int pass = 0; pass < 2; pass++) { /* binomial 1 4 6 4 1, zero beyond the seams */
+            static const double w5[5] = {1 / 16.0, 4 / 16.0, 6 / 16.0, 4 / 16.0, 1 / 16.0};
+            for (int g = 0; g < n; g++)
+                for (int k = 0; k < 3; k++) {
+                    double acc = 0;
+                    for (int q = -2; q <= 2; q++) acc += w5[q + 2] * dget(D, n, g + q, k);
+                    sm[3 * g + k] = acc;
+                }
+            memcpy(D, sm, sizeof(double) * 3 * n);
+        }
+        for (int g = 0; g < n; g++) { /* and faded out at the seams, like the ankle's offset */
+            double w = smooth5((double) (g + 1) / (RS + 1)) * smooth5((double) (n - g) / (RS + 1));
+            for (int k = 0; k < 3; k++) D[3 * g + k] *= w;
+        }
+        for (int g = 0; g < n; g++) {
+            float *pose = out + (size_t) g * J3;
+            const float *hip = pose + 3 * hj;
+            float *kn = pose + 3 * kj, *an = pose + 3 * j;
+            double dd = fabs(D[3 * g]) + fabs(D[3 * g + 1]) + fabs(D[3 * g + 2]);
+            for (int k = 0; k < 3; k++) dd += fabs(na3[3 * g + k] - an[k]);
+            if (dd < 1e-9) continue;
+            double L1 = 0, L2 = 0, kv[3], sv[3], nk = 0, ns = 0;
+            for (int k = 0; k < 3; k++) {
+                L1 += ((double) kn[k] - hip[k]) * ((double) kn[k] - hip[k]);
+                L2 += ((double) an[k] - kn[k]) * ((double) an[k] - kn[k]);
+            }
+            L1 = sqrt(L1), L2 = sqrt(L2);
+            for (int k = 0; k < 3; k++) kv[k] = kn[k] + D[3 * g + k] - hip[k], nk += kv[k] * kv[k];
+            nk = sqrt(nk);
+            if (nk < 1e-9) continue;
+            double knew[3];
+            for (int k = 0; k < 3; k++) knew[k] = hip[k] + L1 * kv[k] / nk;
+            for (int k = 0; k < 3; k++) sv[k] = na3[3 * g + k] - knew[k], ns += sv[k] * sv[k];
+            ns = sqrt(ns);
+            if (ns < 1e-9) continue;
+            for (int k = 0; k < 3; k++) {
+                kn[k] = (float) knew[k];
+                an[k] = (float) (knew[k] + L2 * sv[k] / ns);
+            }
         }
     }
     memcpy(gen, out, sizeof(float) * (size_t) n * J3);

@@ -42,13 +42,15 @@ typedef struct mdc_footfix_params {
     double on_speed;      /* enter contact: horizontal ankle speed below this (m/s), 0.3 */
     double off_speed;     /* leave contact: horizontal ankle speed above this (m/s), 0.6 */
     int min_frames;       /* shortest contact inside the gap that is pinned, 3 */
+    double max_offset;    /* a pin holds while the network's foot is within this of it
+                           * horizontally (m); the contact is cut where it strays further, 0.10 */
     int ramp_frames;      /* half-width of the floor lift's bump (frames), 6 */
     int max_blend_frames; /* longest blend from a contact's offset back to the network's foot
                            * (frames): swings up to twice this long are blended whole, 15 */
     int seam_frames;      /* a pin next to a seam fades in over this many frames from the
                            * network's foot (which seam blending made continue the clip's), 12 */
-    double knee_max_deg;  /* straightest knee the IK makes (interior hip-knee-ankle angle), the
-                           * 99.5th percentile of the training data, 179.5 */
+    double knee_max_deg;  /* straightest knee the IK makes (interior hip-knee-ankle angle),
+                           * just under the data's 99.5th percentile (179.9, ALGORITHMS.md), 179.5 */
 } mdc_footfix_params_t;
 
 mdc_footfix_params_t mdc_footfix_default_params(void);

@@ -17,7 +17,7 @@ in frequency bands up to the model's band limit and above, so the parts can be c
 (docs/IMU.md, "Seams").
 
   python3 scripts/imu-report.py --mdc build/clients/mdc --generated --data ../shared/data \
-      --model models/default.safetensors [--gap 90] [--no-blend] [--max-clips N]
+      --model models/default.safetensors [--gap 90] [--no-blend] [--no-foot-fix] [--max-clips N]
 
 With --generated: on the validation clips of `mdc eval --list` (5 s or longer at the model
 rate), the middle `gap` frames of each clip are generated (`mdc compose CLIP --trim :S --gap N
@@ -226,6 +226,8 @@ def generated_report(a):
             cmd += ["--sensor", s]
         if a.no_blend:
             cmd.append("--no-blend")
+        if a.no_foot_fix:
+            cmd.append("--no-foot-fix")
         if subprocess.run(cmd, capture_output=True).returncode != 0:
             continue
         gen = read_imu(ipath, GEN_SENSORS)
@@ -247,7 +249,7 @@ def generated_report(a):
                 pool[name][s][2].append(sum(p * 100.0 / 64 for f, p in psd(acc, 100.0, 64) if f >= 2.0))
         used += 1
     print("%d validation clips (>= 5 s), middle %d frames generated (%s), IMU with the default "
-          "estimator at 100 Hz" % (used, a.gap, "no seam blend" if a.no_blend else "seam blend on"))
+          "estimator at 100 Hz" % (used, a.gap, "no seam blend" if a.no_blend else "seam blend on") + (", no foot solve" if a.no_foot_fix else ""))
     print()
     print("| sensor | |a| median / p90 / p99 real | generated | |w| median / p90 / p99 real | generated | accel power >= 2 Hz real | generated |")
     print("|---|---|---|---|---|---|---|")
@@ -269,6 +271,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--generated", action="store_true")
     ap.add_argument("--no-blend", action="store_true")
+    ap.add_argument("--no-foot-fix", action="store_true")
     ap.add_argument("--max-clips", type=int, default=40)
     ap.add_argument("--compose", nargs=2, metavar=("A", "B"))
     ap.add_argument("--model", default="models/default.safetensors")

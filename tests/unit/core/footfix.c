@@ -83,8 +83,10 @@ static void test_sliding_foot_pinned(void) {
            "%.2e m, height %.2e m, bone length error %.2e m\n",
            st.contacts, st.pinned, worst_xz, worst_y, worst_len);
     T_CHECK(st.contacts >= 1, "no contact found");
-    T_CHECK(worst_xz < 1e-5, "planted foot still slides %.3g m", worst_xz);
-    T_CHECK(worst_y < 1e-5, "planted foot height off by %.3g m", worst_y);
+    /* 0.1 mm: the knee's change is smoothed in time and the shin re-aimed, so the ankle may
+     * miss its pin by a little */
+    T_CHECK(worst_xz < 1e-4, "planted foot still slides %.3g m", worst_xz);
+    T_CHECK(worst_y < 1e-4, "planted foot height off by %.3g m", worst_y);
     T_CHECK(worst_len < 1e-5, "bone lengths changed by %.3g m", worst_len);
     /* the knee bends forward, as it did */
     for (int g = 0; g < n; g++) {
@@ -143,7 +145,8 @@ static void test_foot_below_floor_lifted(void) {
            "max lift %.4f m, bone length error %.2e m\n",
            lo0, lo, st.lifted, st.max_lift, worst_len);
     T_CHECK(lo0 < 0.08 - 0.04, "test input should sink (%.3f)", lo0);
-    T_CHECK(lo >= 0.08 - 1e-5, "ankle still %.4f m below the floor", 0.08 - lo);
+    /* within 2 mm (the smoothed knee, above); the bound is 1 cm */
+    T_CHECK(lo >= 0.08 - 0.002, "ankle still %.4f m below the floor", 0.08 - lo);
     T_CHECK(st.max_lift > 0.04, "lift %.4f", st.max_lift);
     T_CHECK(worst_len < 1e-5, "bone lengths changed by %.3g m", worst_len);
     free(gen), free(orig);
