@@ -14,7 +14,9 @@
  *    contains B's first frame where B's foot is (both: from one to the other along a
  *    smoothstep, the foot cannot stay put); a contact inside the gap (min_frames or longer)
  *    at the mean of its horizontal positions and at the floor plus the foot's rest height
- *    (median height above the floor of A's and B's contact frames, interpolated). On its
+ *    (median height above the floor of A's and B's contact frames, interpolated). A contact
+ *    is cut to the frames around its anchor (the seam frame, else its slowest frame) where
+ *    the network's foot stays within max_offset of the pin. On its
  *    frames the ankle's offset from the network's is D = pin - p, faded in over seam_frames
  *    next to a seam with the quintic smoothstep (zero offset, slope and curvature at the
  *    seam frame, which seam blending already made continue the clip).
@@ -30,9 +32,12 @@
  *    with no step in position. Right next to a seam the ankle may stay up to 1 cm under it
  *    (fading to 0 over ramp_frames), so a dip at the seam does not become a step.
  * 5. Legs. Every moved leg is re-solved by two-bone IK from its hip (mdc_footfix_leg_ik):
- *    lengths kept, the knee in the plane of hip, old knee and new ankle, and on the old knee's
- *    side, the interior knee angle at most knee_max_deg (a target out of reach is pulled
- *    towards the hip, so the foot then slips or lifts a little instead of the leg stretching).
+ *    lengths kept, the knee turned about its old hinge axis and on its old side, the interior
+ *    knee angle at most knee_max_deg (a target out of reach is pulled towards the hip along a
+ *    soft saturation, so the foot then slips or lifts a little instead of the leg
+ *    stretching). A near-straight leg turns a millimetre of ankle into centimetres of knee, so
+ *    the knee's change is smoothed in time (binomial 1 4 6 4 1, twice; faded out at the
+ *    seams) and the shin re-aimed at the target: the ankle then misses it by < 1 mm.
  *
  * Limits: the pelvis and upper body are the network's; a contact the pelvis outruns is held
  * only as far as the leg reaches. The ankle's direction to the toes is unknown (17 joints).
@@ -75,6 +80,10 @@ static double smooth5(double x) {
 }
 
 /* ------------------------------------------------------------------ leg IK */
+
+/* Farthest the smoothed knee may leave the ankle under the floor (and its target) before a
+ * frame takes the exact solve instead (m). */
+#define MAX_MISS 0.005
 
 /* Width of the soft end of a leg's reach (m). */
 #define SOFT_REACH 0.03
@@ -491,6 +500,14 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
             for (int k = 0; k < 3; k++) sv[k] = na3[3 * g + k] - knew[k], ns += sv[k] * sv[k];
             ns = sqrt(ns);
             if (ns < 1e-9) continue;
+            double ay = knew[1] + L2 * sv[1] / ns;
+            if (ay < s.floor_[na + g] - MAX_MISS && ay < na3[3 * g + 1] - MAX_MISS && g >= RS &&
+                g < n - RS) {
+                /* the smoothed knee would leave the ankle under the floor: away from the
+                 * seams (where the knee's change fades out) this frame takes the exact solve */
+                mdc_footfix_leg_ik(hip, kn, an, na3 + 3 * g, p->knee_max_deg);
+                continue;
+            }
             for (int k = 0; k < 3; k++) {
                 kn[k] = (float) knew[k];
                 an[k] = (float) (knew[k] + L2 * sv[k] / ns);

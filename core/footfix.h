@@ -49,8 +49,9 @@ typedef struct mdc_footfix_params {
                            * (frames): swings up to twice this long are blended whole, 15 */
     int seam_frames;      /* a pin next to a seam fades in over this many frames from the
                            * network's foot (which seam blending made continue the clip's), 12 */
-    double knee_max_deg;  /* straightest knee the IK makes (interior hip-knee-ankle angle),
-                           * just under the data's 99.5th percentile (179.9, ALGORITHMS.md), 179.5 */
+    double knee_max_deg;  /* straightest knee the IK makes (interior hip-knee-ankle angle), 180:
+                           * the data's range reaches a straight leg (ALGORITHMS.md); the knee
+                           * never bends backwards past its old side */
 } mdc_footfix_params_t;
 
 mdc_footfix_params_t mdc_footfix_default_params(void);
