@@ -4,7 +4,8 @@
  * The network's gait lets a planted foot slide with the pelvis and sink below the floor. This
  * module post-processes the generated frames of a transition (after seam blending and the
  * bone-length fix, core/transition.h): it finds foot contacts, pins each foot's horizontal
- * position and its height during a contact, keeps every ankle at or above the floor, and
+ * position and its height during a contact, keeps the ankles at or above the floor (next to a
+ * seam within about 2 cm, docs/ALGORITHMS.md), and
  * re-solves each moved leg with two-bone IK (hip fixed, thigh and shin lengths kept, the knee
  * in its own bend plane), so the body stays connected:
  *
