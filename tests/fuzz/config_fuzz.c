@@ -83,7 +83,7 @@ static void args(const uint8_t *data, size_t size) {
     int rc = srv_config_parse_args(&cfg, argc, argv, &action, why, sizeof why);
     if (rc < 0) FUZZ_REQUIRE(why[0] != 0);
     else FUZZ_REQUIRE(action == SRV_CONFIG_RUN || action == SRV_CONFIG_HELP ||
-                      action == SRV_CONFIG_PRINT);
+                      action == SRV_CONFIG_PRINT || action == SRV_CONFIG_MAN);
     srv_config_close(&cfg);
     free(copy);
 }
