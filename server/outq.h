@@ -22,7 +22,6 @@
 enum {
     SRV_MSG_BINARY = 1 << 0, /* send as a binary WebSocket message */
     SRV_MSG_FINAL = 1 << 1,  /* last message of a request (done or error) */
-    SRV_MSG_CLOSE = 1 << 2,  /* after sending, close the connection */
 };
 
 /* What a message is, so the loop can keep its per-request bookkeeping (status replies,

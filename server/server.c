@@ -315,15 +315,10 @@ static int write_one(srv_t *s, sess_t *ss) {
     srv_metrics_gauge_add(SRV_G_OUT_BYTES, -(int64_t) m->len);
     int n = lws_write(ss->wsi, m->data, m->len,
                       (m->flags & SRV_MSG_BINARY) ? LWS_WRITE_BINARY : LWS_WRITE_TEXT);
-    int close_after = (m->flags & SRV_MSG_CLOSE) != 0;
     size_t len = m->len;
     srv_msg_free(m);
     if (n < (int) len) return -1; /* lws buffers partial sends itself; < len is an error */
     srv_metrics_count(SRV_C_BYTES_SENT, len);
-    if (close_after) {
-        lws_close_reason(ss->wsi, LWS_CLOSE_STATUS_GOINGAWAY, (unsigned char *) "bye", 3);
-        return -1;
-    }
     if (ss->out_head) lws_callback_on_writable(ss->wsi);
     return 0;
 }
