@@ -480,7 +480,7 @@ int main(void) {
     T_RUN(test_trusted_proxy);
     T_RUN(test_limits);
     if (run_quiet("openssl version >/dev/null 2>&1") != 0) {
-        printf("  openssl not installed (Debian package openssl): TLS cases skipped\n");
+        T_SKIP_RUN(test_tls, "openssl not installed (Debian package openssl)");
     } else {
         T_RUN(test_tls);
     }

@@ -4,7 +4,8 @@
  *
  * Known answers are computed here independently (rotation matrices multiplied in the order the
  * channels are listed), never copied from the code under test. Real-data checks use
- * ../shared/data and are skipped, with a message, when it is absent.
+ * ../shared/data: a case whose clip is absent is counted as skipped (T_SKIP_CASE); a clip that is
+ * there and does not load fails.
  */
 #include <math.h>
 #include <stdio.h>
@@ -422,11 +423,6 @@ static const char *bandai_walk(void) {
         t_shared_dir(),
         "data/bandai/Bandai-Namco-Research-Motiondataset-1/data/dataset-1_walk_normal_001.bvh");
 }
-static int have_data(void) {
-    FILE *f = fopen(cmu_walk(), "rb");
-    if (f) fclose(f);
-    return f != NULL;
-}
 
 static double now_s(void) {
     struct timespec ts;
@@ -547,15 +543,18 @@ out:
 }
 
 static void test_real_cmu(void) {
-    if (!have_data()) {
-        printf("        skipped: %s absent\n", cmu_walk());
+    if (!t_file_exists(cmu_walk())) {
+        T_SKIP_CASE("%s absent", cmu_walk());
         return;
     }
     check_real(cmu_walk(), "cmu-daz", 312, 120);
 }
 
 static void test_real_bandai(void) {
-    if (!have_data()) return;
+    if (!t_file_exists(bandai_walk())) {
+        T_SKIP_CASE("%s absent", bandai_walk());
+        return;
+    }
     check_real(bandai_walk(), "bandai", 195, 30);
 }
 
@@ -633,8 +632,8 @@ static void roundtrip(const char *path, double bound_links, double bound_plain) 
 }
 
 static void test_writer_roundtrip_real(void) {
-    if (!have_data()) {
-        printf("        skipped: ../shared/data absent\n");
+    if (!t_file_exists(cmu_long()) || !t_file_exists(bandai_walk())) {
+        T_SKIP_CASE("%s or %s absent", cmu_long(), bandai_walk());
         return;
     }
     roundtrip(cmu_long(), 0.010, 0.10);

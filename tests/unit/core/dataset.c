@@ -204,7 +204,7 @@ static void test_shared_data(void) {
              t_shared_dir());
     struct stat st;
     if (stat(cmu, &st) != 0) {
-        printf("  SKIP: %s absent (shared data not installed)\n", cmu);
+        T_SKIP_CASE("%s absent (shared data not installed)", cmu);
         return;
     }
     mdc_model_config_t c = cfg_for(MDC_LAYOUT_TRAJ51);

@@ -280,21 +280,25 @@ static void test_csv_errors(void) {
     }
 }
 
-/* .bvh through mdc_motion_read: auto-detected table, native rate, 17 joints. */
+/* .bvh through mdc_motion_read: auto-detected table, native rate, 17 joints (skipped when the
+ * clip is absent), and the message for a file that is not there. */
 static void test_read_bvh(void) {
     const char *path = t_path(t_shared_dir(), "data/cmu/train/09/09_01.bvh");
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        printf("        skipped: %s absent\n", path);
-        return;
-    }
-    fclose(f);
     mdc_motion_t *m = NULL;
     mdc_error_t err = {{0}};
+    if (!t_file_exists(path)) {
+        T_SKIP_CASE("%s absent", path);
+        return;
+    }
     T_CHECK(mdc_motion_read(path, &m, &err) == MDC_OK, "%s", err.msg);
     T_CHECK(m && m->n_joints == 17 && m->n_frames == 144 && m->rate == 120, "shape %d %d %g",
             m ? m->n_frames : 0, m ? m->n_joints : 0, m ? m->rate : 0);
     mdc_motion_free(m);
+}
+
+static void test_read_missing(void) {
+    mdc_motion_t *m = NULL;
+    mdc_error_t err = {{0}};
     T_CHECK(mdc_motion_read("/nonexistent.bvh", &m, &err) == MDC_EIO &&
                 strstr(err.msg, "/nonexistent.bvh"),
             "%s", err.msg);
@@ -307,5 +311,6 @@ int main(void) {
     T_RUN(test_json_errors);
     T_RUN(test_csv_errors);
     T_RUN(test_read_bvh);
+    T_RUN(test_read_missing);
     return T_DONE();
 }

@@ -584,12 +584,10 @@ static void test_axes_matrices(void) {
  * ground shift and --center must give back the clip, grounded and centred. Also Z-up. */
 static void test_real_clip_axes(void) {
     const char *path = t_path(t_shared_dir(), "data/cmu/train/07/07_01.bvh");
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        printf("  SKIP real clip: %s not found (no ../shared/data)\n", path);
+    if (!t_file_exists(path)) {
+        T_SKIP_CASE("real clip %s absent", path);
         return;
     }
-    fclose(f);
     mdc_motion_t *m = NULL;
     mdc_error_t err = {{0}};
     int rc = mdc_motion_read_rate(path, 0, &m, &err);

@@ -219,21 +219,34 @@ static void test_detect_and_open(void) {
                 strstr(err.msg, "neither a built-in table (cmu-daz, bandai, mdc17)"),
             "%s", err.msg);
     mdc_bvh_free(b);
-    /* Real files pick their own table. */
+}
+
+/* Real files pick their own table. An absent file is a skip; one that is there and does not
+ * load (a parser regression) is a failure. */
+static void test_detect_real_files(void) {
+    mdc_error_t err = {{0}};
+    const mdc_skelmap_t *m = NULL;
+    int absent = 0;
     const char *files[2] = {
         "data/cmu/train/09/09_01.bvh",
         "data/bandai/Bandai-Namco-Research-Motiondataset-2/data/dataset-2_walk_normal_001.bvh"};
     const char *want[2] = {"cmu-daz", "bandai"};
     for (int i = 0; i < 2; i++) {
         mdc_bvh_t *r = NULL;
-        if (mdc_bvh_load(t_path(t_shared_dir(), files[i]), &r, &err) != MDC_OK) {
-            printf("        skipped %s: %s\n", files[i], err.msg);
+        const char *path = t_path(t_shared_dir(), files[i]);
+        if (!t_file_exists(path)) {
+            printf("        %s absent\n", path);
+            absent++;
             continue;
         }
+        int rc = mdc_bvh_load(path, &r, &err);
+        T_CHECK(rc == MDC_OK, "%s: %s", files[i], err.msg);
+        if (rc != MDC_OK) continue;
         T_CHECK(mdc_skelmap_detect(r, &m, &err) == MDC_OK && !strcmp(m->name, want[i]), "%s: %s",
                 files[i], err.msg);
         mdc_bvh_free(r);
     }
+    if (absent) T_SKIP_CASE("%d of 2 real files absent", absent);
 }
 
 int main(void) {
@@ -241,5 +254,6 @@ int main(void) {
     T_RUN(test_parse_errors);
     T_RUN(test_rules_and_axes);
     T_RUN(test_detect_and_open);
+    T_RUN(test_detect_real_files);
     return T_DONE();
 }

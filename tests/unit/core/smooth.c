@@ -138,9 +138,7 @@ static void test_real_clips(void) {
     int found = 0;
     for (size_t c = 0; c < sizeof clips / sizeof *clips; c++) {
         const char *path = t_path(t_shared_dir(), clips[c]);
-        FILE *f = fopen(path, "rb");
-        if (!f) continue;
-        fclose(f);
+        if (!t_file_exists(path)) continue;
         found++;
         const double rates[3] = {0, 60, 30};
         for (int k = 0; k < 3; k++) {
@@ -155,7 +153,7 @@ static void test_real_clips(void) {
             mdc_motion_free(m);
         }
     }
-    if (!found) printf("  (no CMU clips under %s/data: real-data case skipped)\n", t_shared_dir());
+    if (!found) T_SKIP_CASE("no CMU clips under %s/data", t_shared_dir());
 }
 
 /* A synthetic walk: forward drift of 1.4 m/s, per-coordinate sums of 0.9-3.6 Hz sinusoids. */

@@ -72,10 +72,12 @@ static void test_served_equals_core(void) {
     check_same("tests/data/rigs/mixamo.bvh");
     check_same("tests/data/rigs/xsens_mvn.bvh");
     check_same("tests/data/rigs/unity_humanoid.bvh");
+}
+
+/* A real CMU clip picks the built-in table (skipped when the clip is absent). */
+static void test_served_cmu_clip(void) {
     const char *cmu = t_path(t_shared_dir(), "data/cmu/train/03/03_01.bvh");
-    FILE *f = fopen(cmu, "rb");
-    if (f) {
-        fclose(f);
+    if (t_file_exists(cmu)) {
         size_t len = 0;
         char *text = slurp(cmu, &len), *json = NULL;
         size_t jl = 0;
@@ -86,7 +88,7 @@ static void test_served_equals_core(void) {
         printf("        %s: status %u, table cmu-daz\n", cmu, status);
         free(json), free(text);
     } else {
-        printf("        note: %s absent; the built-in case was not checked\n", cmu);
+        T_SKIP_CASE("%s absent; the built-in case was not checked", cmu);
     }
 }
 
@@ -112,6 +114,7 @@ static void test_refusals(void) {
 
 int main(void) {
     T_RUN(test_served_equals_core);
+    T_RUN(test_served_cmu_clip);
     T_RUN(test_refusals);
     return T_DONE();
 }
