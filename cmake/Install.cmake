@@ -92,7 +92,10 @@ endif()
 if(IS_DIRECTORY ${CMAKE_SOURCE_DIR}/clients/web)
     install(DIRECTORY ${CMAKE_SOURCE_DIR}/clients/web/ DESTINATION ${MDC_INSTALL_PKGDATADIR}/web
             PATTERN "node_modules" EXCLUDE PATTERN ".gitignore" EXCLUDE
-            PATTERN "*.test.*" EXCLUDE)
+            PATTERN "*.test.*" EXCLUDE PATTERN "mdc" EXCLUDE)
+    # clients/web/mdc is a symbolic link to the JavaScript client library (clients/js/src), so
+    # the pages import it without a bundler; install copies the files in its place
+    install(DIRECTORY ${CMAKE_SOURCE_DIR}/clients/js/src/ DESTINATION ${MDC_INSTALL_PKGDATADIR}/web/mdc)
 endif()
 file(GLOB MDC_SKELETON_MAPS ${CMAKE_SOURCE_DIR}/skeletons/*.map)
 if(MDC_SKELETON_MAPS)
