@@ -23,10 +23,18 @@ import { decodeBinary } from './decode.js';
 
 export const SUBPROTOCOL = 'mdc.v1';
 export const PROTOCOL_VERSION = 1;
-export const CLIENT_MINOR = 2;
+export const CLIENT_MINOR = 3;
 const ID_RE = /^[A-Za-z0-9_.:-]{1,64}$/;
 
 const now = () => globalThis.performance.now();
+
+/** The browser form of the bearer token (PROTOCOL.md, "Browser authentication", minor 3). */
+export function tokenProtocol(token) {
+  const bytes = new TextEncoder().encode(String(token));
+  let bin = '';
+  for (const b of bytes) bin += String.fromCharCode(b);
+  return `base64url.bearer.mdcd.${btoa(bin).replace(/\+/g, '-').replace(/\//g, '_').replace(/=+$/, '')}`;
+}
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
 class Emitter {
@@ -57,7 +65,7 @@ export class MdcStream extends Emitter {
     this.accepted = null;
     this.result = null; // the `done` message
     this.error = null;
-    this.timing = { sentAt: null, acceptedMs: null, firstFrameMs: null, doneMs: null };
+    this.timing = { sentAt: null, acceptedMs: null, firstFrameMs: null, firstRotationMs: null, firstPositionMs: null, doneMs: null };
     this._buffer = buffer;
     this._q = [];
     this._waiters = [];
@@ -85,12 +93,26 @@ export class MdcStream extends Emitter {
    * sample (frames x values per frame), imu: one entry per sample and sensor}.
    */
   async collect() {
-    const samples = [], width = [], imu = [];
+    const samples = [], width = [], imu = [], rot = [], rstride = [], contacts = [];
     const grow = (a, n) => { if (a.length >= n) return a; const b = new Float32Array(Math.max(n, a.length * 2)); b.set(a); return b; };
+    const grow8 = (a, n) => { a ??= new Uint8Array(0); if (a.length >= n) return a; const b = new Uint8Array(Math.max(n, a.length * 2)); b.set(a); return b; };
     this.on('frames', (f) => {
       const w = (width[f.sample] = f.data.length / Math.max(1, f.count));
       samples[f.sample] = grow(samples[f.sample] ?? new Float32Array(0), (f.first + f.count) * w);
       samples[f.sample].set(f.data, f.first * w);
+      if (f.contacts) {
+        contacts[f.sample] = grow8(contacts[f.sample], f.first + f.count);
+        contacts[f.sample].set(f.contacts, f.first);
+      }
+    });
+    this.on('rotations', (r) => {
+      rstride[r.sample] = r.stride;
+      rot[r.sample] = grow(rot[r.sample] ?? new Float32Array(0), (r.first + r.count) * r.stride);
+      rot[r.sample].set(r.data, r.first * r.stride);
+      if (r.contacts) {
+        contacts[r.sample] = grow8(contacts[r.sample], r.first + r.count);
+        contacts[r.sample].set(r.contacts, r.first);
+      }
     });
     this.on('imu', (c) => {
       const key = `${c.sample}/${c.sensor}`;
@@ -104,6 +126,9 @@ export class MdcStream extends Emitter {
     return {
       done, rate: done.rate, frames: done.frames, layout: done.layout,
       samples: samples.map((a, i) => a.subarray(0, done.frames * width[i])),
+      rotations: rot.map((a, i) => a.subarray(0, done.frames * rstride[i])),
+      stride: rstride[0] ?? null,
+      contacts: contacts.map((a) => a.subarray(0, done.frames)),
       imu: imu.map(({ key, ...s }) => ({ ...s, data: s.data.subarray(0, s.rows * s.channels) })),
     };
   }
@@ -127,7 +152,12 @@ export class MdcStream extends Emitter {
   }
 
   _chunk(item) {
-    if (item.type === 'frames' && this.timing.firstFrameMs === null) this.timing.firstFrameMs = now() - this.timing.sentAt;
+    if (item.type !== 'imu') {
+      const t = this.timing, ms = now() - t.sentAt;
+      if (t.firstFrameMs === null) t.firstFrameMs = ms;
+      if (item.type === 'rotations' && t.firstRotationMs === null) t.firstRotationMs = ms;
+      if (item.type === 'frames' && t.firstPositionMs === null) t.firstPositionMs = ms;
+    }
     this._emit(item.type, item);
     this._push(item);
   }
@@ -141,9 +171,24 @@ export class MdcStream extends Emitter {
         this._emit('accepted', m);
         break;
       case 'progress': this._emit('progress', m); break;
-      case 'frames':
-        this._chunk({ type: 'frames', handle: m.handle, sample: m.sample, first: m.first, count: m.count, rate: m.rate, data: Float32Array.from(m.frames.flat(2)) });
+      case 'frames': {
+        const base = { handle: m.handle, sample: m.sample, first: m.first, count: m.count, rate: m.rate };
+        let contacts = null;
+        if (Array.isArray(m.contacts)) contacts = Uint8Array.from(m.contacts, (c) => (c[0] ? 1 : 0) | (c[1] ? 2 : 0));
+        if (Array.isArray(m.rotations)) {
+          // the binary kind-3 layout: per frame root x, y, z then J quaternions w, x, y, z
+          const J = m.rotations[0]?.length ?? 0, stride = 3 + 4 * J;
+          const data = new Float32Array(m.count * stride);
+          for (let f = 0; f < m.count; f++) {
+            const o = f * stride, r = m.root?.[f] ?? [0, 0, 0], q = m.rotations[f];
+            data[o] = r[0]; data[o + 1] = r[1]; data[o + 2] = r[2];
+            for (let j = 0; j < J; j++) data.set(q[j], o + 3 + 4 * j);
+          }
+          this._chunk({ type: 'rotations', ...base, joints: J, stride, data, contacts });
+        }
+        if (Array.isArray(m.frames)) this._chunk({ type: 'frames', ...base, data: Float32Array.from(m.frames.flat(2)), contacts });
         break;
+      }
       case 'imu':
         this._chunk({ type: 'imu', handle: m.handle, sample: m.sample, sensor: m.sensor, name: m.name, first: m.first, count: m.count, channels: m.channels, rate: m.rate, data: Float32Array.from(m.data.flat()) });
         break;
@@ -158,7 +203,8 @@ export class MdcStream extends Emitter {
   }
 
   _onBinary(b) {
-    if (b.type === 'frames') this._chunk({ type: 'frames', handle: b.handle, sample: b.sample, first: b.first, count: b.count, rate: b.rate, data: b.data });
+    if (b.type === 'frames') this._chunk({ type: 'frames', handle: b.handle, sample: b.sample, first: b.first, count: b.count, rate: b.rate, data: b.data, contacts: b.contacts });
+    else if (b.type === 'rotations') this._chunk({ type: 'rotations', handle: b.handle, sample: b.sample, first: b.first, count: b.count, rate: b.rate, joints: b.dim1, stride: 3 + 4 * b.dim1, data: b.data, contacts: b.contacts });
     else this._chunk({ type: 'imu', handle: b.handle, sample: b.sample, sensor: b.sensor, name: this._sensorName(b.sensor), first: b.first, count: b.count, channels: b.dim1, rate: b.rate, data: b.data });
   }
 
@@ -213,7 +259,12 @@ export class MdcClient extends Emitter {
     this._lastRx = 0;
     this._timer = null;
     this._closedByUser = false;
+    this._rig = null;      // {text, reply}: the declaration, sent again after a reconnect
+    this._rigWait = [];    // FIFO of {res, rej} waiting for a `rig` reply
   }
+
+  /** The server's `rig` reply for this connection's rig, or null. */
+  get rig() { return this._rig?.reply ?? null; }
 
   get connected() { return !!this.ws && this.ws.readyState === 1 && !!this.hello; }
 
@@ -249,6 +300,7 @@ export class MdcClient extends Emitter {
     return new Promise((resolve, reject) => {
       let ws, settled = false;
       const protocols = this.opts.protocols ?? [SUBPROTOCOL];
+      if (this.opts.token) protocols.push(tokenProtocol(this.opts.token));
       try {
         ws = this.opts.wsOptions ? new this._WS(this.url, protocols, this.opts.wsOptions) : new this._WS(this.url, protocols);
       } catch (e) {
@@ -292,8 +344,9 @@ export class MdcClient extends Emitter {
             this.ws = ws;
             this.hello = m;
             this._startKeepalive();
-            this._emit('open', m);
-            resolve(m);
+            // a rig belongs to a connection: declare it again on a new one before any request
+            const again = this._rig ? this._sendRig(this._rig.text) : Promise.resolve();
+            again.then(() => { this._emit('open', m); resolve(m); }, (e) => { e.fatal = true; reject(e); });
           } else if (m && m.type === 'error') {
             const err = MdcError.fromServer(m);
             err.fatal = true;
@@ -341,6 +394,7 @@ export class MdcClient extends Emitter {
       s._end(why ?? new MdcConnectionError('connection_closed', `the connection closed (code ${ev.code}${ev.reason ? `: ${ev.reason}` : ''}) before request ${s.id} finished`, { id: s.id }));
     }
     for (const w of this._statusWait.splice(0)) w.rej?.(new MdcConnectionError('connection_closed', 'the connection closed before the status reply'));
+    for (const w of this._rigWait.splice(0)) w.rej(new MdcConnectionError('connection_closed', 'the connection closed before the rig reply'));
     this._emit('close', { code: ev.code, reason: ev.reason, byUser: this._closedByUser, ws });
   }
 
@@ -352,6 +406,32 @@ export class MdcClient extends Emitter {
   close() {
     this._closedByUser = true;
     if (this.ws) this.ws.close(1000, 'client closed');
+  }
+
+  /**
+   * Declares the connection's rig (PROTOCOL.md "rig", minor 3): {joints: [...], root_joint?,
+   * units?, pose?} or {bvh: 'HIERARCHY ...'}; resolves with the server's `rig` reply (the
+   * mapping it made), rejects with MdcError (bad_rig, rig_conflict, too_large, not_finite,
+   * bad_field, or unknown_type from a server older than minor 3). The rig is declared again
+   * by itself after a reconnection.
+   */
+  async declareRig(rig) {
+    if (!rig || typeof rig !== 'object' || (!rig.bvh && !Array.isArray(rig.joints)))
+      throw new MdcError('bad_request', 'declareRig: pass {joints: [...]} or {bvh: "HIERARCHY ..."} (PROTOCOL.md, rig)');
+    const hello = await this.connect();
+    if ((hello.minor ?? 0) < 3)
+      throw new MdcError('unsupported', `declareRig: the server speaks mdc.v1 minor ${hello.minor ?? 0}; rigs need minor 3`);
+    const text = JSON.stringify({ ...rig, type: 'rig' });
+    const reply = await this._sendRig(text);
+    this._rig = { text, reply };
+    return reply;
+  }
+
+  _sendRig(text) {
+    return new Promise((res, rej) => {
+      this._rigWait.push({ res: (m) => { if (this._rig && this._rig.text === text) this._rig.reply = m; res(m); }, rej });
+      this.ws.send(text);
+    });
   }
 
   /** `status` for one request id or all of this connection's requests. */
@@ -401,6 +481,10 @@ export class MdcClient extends Emitter {
     }
     let m;
     try { m = JSON.parse(data); } catch { this._emit('stray', new MdcError('bad_reply', 'a server message that is not JSON')); return; }
+    if (m.type === 'rig') {
+      this._rigWait.shift()?.res(m);
+      return;
+    }
     if (m.type === 'status') {
       const w = this._statusWait.shift();
       if (w?.keepalive) this._probeAt = 0;
@@ -414,7 +498,16 @@ export class MdcClient extends Emitter {
       return;
     }
     if (m.type === 'error') {
-      // a status that named an unknown id, or an error about no request of ours
+      // a refused rig declaration (its errors carry no id), a status that named an unknown
+      // id, or an error about no request of ours
+      if (m.id == null && this._rigWait.length && /^rig\b/.test(m.path ?? m.message ?? '')) {
+        this._rigWait.shift().rej(MdcError.fromServer(m));
+        return;
+      }
+      if (m.id == null && this._rigWait.length && ['bad_rig', 'rig_conflict'].includes(m.code)) {
+        this._rigWait.shift().rej(MdcError.fromServer(m));
+        return;
+      }
       const i = this._statusWait.findIndex((w) => w.id != null && w.id === m.id);
       if (i >= 0) { this._statusWait.splice(i, 1)[0].rej(MdcError.fromServer(m)); return; }
       this._emit('stray', MdcError.fromServer(m));

@@ -6,12 +6,12 @@
 // unknown code from a newer server is kept as it came but `known` is false, and callers treat
 // it like `internal`, as the protocol asks.
 
-/** The protocol's error codes (mdc.v1, minors 0..2), in the order of PROTOCOL.md's table. */
+/** The protocol's error codes (mdc.v1, minors 0..3), in the order of PROTOCOL.md's table. */
 export const ERROR_CODES = Object.freeze([
   'bad_json', 'bad_type', 'bad_field', 'missing_field', 'out_of_range', 'not_finite',
   'too_large', 'unknown_type', 'unsupported_version', 'unsupported', 'busy', 'cancelled',
   'deadline', 'shutting_down', 'unknown_id', 'duplicate_id', 'internal', 'bad_binary', 'limit',
-  'model_fault',
+  'model_fault', 'bad_rig', 'rig_conflict', 'no_rig',
 ]);
 
 /** The library's own codes: the connection could not be made, closed, or timed out. */

@@ -11,7 +11,7 @@ export type ProtocolErrorCode =
   | 'bad_json' | 'bad_type' | 'bad_field' | 'missing_field' | 'out_of_range' | 'not_finite'
   | 'too_large' | 'unknown_type' | 'unsupported_version' | 'unsupported' | 'busy' | 'cancelled'
   | 'deadline' | 'shutting_down' | 'unknown_id' | 'duplicate_id' | 'internal' | 'bad_binary'
-  | 'limit' | 'model_fault';
+  | 'limit' | 'model_fault' | 'bad_rig' | 'rig_conflict' | 'no_rig';
 export type TransportErrorCode = 'unreachable' | 'connection_closed' | 'timeout' | 'bad_reply' | 'bad_request';
 export declare const ERROR_CODES: readonly ProtocolErrorCode[];
 export declare const TRANSPORT_CODES: readonly TransportErrorCode[];
@@ -57,10 +57,18 @@ interface RequestCommon {
   sampler?: 'ddim' | 'ddpm'; padding?: 'zero' | 'repeat' | 'last' | 'both' | 'linear';
   context_a?: number; context_b?: number; deadline_ms?: number;
   encoding?: 'json' | 'binary'; chunk?: number; imu?: Sensor[];
+  /** minor 3 */
+  output?: 'rotations' | 'positions' | 'both'; contacts?: boolean;
   [extra: string]: unknown;
 }
-export interface CompleteRequest extends RequestCommon { clip_a: Clip; clip_b: Clip; gap: number; }
-export interface ComposeRequest extends RequestCommon { clips: Clip[]; gaps: number | number[]; place?: 'align' | 'translate' | 'none'; }
+/** A clip on the declared rig (minor 3): one [w, x, y, z] per rig joint per frame, and the root joint's local position. */
+export interface RotationClip {
+  rotations: [number, number, number, number][][];
+  root: Vec3[];
+  rate?: number; first?: number; count?: number;
+}
+export interface CompleteRequest extends RequestCommon { clip_a: Clip | RotationClip; clip_b: Clip | RotationClip; gap: number; }
+export interface ComposeRequest extends RequestCommon { clips: (Clip | RotationClip)[]; gaps: number | number[]; place?: 'align' | 'translate' | 'none'; }
 
 export interface Hello {
   type: 'hello'; server: string; version: number; minor: number; rate: number;
@@ -88,6 +96,7 @@ export interface FramesChunk {
   type: 'frames'; handle: number; sample: number; first: number; count: number; rate: number;
   /** count x 17 x 3 float32 positions in metres */
   data: Float32Array;
+  contacts: Uint8Array | null;
 }
 export interface ImuChunk {
   type: 'imu'; handle: number; sample: number; sensor: number; name: string; first: number;
@@ -95,14 +104,26 @@ export interface ImuChunk {
   /** count x channels float32: accelerometer xyz (m/s^2), gyroscope xyz (rad/s)[, magnetometer xyz (uT)] */
   data: Float32Array;
 }
-export type Chunk = FramesChunk | ImuChunk;
+/** Rotation frames on the declared rig (minor 3): per frame root x, y, z then J quaternions w, x, y, z. */
+export interface RotationsChunk {
+  type: 'rotations'; handle: number; sample: number; first: number; count: number; rate: number;
+  /** J, the rig's joint count, and stride = 3 + 4 J floats per frame */
+  joints: number; stride: number;
+  data: Float32Array;
+  /** per frame: bit 0 left foot planted, bit 1 right (when the request asked for contacts) */
+  contacts: Uint8Array | null;
+}
+export type Chunk = FramesChunk | ImuChunk | RotationsChunk;
 
 export interface Timing {
   /** performance.now() when the request was written to the socket (null while waiting to connect) */
   sentAt: number | null;
   /** milliseconds from sentAt to `accepted`, to the first frames chunk decoded, to `done` */
   acceptedMs: number | null;
+  /** the first frames of either kind; the first rotation frames; the first position frames */
   firstFrameMs: number | null;
+  firstRotationMs: number | null;
+  firstPositionMs: number | null;
   doneMs: number | null;
 }
 
@@ -110,6 +131,11 @@ export interface Collected {
   done: Done; rate: number; frames: number; layout: number[];
   /** per sample: frames x 51 positions (frames x 17 x 3) */
   samples: Float32Array[];
+  /** per sample: frames x stride (root + J quaternions), when the request asked for rotations */
+  rotations: Float32Array[];
+  stride: number | null;
+  /** per sample, per frame: contact bits */
+  contacts: Uint8Array[];
   imu: { sample: number; sensor: number; name: string; channels: number; rate: number; rows: number; data: Float32Array }[];
 }
 
@@ -128,6 +154,7 @@ export declare class MdcStream implements AsyncIterable<Chunk> {
   on(ev: 'accepted', fn: (m: Accepted) => void): this;
   on(ev: 'progress', fn: (m: Progress) => void): this;
   on(ev: 'frames', fn: (c: FramesChunk) => void): this;
+  on(ev: 'rotations', fn: (c: RotationsChunk) => void): this;
   on(ev: 'imu', fn: (c: ImuChunk) => void): this;
   on(ev: 'done', fn: (m: Done) => void): this;
   on(ev: 'error', fn: (e: MdcError) => void): this;
@@ -153,7 +180,23 @@ export interface MdcClientOptions {
   keepaliveMs?: number; keepaliveTimeoutMs?: number;
   /** Sent in hello.client (default "mdc-js/0.1"). */
   client?: string;
+  /** Bearer token, sent as a second subprotocol value (browsers cannot set Authorization; minor 3). */
+  token?: string;
 }
+
+export interface RigJoint { name: string; parent: number; offset: Vec3; order?: 'XYZ' | 'XZY' | 'YXZ' | 'YZX' | 'ZXY' | 'ZYX'; }
+export interface RigDeclaration {
+  joints?: RigJoint[]; bvh?: string; root_joint?: string; units?: 'm' | 'cm' | 'mm' | 'in';
+  pose?: { rotations: [number, number, number, number][]; root: Vec3 };
+}
+export interface RigReply {
+  type: 'rig'; joints: string[]; parents: number[]; root_joint: string; scale: number;
+  units: string; up: string; facing: string; family: string;
+  mapping: { joint: string; rule: string; from: string[]; why: string }[];
+  unmapped: string[];
+}
+/** "base64url.bearer.mdcd.<token>" */
+export declare function tokenProtocol(token: string): string;
 
 export declare class MdcClient {
   constructor(url: string, opts?: MdcClientOptions);
@@ -164,6 +207,9 @@ export declare class MdcClient {
   complete(req: CompleteRequest, opts?: { buffer?: boolean }): MdcStream;
   compose(req: ComposeRequest, opts?: { buffer?: boolean }): MdcStream;
   status(id?: string): Promise<StatusReply>;
+  /** Declares the connection's rig (minor 3); declared again by itself after a reconnect. */
+  declareRig(rig: RigDeclaration): Promise<RigReply>;
+  readonly rig: RigReply | null;
   close(): void;
   on(ev: 'open', fn: (h: Hello) => void): this;
   on(ev: 'close', fn: (e: { code: number; reason: string; byUser: boolean }) => void): this;
@@ -173,12 +219,16 @@ export declare class MdcClient {
 }
 
 export interface BinaryChunk {
-  type: 'frames' | 'imu'; handle: number; sample: number; sensor: number; first: number;
+  type: 'frames' | 'imu' | 'rotations';
+  contacts: Uint8Array | null; handle: number; sample: number; sensor: number; first: number;
   count: number; dim1: number; dim2: number; rate: number; data: Float32Array;
 }
 export declare const HEADER_BYTES: 32;
 export declare const KIND_FRAMES: 1;
 export declare const KIND_IMU: 2;
+export declare const KIND_RIG: 3;
+export declare const FLAG_NONE: 0xffff;
+export declare const FLAG_CONTACTS: 0xfffe;
 /** Decodes one binary message; throws MdcError (bad_binary, unsupported_version, out_of_range, not_finite). */
 export declare function decodeBinary(msg: ArrayBuffer | ArrayBufferView): BinaryChunk;
-export declare function encodeBinary(m: Omit<BinaryChunk, 'sensor'> & { sensor?: number; data: ArrayLike<number> }): ArrayBuffer;
+export declare function encodeBinary(m: Omit<BinaryChunk, 'sensor' | 'contacts'> & { sensor?: number; data: ArrayLike<number>; contacts?: ArrayLike<number> }): ArrayBuffer;

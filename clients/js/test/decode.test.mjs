@@ -54,7 +54,7 @@ test('refusals name what is wrong, with the protocol codes', () => {
     ['version', mut((d) => d.setUint8(4, 2)), 'unsupported_version', /version 2/],
     ['kind', mut((d) => d.setUint8(5, 7)), 'bad_binary', /kind 7/],
     ['dims', mut((d) => d.setUint16(24, 16, true)), 'bad_binary', /16 x 3/],
-    ['sensor tag', mut((d) => d.setUint16(14, 0, true)), 'bad_binary', /sensor 0/],
+    ['flags', mut((d) => d.setUint16(14, 0, true)), 'bad_binary', /flags 0x0/],
     ['length', good.subarray(0, good.length - 4), 'bad_binary', /expected/],
     ['count', mut((d) => d.setUint32(20, 2 ** 31, true)), 'out_of_range', /count/],
     ['NaN', mut((d) => d.setFloat32(32 + 4 * 7, NaN, true)), 'not_finite', /value 7/],
@@ -64,4 +64,31 @@ test('refusals name what is wrong, with the protocol codes', () => {
     assert.throws(() => decodeBinary(bytes), (e) => e instanceof MdcError && e.code === code && re.test(e.message), name);
   }
   assert.throws(() => decodeBinary('MDCB'), (e) => e.code === 'bad_binary');
+});
+
+test('kind 3 rig frames with contact bytes, and kind 1 with contacts (minor 3)', () => {
+  const J = 22, stride = 3 + 4 * J;
+  const data = Float32Array.from({ length: 2 * stride }, (_, i) => (i % stride < 3 ? i : (i % 4 === 3 ? 1 : 0)));
+  const buf = encodeBinary({ type: 'rotations', handle: 3, sample: 0, first: 10, count: 2, dim1: J, dim2: 4, rate: 50, data, contacts: [3, 1] });
+  assert.equal(buf.byteLength, 32 + 2 * stride * 4 + 2);
+  const m = decodeBinary(buf);
+  assert.equal(m.type, 'rotations');
+  assert.equal(m.dim1, J);
+  assert.deepEqual([...m.data], [...data]);
+  assert.deepEqual([...m.contacts], [3, 1]);
+  // PROTOCOL.md: a 40-frame chunk on a 22-joint rig is 14,592 bytes (14,632 with contacts)
+  const forty = (c) => encodeBinary({ type: 'rotations', handle: 1, sample: 0, first: 0, count: 40, dim1: 22, dim2: 4, rate: 50, data: new Float32Array(40 * stride), contacts: c }).byteLength;
+  assert.equal(forty(undefined), 14592);
+  assert.equal(forty(new Uint8Array(40)), 14632);
+  const pos = encodeBinary({ type: 'frames', handle: 3, sample: 0, first: 0, count: 2, dim1: 17, dim2: 3, rate: 50, data: new Float32Array(102), contacts: [0, 2] });
+  assert.deepEqual([...decodeBinary(pos).contacts], [0, 2]);
+  const bytes = new Uint8Array(buf.slice(0));
+  bytes[bytes.length - 1] = 4;
+  assert.throws(() => decodeBinary(bytes), (e) => e.code === 'bad_binary' && /contact byte 1/.test(e.message));
+  const d4 = new Uint8Array(buf.slice(0));
+  new DataView(d4.buffer).setUint16(26, 3, true);
+  assert.throws(() => decodeBinary(d4), (e) => e.code === 'bad_binary' && /x 4/.test(e.message));
+  const zero = new Uint8Array(buf.slice(0));
+  new DataView(zero.buffer).setUint16(24, 0, true);
+  assert.throws(() => decodeBinary(zero), (e) => e.code === 'bad_binary' && /1\.\.256/.test(e.message));
 });
