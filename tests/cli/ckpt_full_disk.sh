@@ -14,12 +14,13 @@
 # Skips (77) when ../shared/data is absent.
 set -u
 fail=0 passed=0 failed=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION COMMAND... : the command must succeed
     local what=$1; shift
     if "$@"; then echo "ok      $what"; passed=$((passed + 1))
     else echo "not ok  $what"; fail=1; failed=$((failed + 1)); fi
 }
-finish() { echo "$passed passed, $failed failed"; exit $fail; }
+finish() { skip_summary $((passed + failed)); echo "$passed passed, $failed failed"; exit $fail; }
 shared=${MDC_SHARED_DIR:-$(cd "$(dirname "$0")/../../.." && pwd)/shared}
 data=$shared/data/cmu/train/07
 if [[ ! -d $data ]]; then
@@ -77,7 +78,7 @@ if mount -t tmpfs -o size=${size_kb}k,mode=0700 tmpfs "$mnt" 2>"$tmp/mount.err";
     after_failure "ENOSPC" "$mnt/run" $? "$tmp/a.err"
     umount "$mnt"
 else
-    echo "note: cannot mount a tmpfs ($(head -1 "$tmp/mount.err")); ENOSPC part skipped"
+    skip_case "ENOSPC part" "cannot mount a tmpfs ($(head -1 "$tmp/mount.err"); needs root)"
 fi
 
 # ---- b. EFBIG under RLIMIT_FSIZE

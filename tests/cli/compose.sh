@@ -20,7 +20,8 @@ fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail=0
-check() { if eval "$2"; then echo "ok      $1"; else echo "not ok  $1"; fail=$((fail + 1)); fi; }
+. "$(dirname "$0")/lib/skips.sh"
+check() { cli_ran=$((cli_ran + 1)); if eval "$2"; then echo "ok      $1"; else echo "not ok  $1"; fail=$((fail + 1)); fi; }
 rows() { grep -v '^#' "$1" | tail -n +2; } # CSV data rows
 
 mdc init --config default --seed 5 --out "$tmp/m.safetensors" >/dev/null
@@ -139,7 +140,7 @@ PY
     refuse "NaN in an npy clip" "clip 1" "$walk" --rate 50 --axes camera "$tmp/vpnan.npy"
     refuse "npy without a rate" "--rate" "$walk" "$tmp/vp.npy"
 else
-    echo "skip    npy clip: numpy is absent"
+    skip_case "npy clip" "numpy is absent (Debian package python3-numpy)"
 fi
 
 # Seam quality with the bundled model, on validation clips of five different actions.
@@ -163,7 +164,8 @@ if [[ -f $model ]]; then
     check "every seam's acceleration jump (${worst:-?}) <= p95 inside the clips (${p95:-?})" \
         "[[ -n '$worst' && -n '$p95' ]] && awk -v w='$worst' -v p='$p95' 'BEGIN { exit !(w + 0 <= p + 0) }'"
 else
-    echo "skip    seam quality: $model is absent"
+    skip_case "seam quality" "$model is absent"
 fi
+skip_summary
 echo "$fail failed"
 [[ $fail == 0 ]]

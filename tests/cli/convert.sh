@@ -4,8 +4,10 @@
 # absent). Needs the built `mdc` on PATH (ctest sets it).
 set -u
 fail=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION COMMAND... : the command must succeed
     local what=$1; shift
+    cli_ran=$((cli_ran + 1))
     if "$@"; then echo "ok      $what"; else echo "FAIL    $what"; fail=1; fi
 }
 tmp=$(mktemp -d)
@@ -46,8 +48,9 @@ shared=${MDC_SHARED_DIR:-../shared}
 cmu="$shared/data/cmu/train/07/07_01.bvh"
 bandai="$shared/data/bandai/Bandai-Namco-Research-Motiondataset-1/data/dataset-1_walk_normal_001.bvh"
 if [ ! -f "$cmu" ] || [ ! -f "$bandai" ]; then
-    echo "SKIP: real clips absent under $shared/data"
-    [ $fail -eq 0 ] && exit 77 || exit 1
+    skip_case "real clips" "absent under $shared/data"
+    skip_summary
+    exit $fail
 fi
 
 frames_of_json() { grep -c '^    \[\[' "$1"; }

@@ -7,8 +7,10 @@
 # from ../shared/data goes through when present.
 set -u
 fail=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION CONDITION...
     local what=$1; shift
+    cli_ran=$((cli_ran + 1))
     if "$@"; then echo "ok      $what"; else echo "not ok  $what"; fail=1; fi
 }
 tmp=$(mktemp -d)
@@ -62,6 +64,8 @@ check "svg has axes, units, legend and curves" bash -c "grep -q 'angular velocit
     test \$(grep -c '<polyline' '$tmp/imu.svg') -eq 12 && grep -q 'generated (band limit 3.80 Hz)' '$tmp/imu.svg'"
 if command -v xmllint >/dev/null; then
     check "svg is well-formed XML" xmllint --noout "$tmp/imu.svg"
+else
+    skip_case "svg is well-formed XML" "xmllint not installed (Debian package libxml2-utils)"
 fi
 
 mdc imu --in "$tmp/circle.csv" --sensor l_wrist --rate 200 --mag --free-accel --quiet --out "$tmp/imu200.json"
@@ -92,6 +96,7 @@ if [ -n "$bvh" ]; then
         --out "$tmp/cmu.csv" --plot "$tmp/cmu.svg"
     check "real CMU BVH ($(basename "$bvh")) to IMU" test $? -eq 0
 else
-    echo "skip    real BVH: no $shared/data/cmu (MDC_SHARED_DIR)"
+    skip_case "real BVH" "no $shared/data/cmu (MDC_SHARED_DIR)"
 fi
+skip_summary
 exit $fail

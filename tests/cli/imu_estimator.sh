@@ -8,8 +8,10 @@
 # median from ~2 g (raw) to within 10 % of g.
 set -u
 fail=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION CONDITION...
     local what=$1; shift
+    cli_ran=$((cli_ran + 1))
     if "$@"; then echo "ok      $what"; else echo "not ok  $what"; fail=1; fi
 }
 tmp=$(mktemp -d)
@@ -76,7 +78,7 @@ if [ -f "$model" ]; then
     check "bench: estimator under 1 % of a transition's wall time ($pct %)" \
         awk -v p="$pct" 'BEGIN { exit !(p != "" && p < 1) }'
 else
-    echo "skip    compose checks: no $model"
+    skip_case "compose checks" "no $model"
 fi
 
 shared=${MDC_SHARED_DIR:-$src/../shared}
@@ -93,6 +95,7 @@ if [ -f "$walk" ]; then
     check "07_01: raw median over 1.5 g ($mr)" awk -v m="$mr" 'BEGIN { exit !(m > 14.7) }'
     check "07_01: default median within 10 % of g ($md)" awk -v m="$md" 'BEGIN { exit !(m > 8.83 && m < 10.79) }'
 else
-    echo "skip    CMU walk: no $walk (MDC_SHARED_DIR)"
+    skip_case "CMU walk" "no $walk (MDC_SHARED_DIR)"
 fi
+skip_summary
 exit $fail

@@ -9,9 +9,11 @@
 # naming the path. `mdc bench` on the tiny config must write one well-formed JSON line per
 # batch size.
 set -u
-fail=0 skipped=0
+fail=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION COMMAND... : the command must succeed
     local what=$1; shift
+    cli_ran=$((cli_ran + 1))
     if "$@"; then echo "ok      $what"; else echo "not ok  $what"; fail=1; fi
 }
 tmp=$(mktemp -d)
@@ -46,8 +48,7 @@ if [ -f "$fx" ]; then
     check "--model truncated: exit 1" test $? -eq 1
     check "--model truncated: says so" grep -q "truncated" "$tmp/tr.txt"
 else
-    echo "skip    --model checks ($fx absent)"
-    skipped=$((skipped + 1))
+    skip_case "--model checks" "$fx absent"
 fi
 
 # No option: the default model, where the build tree or the install layout puts it.
@@ -72,8 +73,7 @@ if [ -f "$model" ]; then
     check "installed: PREFIX/share/mdcd/models/default.safetensors" \
         grep -qx "model: $(realpath "$tmp/prefix/share/mdcd/models/default.safetensors")" "$tmp/inst.txt"
 else
-    echo "skip    no-option checks ($model absent)"
-    skipped=$((skipped + 1))
+    skip_case "no-option checks" "$model absent"
 fi
 mdc info --config paper >"$tmp/p2.txt" 2>&1
 check "--config paper: unchanged (config: paper, 16,838,704)" \
@@ -87,5 +87,5 @@ check "bench: table" grep -q "sgemm GFLOP/s" "$tmp/b.txt"
 mdc bench --case nosuch >/dev/null 2>&1
 check "bench: unknown case exit 2" test $? -eq 2
 
-echo "skipped: $skipped"
+skip_summary
 exit $fail

@@ -16,12 +16,13 @@
 #     (/usr/local/sbin/mdcd, /usr/local/etc/mdcd/mdcd.conf, /usr/local/share/mdcd/...).
 set -u
 fail=0 passed=0 failed=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION COMMAND... : the command must succeed
     local what=$1; shift
     if "$@"; then echo "ok      $what"; passed=$((passed + 1))
     else echo "not ok  $what"; fail=1; failed=$((failed + 1)); fi
 }
-finish() { echo "$passed passed, $failed failed"; exit $fail; }
+finish() { skip_summary $((passed + failed)); echo "$passed passed, $failed failed"; exit $fail; }
 wait_exit() { # wait_exit PID SECONDS: its exit status, or 124 (and SIGKILL) past SECONDS
     local i
     for ((i = 0; i < $2 * 10; i++)); do
@@ -138,6 +139,8 @@ if [[ -n $port ]]; then
         check "installed mdc-load through installed mdcd: 8 requests ok" \
             grep -q "8 sent, 8 ok, 0 errors, 0 violations" "$tmp/load.txt"
         sed -n 's/^  requests/    requests/p' "$tmp/load.txt"
+    else
+        skip_case "installed mdc-load through installed mdcd" "no mdc-load in this build"
     fi
     kill -TERM $pid
     wait_exit $pid 40

@@ -12,12 +12,13 @@
 # Skips (77) when PyYAML is absent.
 set -u
 fail=0 passed=0 failed=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION COMMAND... : the command must succeed
     local what=$1; shift
     if "$@"; then echo "ok      $what"; passed=$((passed + 1))
     else echo "not ok  $what"; fail=1; failed=$((failed + 1)); fi
 }
-finish() { echo "$passed passed, $failed failed"; exit $fail; }
+finish() { skip_summary $((passed + failed)); echo "$passed passed, $failed failed"; exit $fail; }
 src=${MDC_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
 if ! /usr/bin/python3 -c "import yaml" 2>/dev/null; then
     echo "SKIP: PyYAML not installed (Debian package python3-yaml)"
@@ -78,7 +79,7 @@ check "drain_timeout $(fact drain) + preStop $(fact prestop) + 5 s grace <= term
     awk -v d="$(fact drain)" -v p="$(fact prestop)" -v g="$(fact grace)" 'BEGIN { exit !(d + p + 5 <= g) }'
 check "non-root, no capabilities, no privilege escalation" test "$(fact hardened)" = 1
 if ! command -v mdcd >/dev/null || ! command -v mdc >/dev/null; then
-    echo "note: mdcd or mdc not on PATH; the live probe part is skipped"
+    skip_case "live probes" "mdcd or mdc not on PATH"
     finish
 fi
 mdcd --config "$tmp/mdcd.conf" --print-config >"$tmp/print.txt" 2>&1
@@ -110,6 +111,8 @@ if command -v mdc-load >/dev/null; then
         --quiet --max-error-rate 1 >"$tmp/load.txt" 2>&1 &
     lp=$!
     sleep 0.5
+else
+    skip_case "live drain with a request in flight" "mdc-load not on PATH"
 fi
 kill -TERM $pid
 for _ in $(seq 20); do grep -q 'msg="draining"' "$tmp/mdcd.log" && break; sleep 0.05; done

@@ -18,13 +18,14 @@
 #    one check is counted as skipped; scripts/install-deps.sh installs it);
 #  - the time it took (15 s here on 2 cores; a note is printed past 60 s).
 set -u
-fail=0 passed=0 failed=0 skipped=0
+fail=0 passed=0 failed=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION COMMAND... : the command must succeed
     local what=$1; shift
     if "$@"; then echo "ok      $what"; passed=$((passed + 1))
     else echo "not ok  $what"; fail=1; failed=$((failed + 1)); fi
 }
-finish() { echo "$passed passed, $failed failed, $skipped skipped"; exit $fail; }
+finish() { skip_summary $((passed + failed)); echo "$passed passed, $failed failed, $cli_skipped skipped"; exit $fail; }
 src=${MDC_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
 build=${MDC_BUILD_DIR:-$src/build}
 for tool in cpack dpkg-deb dpkg-shlibdeps; do
@@ -137,8 +138,7 @@ if command -v lintian >/dev/null; then
     check "lintian $(lintian --version | awk '{print $2}'): $bad errors or warnings (exit $lrc)" \
         test "$bad" -eq 0 -a $lrc -eq 0
 else
-    echo "skip    lintian not installed (apt-get install lintian; scripts/install-deps.sh does)"
-    skipped=$((skipped + 1))
+    skip_case "lintian" "not installed (apt-get install lintian; scripts/install-deps.sh does)"
 fi
 
 awk -v s="$secs" 'BEGIN { exit !(s >= 60) }' &&

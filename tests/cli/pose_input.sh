@@ -11,8 +11,10 @@
 # numpy. Needs the built `mdc` on PATH (ctest sets it).
 set -u
 fail=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION COMMAND... : the command must succeed
     local what=$1; shift
+    cli_ran=$((cli_ran + 1))
     if "$@"; then echo "ok      $what"; else echo "FAIL    $what"; fail=1; fi
 }
 PY=/usr/bin/python3
@@ -184,6 +186,8 @@ check "--smooth 20 on 30 Hz: exit 1, below half the frame rate" \
 if [ -f "$clip" ]; then
     mdc convert "$clip" --units cm --out "$tmp/x.json" 2>"$tmp/err"; rc=$?
     check "--units on a .bvh: usage error (2)" test $rc -eq 2
+else
+    skip_case "--units on a .bvh" "$clip absent"
 fi
 
 # ---- mdc imu reads the same files (--rate there is the sensor rate) ---------------------------
@@ -196,4 +200,5 @@ mdc imu --in "$tmp/vp3d.npy" --sensor l_wrist --rate 100 --out "$tmp/imu.csv" 2>
 check "mdc imu without --in-rate: exit 1, unknown rate" \
     test $rc -eq 1 -a -n "$(grep 'unknown rate' "$tmp/err")"
 
+skip_summary
 exit $fail

@@ -11,8 +11,10 @@
 # non-zero with a message and leave no file.
 set -u
 fail=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION CONDITION...
     local what=$1; shift
+    cli_ran=$((cli_ran + 1))
     if "$@"; then echo "ok      $what"; else echo "not ok  $what"; fail=1; fi
 }
 tmp=$(mktemp -d)
@@ -155,7 +157,7 @@ EOF2
     rc=$?
     check "rate-less .npy without --in-rate is refused: $(head -1 "$tmp/err")" bash -c "test $rc -ne 0 && test ! -e '$tmp/bad.svg'"
 else
-    echo "skip    .npy input: no numpy in /usr/bin/python3"
+    skip_case ".npy input" "no numpy in /usr/bin/python3 (Debian package python3-numpy)"
 fi
 
 # --out - is stdout; an existing non-regular file is written in place, never renamed over
@@ -207,6 +209,7 @@ if [ -n "$bvh" ]; then
         test \$(grep -c 'class=\"pose\"' '$tmp/real50.svg') -eq 50 &&
         $PY -c 'import sys, xml.dom.minidom as X; X.parse(sys.argv[1])' '$tmp/real50.svg'"
 else
-    echo "skip    real BVH: no $shared/data (set MDC_SHARED_DIR)"
+    skip_case "real BVH" "no $shared/data (set MDC_SHARED_DIR)"
 fi
+skip_summary
 exit $fail

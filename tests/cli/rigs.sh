@@ -14,6 +14,7 @@ rigs=$src/tests/data/rigs
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail=0
+. "$(dirname "$0")/lib/skips.sh"
 total=0
 check() { # check DESCRIPTION COMMAND...
     local what=$1; shift
@@ -58,7 +59,7 @@ for tool in mdc-stream mdc-load; do
         $tool --skeleton no-such-table >/dev/null 2>"$tmp/err.txt"
         check "$tool knows --skeleton (bad value named)" grep -q "$tool: --skeleton: skeleton 'no-such-table'" "$tmp/err.txt"
     else
-        echo "note: $tool is not built; its --skeleton was not checked"
+        skip_case "$tool --skeleton" "$tool is not built"
     fi
 done
 
@@ -102,7 +103,10 @@ check "train, data without legs: exit 2, no run folder left" model_refuses \
 if command -v mdc-stream >/dev/null; then
     check "mdc-stream, A without legs: exit 2 before connecting, nothing written" model_refuses \
         mdc-stream --server 127.0.0.1:1 --from "$rigs/bad_no_legs.bvh" --to "$rigs/mixamo.bvh" --gap 10 --out "$tmp/w/s.json"
+else
+    skip_case "mdc-stream, A without legs" "mdc-stream is not built"
 fi
 
+skip_summary "$total"
 echo "$((total - fail)) passed, $fail failed"
 [[ $fail == 0 ]]

@@ -22,12 +22,13 @@
 # Skips (77) when systemd-analyze is absent; part 3-4 need strace, python3 and cc.
 set -u
 fail=0 passed=0 failed=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION COMMAND... : the command must succeed
     local what=$1; shift
     if "$@"; then echo "ok      $what"; passed=$((passed + 1))
     else echo "not ok  $what"; fail=1; failed=$((failed + 1)); fi
 }
-finish() { echo "$passed passed, $failed failed"; exit $fail; }
+finish() { skip_summary $((passed + failed)); echo "$passed passed, $failed failed"; exit $fail; }
 wait_exit() { # wait_exit PID SECONDS: its exit status, or 124 (and SIGKILL) past SECONDS
     local i
     for ((i = 0; i < $2 * 10; i++)); do
@@ -92,7 +93,7 @@ done
 # ---- 3-4. run mdcd as systemd would, under strace
 for tool in strace /usr/bin/python3 cc mdc mdc-load mdcd; do
     if ! command -v "$tool" >/dev/null; then
-        echo "note: $tool not found; the notify/syscall part is skipped"
+        skip_case "notify/watchdog and syscall part" "$tool not found"
         finish
     fi
 done
@@ -264,6 +265,6 @@ if cc -shared -fPIC -o "$tmp/restrict.so" "$tmp/restrict.c" -ldl 2>"$tmp/cc.err"
     wait_exit "$p2" 40
     check "with only AF_INET/AF_INET6/AF_UNIX sockets: exit 0 after SIGTERM" test $? -eq 0
 else
-    echo "note: cc could not build the socket shim: $(head -1 "$tmp/cc.err")"
+    skip_case "socket-family shim" "cc could not build it: $(head -1 "$tmp/cc.err")"
 fi
 finish

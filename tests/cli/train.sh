@@ -11,8 +11,10 @@
 # (pickled dict, as VideoPose3D writes it), then a 4-step run on the converted S1 / S9+S11.
 set -u
 fail=0
+. "$(dirname "$0")/lib/skips.sh"
 check() { # check DESCRIPTION COMMAND... : the command must succeed
     local what=$1; shift
+    cli_ran=$((cli_ran + 1))
     if "$@"; then echo "ok      $what"; else echo "not ok  $what"; fail=1; fi
 }
 src=${MDC_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
@@ -43,14 +45,15 @@ PY
         --steps 4 --batch 4 --threads 1 --log-every 2 2>"$tmp/h.err"
     check "h36m: mdc train reads the converted clips" grep -q "2 training clips (500 frames" "$tmp/h.err"
 else
-    echo "skip    h36m converter (no numpy)"
+    skip_case "h36m converter" "no numpy (Debian package python3-numpy)"
 fi
 
 shared=${MDC_SHARED_DIR:-$(cd "$(dirname "$0")/../../.." && pwd)/shared}
 data=$shared/data/cmu/train
 if [[ ! -d $data/07 || ! -d $data/08 ]]; then
-    echo "SKIP: $data/07 and 08 absent (shared data not installed)"
-    [[ $fail == 0 ]] && exit 77 || exit 1
+    skip_case "training on CMU subjects 07 and 08" "$data/07 and 08 absent (shared data not installed)"
+    skip_summary
+    exit $fail
 fi
 common=(--config tiny --data "$data/07" --val-data "$data/08" --batch 8 --threads 2
         --log-every 1 --val-every 10 --ckpt-every 15 --seed 3 --ema-start 10)
@@ -103,4 +106,5 @@ check "--set resizes the named config" grep -q "config tiny, 94224 params" "$tmp
 mdc train --bench --config tiny --set heads=5 --steps 1 >"$tmp/set2.txt" 2>&1
 check "--set: invalid config exits 2" test $? -eq 2
 check "--set: message names the fields" grep -q "not a multiple of mdc.heads = 5" "$tmp/set2.txt"
+skip_summary
 exit $fail

@@ -12,6 +12,7 @@ t=$(dirname "$0")/../e2e/motion.test.mjs
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail=0
+. "$(dirname "$0")/lib/skips.sh"
 total=0
 check() {
     total=$((total + 1))
@@ -27,7 +28,8 @@ if [[ -f $cmu && -f $ban ]]; then
         check "$name: page BVH export read back by core" "node $t compare $tmp/$name.js.csv $tmp/$name.rt.csv 1e-5"
     done
 else
-    echo "note: $data is absent; only the synthetic clips were checked"
+    skip_case "real clips (page parser = core)" "$data is absent"
 fi
+skip_summary "$total"
 echo "$((total - fail)) passed, $fail failed"
 [[ $fail == 0 ]]
