@@ -17,11 +17,16 @@ pkgs=(build-essential cmake pkg-config clang
       chromium nodejs nginx systemd dpkg-dev lintian strace python3-yaml file openssl)
 if [[ "${1:-}" == "--torch" ]]; then pkgs+=(python3-torch); fi
 
-# Node packages of the browser test (pinned in tests/e2e/package-lock.json).
+# Node packages of the browser test (pinned in tests/e2e/package-lock.json) and of the
+# JavaScript client's tests (clients/js/package-lock.json: the `ws` package).
 npm_deps() {
     if command -v npm >/dev/null && [[ ! -d tests/e2e/node_modules ]]; then
         (cd tests/e2e && npm ci --no-audit --no-fund --loglevel=error) ||
             echo "install-deps: npm ci failed; the browser test will skip"
+    fi
+    if command -v npm >/dev/null && [[ ! -d clients/js/node_modules ]]; then
+        (cd clients/js && npm ci --no-audit --no-fund --loglevel=error) ||
+            echo "install-deps: npm ci in clients/js failed; tests/cli/js_client.sh will skip"
     fi
 }
 cd "$(dirname "$0")/.."
