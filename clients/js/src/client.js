@@ -244,7 +244,7 @@ export class MdcClient extends Emitter {
       retries: 3, retryDelayMs: 200, maxRetryDelayMs: 3000, helloTimeoutMs: 5000,
       keepaliveMs: 20000, keepaliveTimeoutMs: 10000, client: 'mdc-js/0.1', ...opts,
     };
-    const WS = this.opts.WebSocket ?? globalThis.WebSocket;
+    const WS = 'WebSocket' in opts ? opts.WebSocket : globalThis.WebSocket;
     if (typeof WS !== 'function') {
       throw new MdcError('bad_request', 'no WebSocket: pass opts.WebSocket (in Node 20: `import WebSocket from "ws"`)');
     }
