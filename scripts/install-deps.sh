@@ -10,11 +10,18 @@ set -euo pipefail
 # tests: chromium + node (browser end-to-end), nginx (scale-out), systemd (unit checks),
 #        dpkg-dev + file + lintian (CPack .deb and its lint), strace (unit syscall check), python3-yaml (k8s
 #        manifest check), openssl (TLS test certificates), python3-numpy (the Human3.6M
-#        converter)
+#        converter), libxml2-utils (xmllint: the IMU plot is well-formed), npm (the two
+#        node_modules below), blender (tests/cli/rig_blender.sh opens mdc's rig output)
+# Every part a test leaves out for a missing tool is a package here, so CI's run has no skip
+# that this step could have avoided (scripts/test.sh lists what was skipped).
 pkgs=(build-essential cmake pkg-config clang
       libopenblas-dev libuv1-dev libwebsockets-dev libwebsockets-evlib-uv libcjson-dev zlib1g-dev
       libsystemd-dev python3 python3-numpy
-      chromium nodejs nginx systemd dpkg-dev lintian strace python3-yaml file openssl)
+      chromium nodejs nginx systemd dpkg-dev lintian strace python3-yaml file openssl
+      libxml2-utils blender)
+# npm: Debian's nodejs comes without it; a nodejs that bundles its own npm conflicts with
+# Debian's npm package, so it is asked for only when no npm is there.
+command -v npm >/dev/null || pkgs+=(npm)
 if [[ "${1:-}" == "--torch" ]]; then pkgs+=(python3-torch); fi
 
 # Node packages of the browser test (pinned in tests/e2e/package-lock.json) and of the
