@@ -9,6 +9,10 @@
 // shown as they arrive, coloured by part (A's tail, gap, B's head: done.layout, estimated from
 // his/gap/fut until done) -> export.
 //
+// Before the first transition clip A plays as a preview (in clip A's colour). An error clears
+// the transition (skeleton, plots, timeline, status) and names the field as the page labels
+// it, not by its wire path (userError). Below 900 px the sidebar folds behind a button.
+//
 // window.mdcViewer exposes the state for tests (tests/e2e): state, counters, last error.
 
 import { MdcClient } from './proto.js';
@@ -22,7 +26,7 @@ const SENSOR_CHOICES = ['pelvis', 'head', 'l_wrist', 'r_wrist', 'l_ankle', 'r_an
 const S = {
   state: 'connecting', client: null, hello: null, clips: { a: null, b: null },
   req: null,     // the transition in flight or last finished
-  playing: true, t: 0, lastTs: 0, sample: 0,
+  playing: true, t: 0, lastTs: 0, sample: 0, preview: { on: true, t: 0, snap: true },
   framesReceived: 0, imuRows: 0, progress: 0, lastError: null, errors: [],
 };
 window.mdcViewer = {
@@ -32,6 +36,9 @@ window.mdcViewer = {
   get errors() { return S.errors.slice(); }, get hello() { return S.hello; },
   get draws() { return view ? view.draws : 0; }, get renderer() { return view ? view.kind : null; },
   get plotDraws() { return plot.draws; }, get layout() { return S.req ? S.req.layout : null; },
+  get previewing() { return !S.req && S.preview.on && !!S.clips.a; }, get playing() { return S.playing; },
+  get skeletonShown() { return view ? !!(view.shown || view.pose) : false; },
+  get imuSensorsPlotted() { return plot.sensors.map((x) => x.name); }, get imuEmptyText() { return plot.sensors.length ? null : plot.emptyText; },
   get clips() { return { a: S.clips.a && { n: S.clips.a.n, rate: S.clips.a.rate, source: S.clips.a.source }, b: S.clips.b && { n: S.clips.b.n, rate: S.clips.b.rate, source: S.clips.b.source } }; },
   exportText: (kind) => exportText(kind),
   loadClipText: (which, text, name) => loadClip(text, name).then((c) => setClip(which, c)),
@@ -42,27 +49,99 @@ const plot = new ImuPlot($('imu'));
 
 // ---------------------------------------------------------------- UI helpers
 
-function showError(code, message) {
-  S.lastError = { code, message };
+// What the page calls each request field (the labels beside the inputs), for error messages:
+// the server names fields by their JSON path (complete.gap), which the user never sees.
+const FIELD_LABELS = { gap: ['gap', 'gap (frames)'], steps: ['steps', 'sampler steps'], samples: ['samples', 'samples'],
+  seed: ['seed', 'seed'], encoding: ['encoding', 'encoding'] };
+
+function userError(e) {
+  const imu = (S.req && S.req.sensors) || chosenSensors();
+  let msg = String(e.message || ''), field = null;
+  const label = (path) => {
+    let m = /^(?:complete|compose)\.([a-z_]+)(.*)$/.exec(path);
+    if (!m) return null;
+    const [, key, rest] = m;
+    if (FIELD_LABELS[key]) { field = FIELD_LABELS[key][0]; return FIELD_LABELS[key][1]; }
+    if (key === 'clip_a' || key === 'clip_b') {
+      const f = /^\.frames\[(\d+)\](?:\[(\d+)\])?/.exec(rest);
+      const clip = key === 'clip_a' ? 'clip A' : 'clip B';
+      return f ? `${clip}, frame ${+f[1] + 1}${f[2] !== undefined ? `, joint ${JOINTS[+f[2]] || f[2]}` : ''}` : clip;
+    }
+    if (key === 'imu') {
+      const k = /^\[(\d+)\](?:\.([a-z_]+))?/.exec(rest);
+      field = 'imu';
+      if (!k) return 'virtual IMU';
+      const which = `IMU sensor ${imu[+k[1]] || +k[1] + 1}`;
+      return k[2] === 'rate' ? `${which}: rate (Hz)` : k[2] === 'preset' ? `${which}: preset` : which;
+    }
+    return null;
+  };
+  const path = e.path || (/^((?:complete|compose)\.[^:\s]+):/.exec(msg) || [])[1];
+  if (path) {
+    const l = label(path);
+    if (l && msg.startsWith(`${path}:`)) msg = `${l}:${msg.slice(path.length + 1)}`;
+    else if (l) msg = `${l}: ${msg}`;
+  }
+  // engine messages name the clips and context by their wire names
+  msg = msg.replace(/\bclip_a\b/g, 'clip A').replace(/\bclip_b\b/g, 'clip B')
+    .replace(/\(context_a\)/g, "(clip A's context)").replace(/\(context_b\)/g, "(clip B's context)");
+  return { text: msg, field };
+}
+
+function showError(code, message, raw) {
+  S.lastError = { code, message, ...(raw ? { raw } : {}) };
   S.errors.push(S.lastError);
   const e = $('error');
   e.hidden = false;
-  e.textContent = `${code}: ${message}`;
+  e.textContent = `${message} (${code})`;
 }
-function clearError() { $('error').hidden = true; S.lastError = null; }
+function clearError() {
+  $('error').hidden = true;
+  S.lastError = null;
+  document.querySelectorAll('.invalid').forEach((el) => { el.classList.remove('invalid'); el.removeAttribute('aria-invalid'); });
+}
+function markField(field) {
+  const el = field && $(field === 'imu' ? 'sensors' : field);
+  if (el) { el.classList.add('invalid'); el.setAttribute('aria-invalid', 'true'); }
+}
+
+// An error makes the last transition stale: its skeleton, plots, timeline and status go.
+function clearTransition(statusText) {
+  S.req = null;
+  S.framesReceived = 0;
+  S.imuRows = 0;
+  S.preview.on = false; // nothing drawn until a clip is chosen again or a transition runs
+  if (view) view.clear();
+  plot.emptyText = 'No IMU: the request failed.';
+  plot.reset([], [], 1);
+  $('scrub').max = 0;
+  $('scrub').value = 0;
+  $('sample-sel').innerHTML = '<option value="0">sample 0</option>';
+  $('frame-label').textContent = '–';
+  drawStrip(0);
+  setProgress(0, statusText);
+}
 function setState(s) { S.state = s; document.body.dataset.state = s; }
 function setProgress(frac, text) { $('progress').value = frac; $('progress-text').textContent = text; }
 
 function setClip(which, clip) {
   S.clips[which] = clip;
   $(`info-${which}`).textContent = `${clip.name}: ${clip.n} frames at ${+clip.rate.toFixed(3)} Hz (${clip.source})`;
-  if (!S.req) showClipPreview(clip);
+  if (which === 'a') { S.preview.t = 0; S.preview.snap = true; }
+  S.preview.on = true;
   updateButtons();
 }
 
-function showClipPreview(clip) {
-  if (!view) return;
-  view.setPose(clip.frames.subarray((clip.n - 1) * 51, clip.n * 51), 'input');
+// Before a transition (and after choosing a clip), clip A loops in its own colour.
+function previewFrame(dt) {
+  const A = S.clips.a;
+  if (!A || !S.preview.on) return;
+  if (S.playing) S.preview.t += dt;
+  let f = Math.floor(S.preview.t * A.rate);
+  if (f >= A.n) { S.preview.t = 0; f = 0; S.preview.snap = true; } // looped: the camera jumps back
+  view.setPose(A.frames.subarray(f * 51, f * 51 + 51), 'a', S.preview.snap);
+  S.preview.snap = false;
+  $('frame-label').textContent = `clip A preview · frame ${f + 1}/${A.n} · ${(f / A.rate).toFixed(2)} s`;
 }
 
 function updateButtons() {
@@ -113,7 +192,7 @@ function modelSample(which) {
         setClip(which, { name: 'model sample', rate: d.rate, n: d.frames, frames, source: `model, ${gap} generated frames` });
         resolve();
       },
-      onError: (e) => { showError(e.code, e.message); $(`info-${which}`).textContent = 'model sample failed'; resolve(); },
+      onError: (e) => { showError(e.code, userError(e).text, e.message); $(`info-${which}`).textContent = 'model sample failed'; resolve(); },
     });
   });
 }
@@ -140,6 +219,7 @@ function chosenSensors() {
 
 function generate() {
   clearError();
+  plot.emptyText = sensorsEmptyText();
   const h = S.hello, A = S.clips.a, B = S.clips.b;
   const his = Math.max(1, h.model.his), fut = Math.max(1, h.model.fut);
   // enough frames at the clip's rate to cover the model's context after resampling
@@ -205,12 +285,27 @@ function generate() {
       updateButtons();
     },
     onError: (e) => {
+      const u = userError(e);
+      clearTransition(`failed: ${u.text}`);
       setState('error');
-      showError(e.code, e.message);
-      setProgress(0, `failed: ${e.code}`);
+      showError(e.code, u.text, e.message);
+      markField(u.field);
       updateButtons();
     },
   });
+}
+
+function sensorsEmptyText() {
+  return chosenSensors().length ? 'No IMU in this transition: the sensors were ticked after it was requested. Generate again.' : 'No IMU sensors chosen.';
+}
+
+// The IMU panel follows the ticks until a transition has its own sensors.
+function sensorsChanged() {
+  plot.emptyText = sensorsEmptyText();
+  if (!S.req) {
+    const s = chosenSensors();
+    plot.reset(s, s.map(() => $('preset').value), 1);
+  } else plot.draw();
 }
 
 function status() {
@@ -276,6 +371,7 @@ function frame(ts) {
   const dt = S.lastTs ? (ts - S.lastTs) / 1000 : 0;
   S.lastTs = ts;
   const r = S.req;
+  if (view && !r) previewFrame(dt);
   if (view && r && r.frames.length) {
     const got = r.got[S.sample] || 0;
     if (got > 0) {
@@ -296,6 +392,16 @@ function frame(ts) {
   requestAnimationFrame(frame);
 }
 
+// The button shows what the player is doing and says what a click does.
+function setPlaying(on) {
+  S.playing = on;
+  const b = $('play');
+  b.textContent = on ? '❚❚ Pause' : '▶ Play';
+  b.title = on ? 'playing: click to pause' : 'paused: click to play';
+  b.dataset.state = on ? 'playing' : 'paused';
+  b.setAttribute('aria-pressed', String(on));
+}
+
 // ---------------------------------------------------------------- start-up
 
 function buildSensorList() {
@@ -308,7 +414,7 @@ async function connect() {
   const url = params.get('ws') || `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/`;
   setState('connecting');
   const c = new MdcClient(url);
-  c.onStray = (e) => showError(e.code, e.message);
+  c.onStray = (e) => showError(e.code, userError(e).text, e.message);
   c.onClose = () => {
     $('conn').textContent = 'disconnected';
     $('conn').className = 'badge bad';
@@ -354,16 +460,21 @@ async function main() {
   $('export-bvh').addEventListener('click', () => download('bvh', '.bvh'));
   $('export-csv').addEventListener('click', () => download('csv', '.csv'));
   $('export-imu').addEventListener('click', () => download('imu', '_imu.csv'));
-  $('play').addEventListener('click', () => { S.playing = !S.playing; $('play').textContent = S.playing ? '❚❚' : '▶'; });
-  $('play').textContent = '❚❚';
+  $('play').addEventListener('click', () => setPlaying(!S.playing));
+  setPlaying(true);
+  $('sidebar-toggle').addEventListener('click', () => {
+    const open = document.body.classList.toggle('sidebar-open');
+    $('sidebar-toggle').setAttribute('aria-expanded', String(open));
+    view.resize();
+  });
+  $('sensors').addEventListener('change', sensorsChanged);
   $('scrub').addEventListener('input', (e) => {
-    S.playing = false;
-    $('play').textContent = '▶';
+    setPlaying(false);
     if (S.req) S.t = (+e.target.value + 0.5) / S.req.rate;
     plot.draw();
   });
   $('sample-sel').addEventListener('change', (e) => { S.sample = +e.target.value; });
-  plot.reset([], [], 1);
+  sensorsChanged();
   setClip('a', syntheticClip('walk', 3, 50));
   setClip('b', syntheticClip('run', 3, 50));
   requestAnimationFrame(frame);

@@ -1,7 +1,9 @@
 // plot.js - live IMU plots on a 2D canvas: per sensor one row with the accelerometer
 // (m/s^2) and gyroscope (rad/s) x/y/z traces over the output's duration, redrawn as chunks
 // arrive, with a cursor at the playback time and the generated part shaded (setShade), so the
-// two seams are where the shading starts and ends.
+// two seams are where the shading starts and ends. Each panel has an x/y/z legend in the trace
+// colours. With no sensors it shows `emptyText` (the page sets it: "No IMU sensors chosen."
+// only when none is ticked).
 
 const AXIS = ['#ef4444', '#22c55e', '#3b82f6'];
 
@@ -14,6 +16,7 @@ export class ImuPlot {
     this.cursor = 0;
     this.draws = 0;
     this.shade = null; // [t0, t1] seconds of the generated frames
+    this.emptyText = 'No IMU sensors chosen.';
   }
 
   setShade(t0, t1) {
@@ -53,7 +56,7 @@ export class ImuPlot {
     ctx.font = '11px system-ui, sans-serif';
     if (!this.sensors.length) {
       ctx.fillStyle = '#94a3b8';
-      ctx.fillText('No IMU sensors chosen.', 10, 20);
+      ctx.fillText(this.emptyText, 10, 20);
       return;
     }
     const half = (w - 20) / 2;
@@ -64,7 +67,14 @@ export class ImuPlot {
         ctx.strokeStyle = '#334155';
         ctx.strokeRect(x0, top, pw, ph);
         ctx.fillStyle = '#cbd5e1';
-        ctx.fillText(`${s.name} ${label}${s.rows ? ` (${s.rows} @ ${s.rate} Hz)` : ''}`, x0, y0 + 11);
+        ctx.fillText(`${s.name} ${label}${s.rows ? ` (${s.rows} @ ${s.rate} Hz)` : ' (waiting for the transition)'}`, x0, y0 + 11);
+        ['x', 'y', 'z'].forEach((a, c) => { // legend: the axis of each trace colour
+          const lx = x0 + pw - 54 + c * 18;
+          ctx.fillStyle = AXIS[c];
+          ctx.fillRect(lx, y0 + 4, 7, 7);
+          ctx.fillStyle = '#cbd5e1';
+          ctx.fillText(a, lx + 9, y0 + 11);
+        });
         if (!s.rows) return;
         let lo = Infinity, hi = -Infinity;
         for (let k = 0; k < s.rows; k++)

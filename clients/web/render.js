@@ -4,7 +4,7 @@
 //   const v = await createView(canvas);      // v.kind: 'three' or '2d'
 //   v.setPose(frame51, partColour, snap);     // one frame (17 x 3 floats, metres); snap:
 //                                             // move the camera at once (scrubbing)
-//   v.render();  v.resize();
+//   v.render();  v.resize();  v.clear();     // clear: no skeleton until the next setPose
 //   v.draws                                   // poses drawn so far (the e2e test reads it)
 //
 // The camera orbits a target that follows the pelvis (clips travel metres); drag to orbit,
@@ -77,6 +77,8 @@ class ThreeView {
 
   visible(on) { this.joints.forEach((m) => { m.visible = on; }); this.bones.forEach((m) => { m.visible = on; }); }
 
+  clear() { this.visible(false); this.shown = false; }
+
   resize() {
     const w = this.canvas.clientWidth || 640, h = this.canvas.clientHeight || 400;
     this.renderer.setSize(w, h, false);
@@ -87,6 +89,7 @@ class ThreeView {
   setPose(p, part, snap = false) {
     const T = this.T, mat = this.mats[part] || this.mats.input;
     this.visible(true);
+    this.shown = true;
     for (let j = 0; j < 17; j++) {
       this.joints[j].position.set(p[j * 3], p[j * 3 + 1], p[j * 3 + 2]);
       this.joints[j].material = mat;
@@ -104,6 +107,7 @@ class ThreeView {
     // follow the pelvis smoothly, on the ground plane
     const pel = this.joints[0].position;
     this.cam.target.lerp(new T.Vector3(pel.x, 0.9, pel.z), this.draws && !snap ? 0.15 : 1);
+    this.shadowAt = [pel.x, pel.z];
     this.grid.position.set(Math.round(pel.x), 0, Math.round(pel.z));
     this.draws++;
   }
@@ -130,6 +134,8 @@ class FlatView {
     orbitControls(canvas, this.cam);
     this.resize();
   }
+
+  clear() { this.pose = null; }
 
   resize() {
     this.canvas.width = this.canvas.clientWidth || 640;

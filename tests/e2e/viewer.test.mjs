@@ -8,7 +8,11 @@
 // read back from the WebGL canvas) and that scrubbing to the gap shows the transition colour,
 // check the exports, a clip uploaded as BVH, a clip sampled from the model, and two error
 // paths (a gap over the server's limit: the server's `out_of_range` shown in the page; a broken
-// upload). Screenshots go to $MDC_E2E_ARTIFACTS (default tests/e2e/artifacts/).
+// upload). As a user meets the page: clip A is previewed before the first transition, the play
+// button shows its state, the IMU panel lists the ticked sensors ("No IMU sensors chosen." only
+// when none is ticked) with an x/y/z legend, an error clears the stale transition and names the
+// field by its label (not its wire path), and at 800 px the sidebar folds behind a button.
+// Screenshots go to $MDC_E2E_ARTIFACTS (default tests/e2e/artifacts/).
 import { chromium } from 'playwright-core';
 import fs from 'node:fs';
 import path from 'node:path';
@@ -84,6 +88,53 @@ try {
   if (process.env.MDC_EXPECT_THREE) check('three.js renderer in use (vendored, WebGL)', renderer === 'three', `renderer ${renderer}`);
   else check('2D fallback renderer in use (three.js not vendored)', renderer === '2d', `renderer ${renderer}`);
 
+  // --- before any transition: clip A plays as a preview, in clip A's colour
+  await page.waitForFunction(() => window.mdcViewer.draws > 3, null, { timeout: 15000 });
+  const pre = await pixels();
+  const label0 = await page.textContent('#frame-label');
+  check('clip A previewed before the first transition', (await V('mdcViewer.previewing')) && pre.a > 150 && /clip A preview/.test(label0),
+    `${pre.a} blue px, label "${label0}"`);
+  await page.screenshot({ path: path.join(art, 'viewer-preview.png'), fullPage: true });
+  // the play button says what it is doing, and pausing stops the preview
+  const playState = () => page.evaluate(() => { const b = document.getElementById('play'); return { s: b.dataset.state, t: b.textContent, p: window.mdcViewer.playing }; });
+  const p0 = await playState();
+  await page.click('#play');
+  const p1 = await playState();
+  const f1 = await page.textContent('#frame-label');
+  await page.waitForTimeout(600);
+  const f2 = await page.textContent('#frame-label');
+  await page.click('#play');
+  const p2 = await playState();
+  await page.waitForTimeout(600);
+  const f3 = await page.textContent('#frame-label');
+  check('play button shows its state (playing -> paused -> playing)', p0.s === 'playing' && /Pause/.test(p0.t) && p1.s === 'paused' && /Play/.test(p1.t) && !p1.p && p2.s === 'playing' && p2.p,
+    `${p0.t} / ${p1.t} / ${p2.t}`);
+  check('paused preview stays on its frame, playing moves on', f1 === f2 && f3 !== f2, `${f1} | ${f2} | ${f3}`);
+  // IMU panel: the ticked sensors, with an x/y/z legend; the empty message only with no ticks
+  const imu0 = await V('({s: mdcViewer.imuSensorsPlotted, e: mdcViewer.imuEmptyText})');
+  check('IMU panel lists the ticked sensors before a transition (no "No IMU sensors chosen.")', imu0.s.join() === 'pelvis,l_wrist' && imu0.e === null, JSON.stringify(imu0));
+  const legend = await page.evaluate(() => {
+    const c = document.getElementById('imu'), d = c.getContext('2d').getImageData(0, 0, c.width, 16).data;
+    const n = { x: 0, y: 0, z: 0 };
+    for (let i = 0; i < d.length; i += 4) {
+      const [r, g, b] = [d[i], d[i + 1], d[i + 2]];
+      if (r === 239 && g === 68 && b === 68) n.x++;
+      if (r === 34 && g === 197 && b === 94) n.y++;
+      if (r === 59 && g === 130 && b === 246) n.z++;
+    }
+    return n;
+  });
+  check('IMU panels have an x/y/z legend in the trace colours', legend.x >= 49 * 2 && legend.y >= 49 * 2 && legend.z >= 49 * 2, JSON.stringify(legend));
+  await page.uncheck('#sensor-pelvis');
+  await page.uncheck('#sensor-l_wrist');
+  const imu1 = await V('mdcViewer.imuEmptyText');
+  await page.check('#sensor-head');
+  const imu2 = await V('({s: mdcViewer.imuSensorsPlotted, e: mdcViewer.imuEmptyText})');
+  check('"No IMU sensors chosen." only while none is ticked', imu1 === 'No IMU sensors chosen.' && imu2.s.join() === 'head' && imu2.e === null, `${imu1} | ${JSON.stringify(imu2)}`);
+  await page.uncheck('#sensor-head');
+  await page.check('#sensor-pelvis');
+  await page.check('#sensor-l_wrist');
+
   // --- a transition, binary encoding, two IMU sensors (the defaults)
   await page.fill('#steps', '10');
   await page.click('#go');
@@ -143,6 +194,15 @@ try {
   const err = await V('mdcViewer.lastError');
   const shown = await page.textContent('#error');
   check('server error shown in the page', err && err.code === 'out_of_range' && shown.includes('out_of_range') && await page.isVisible('#error'), shown);
+  check('the error names the field by its label, not its wire path', /^gap \(frames\): 5000 is out of range/.test(shown) && !shown.includes('complete.') &&
+    await page.evaluate(() => document.getElementById('gap').classList.contains('invalid')), shown);
+  await page.waitForTimeout(400);
+  const cleared = await V('({sk: mdcViewer.skeletonShown, imu: mdcViewer.imuSensorsPlotted.length, got: mdcViewer.framesReceived, layout: mdcViewer.layout})');
+  const status = await page.textContent('#progress-text');
+  const pe = await pixels();
+  check('an error clears the stale skeleton, plots and status', !cleared.sk && cleared.imu === 0 && cleared.got === 0 && cleared.layout === null &&
+    status.startsWith('failed: gap (frames)') && !/done/.test(status) && pe.gap < 20 && pe.a < 20 && pe.b < 20,
+    `${JSON.stringify(cleared)}, status "${status}", ${pe.gap}/${pe.a}/${pe.b} coloured px`);
   await page.screenshot({ path: path.join(art, 'viewer-error.png'), fullPage: true });
 
   // --- error path 2: a broken upload is refused with a message, nothing is sent
@@ -157,6 +217,21 @@ try {
   check('the connection stays usable after errors', (await V('mdcViewer.state')) === 'done');
   await scrubTo(1);
   await page.screenshot({ path: path.join(art, 'viewer.png'), fullPage: true });
+
+  // --- 800 px wide: the sidebar folds behind the Settings button, the view takes the width
+  await page.setViewportSize({ width: 800, height: 1000 });
+  await page.waitForTimeout(300);
+  const narrow = await page.evaluate(() => ({ aside: getComputedStyle(document.getElementById('sidebar')).display, view: document.getElementById('view').getBoundingClientRect().width }));
+  const toggleShown = await page.isVisible('#sidebar-toggle');
+  await page.screenshot({ path: path.join(art, 'viewer-800.png'), fullPage: true });
+  await page.click('#sidebar-toggle');
+  const opened = await page.isVisible('#sidebar');
+  await page.screenshot({ path: path.join(art, 'viewer-800-open.png'), fullPage: true });
+  await page.click('#sidebar-toggle');
+  check('at 800 px the sidebar collapses behind a button and opens on click', narrow.aside === 'none' && narrow.view > 700 && toggleShown && opened,
+    `sidebar ${narrow.aside}, view ${narrow.view} px wide, opened ${opened}`);
+  await page.setViewportSize({ width: 1280, height: 1100 });
+  check('the Settings button is hidden on a wide window', !(await page.isVisible('#sidebar-toggle')));
   // without the vendored three.js the page's import of it fails (404) by design: the fallback
   const errs = process.env.MDC_EXPECT_THREE ? consoleErrors : consoleErrors.filter((e) => !/404/.test(e));
   check('no JavaScript errors in the console', errs.length === 0, errs.slice(0, 3).join(' | '));
