@@ -8,6 +8,10 @@
  *
  * Keepalive: with ping_interval 1 s and ping_timeout 1 s, a client that answers pings stays
  * connected through 3.5 s of silence (and saw pings), while one that ignores them is dropped.
+ *
+ * Waits are for a condition (a metric, a close) polled until a deadline that only a stalled
+ * daemon reaches, so a loaded machine makes the test slower, never wrong (issue 15: the
+ * 10 s and 3 s waits here failed 1-3 times in several loaded runs).
  */
 #include "itest.h"
 #include "testutil.h"
@@ -50,12 +54,12 @@ static void test_slow_reader_closed(void) {
     itest_result_free(&res);
     wsc_close(&ok);
     double closed = -1;
-    double end = itest_now() + 10;
+    double end = itest_now() + 120.0 * itest_scale();
     while (itest_now() < end && (closed = itest_get_metric(g_d.port, "mdcd_slow_client_closed_total")) < 1)
         itest_sleep_ms(50);
     T_CHECK(closed == 1, "slow client closed (metric %g)", closed);
     double active = -1;
-    end = itest_now() + 5;
+    end = itest_now() + 60.0 * itest_scale();
     while (itest_now() < end && (active = itest_get_metric(g_d.port, "mdcd_active_requests")) != 0)
         itest_sleep_ms(20);
     T_CHECK(active == 0, "its request stopped: active %g", active);
@@ -98,8 +102,9 @@ static void test_keepalive(void) {
         wsc_msg_free(&m);
         if (live_closed) break;
     }
-    /* give the dead one a little longer if needed */
-    double end2 = itest_now() + 3;
+    /* the dead one: until it is dropped (ping_interval + ping_timeout is 2 s; the deadline is
+     * for a daemon whose timers stopped) */
+    double end2 = itest_now() + 60.0 * itest_scale();
     while (!dead_closed && itest_now() < end2) {
         wsc_msg_t m;
         int r = wsc_recv(&dead, 200, &m);

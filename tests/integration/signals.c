@@ -12,6 +12,14 @@
  * completes). Then a different valid model is put in place while a long request runs: the
  * reload succeeds, hello reports the new model, and the running request finishes on the old
  * one.
+ *
+ * No case depends on how fast the machine is (issue 15: both failed under TSan on a loaded
+ * machine). SIGTERM is sent once a short request has ended with done (waited for, not slept
+ * for), so "at least one done" holds however slow the steps are; the long ones (1000 steps)
+ * cannot finish in a 1.5 s drain on any machine. The exit-time bound adds twice the time a
+ * short request took in this run, the machine's speed measured beside it. Waits are for a condition with a deadline
+ * that only a stalled daemon reaches: the request across the reload is followed while its
+ * messages keep coming (each one restarts a 20 s stall timer), not for a fixed 30 s.
  */
 #include <pthread.h>
 #include <sys/un.h>
@@ -97,6 +105,7 @@ static void test_sigterm_under_load(void) {
     wsc_t c[N_CLIENTS];
     itest_result_t r[N_CLIENTS];
     char id[N_CLIENTS][16];
+    double t_send = itest_now();
     for (int i = 0; i < N_CLIENTS; i++) {
         T_CHECK(wsc_connect(&c[i], d.port, MDC_PROTO_SUBPROTOCOL, 2000) == 0, "connect %d", i);
         itest_opt_t o = itest_default_opt();
@@ -119,7 +128,26 @@ static void test_sigterm_under_load(void) {
         }
         T_CHECK(r[i].accepted, "t%d accepted", i);
     }
+    /* Readiness, not timing: one short (even) request has ended with done before the signal.
+     * The deadline is only reached when the daemon has stopped working. */
+    int short_done = 0;
+    double done_end = itest_now() + 120.0 * itest_scale();
+    while (!short_done && itest_now() < done_end) {
+        for (int i = 0; i < N_CLIENTS && !short_done; i += 2) {
+            if (r[i].done || r[i].error) continue;
+            wsc_msg_t m;
+            if (wsc_recv(&c[i], 50, &m) < 0) continue;
+            itest_feed(&r[i], id[i], &m);
+            wsc_msg_free(&m);
+            short_done = r[i].done;
+        }
+    }
+    T_CHECK(short_done, "a short request ended with done before SIGTERM");
     double t_sig = itest_now();
+    /* The machine's speed in this run: a 4-step request in a full batch, sent to done. A
+     * worker stops at its next step boundary, so the exit may come one step (well under this)
+     * after the drain deadline. */
+    double t_short = t_sig - t_send;
     kill(d.pid, SIGTERM);
     T_CHECK(mdcd_wait_log(&d, "msg=\"draining\"", 1, 3000) == 0, "drain logged");
     int st = 0;
@@ -186,9 +214,12 @@ static void test_sigterm_under_load(void) {
     for (int i = 0; i < N_CLIENTS; i++) wsc_abort(&c[i]);
     T_CHECK(n_lost == 0, "%d requests ended without done or shutting_down", n_lost);
     T_CHECK(n_done >= 1 && n_shut >= 1, "done %d, shutting_down %d", n_done, n_shut);
-    T_CHECK(t_exit < (1.5 + 3.0) * itest_scale(), "exit %.2f s after SIGTERM (drain_timeout 1.5 s)", t_exit);
-    printf("  SIGTERM with %d in flight: %d done, %d shutting_down, 0 lost; exit 0 after %.2f s\n",
-           N_CLIENTS, n_done, n_shut, t_exit);
+    double bound = (1.5 + 3.0) * itest_scale() + 2 * t_short;
+    T_CHECK(t_exit < bound, "exit %.2f s after SIGTERM (drain_timeout 1.5 s, bound %.2f s)", t_exit,
+            bound);
+    printf("  SIGTERM with %d in flight: %d done, %d shutting_down, 0 lost; exit 0 after %.2f s "
+           "(bound 1.5 + 3 + twice the %.2f s a 4-step request took)\n",
+           N_CLIENTS, n_done, n_shut, t_exit, t_short);
 }
 
 static long hello_params(int port) {
@@ -255,7 +286,7 @@ static void test_sighup(void) {
     itest_result_init(&r);
     while (!r.n_progress) {
         wsc_msg_t m;
-        if (wsc_recv(&c, 5000, &m) < 0) break;
+        if (wsc_recv(&c, 20000, &m) < 0) break;
         itest_feed(&r, "old-model", &m);
         wsc_msg_free(&m);
     }
@@ -264,11 +295,13 @@ static void test_sighup(void) {
     T_CHECK(mdcd_wait_log(&d, "msg=\"model reloaded\"", 1, 5000) == 0, "reload logged");
     long p2 = hello_params(d.port);
     T_CHECK(p2 > 0 && p2 != p0, "params after the good reload %ld (old %ld)", p2, p0);
+    /* Followed while it makes progress: each message restarts a 20 s stall timer (wsc_recv's
+     * timeout), with 300 s in all as the outer bound. */
     int ended = 0;
-    double end = itest_now() + 30.0 * itest_scale();
+    double end = itest_now() + 300.0 * itest_scale();
     while (!ended && itest_now() < end) {
         wsc_msg_t m;
-        if (wsc_recv(&c, 5000, &m) < 0) break;
+        if (wsc_recv(&c, 20000, &m) < 0) break;
         ended = itest_feed(&r, "old-model", &m);
         wsc_msg_free(&m);
     }
