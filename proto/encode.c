@@ -212,11 +212,20 @@ int mdc_proto_encode_progress(mdc_proto_buf_t *b, const mdc_proto_progress_t *m)
 
 int mdc_proto_encode_frames(mdc_proto_buf_t *b, const mdc_proto_frames_t *m) {
     mdc_proto_buf_reset(b); /* a refused message leaves the buffer empty */
+    int rot = m->n_rig_joints > 0;
     if (bad_id(m->id, 1) || m->sample < 0 || m->first < 0 || m->count < 0 || !isfinite(m->rate) ||
-        (m->count > 0 && !m->data))
+        (m->count > 0 && !m->data && !rot) || (!rot && !m->data && m->count > 0) ||
+        m->n_rig_joints < 0 || m->n_rig_joints > MDC_PROTO_RIG_MAX_JOINTS ||
+        (rot && m->count > 0 && (!m->rotations || !m->root)))
         return MDC_PROTO_ERANGE;
-    if (m->count && !finite_all(m->data, (size_t) m->count * MDC_PROTO_JOINTS * 3))
+    if (m->count && m->data && !finite_all(m->data, (size_t) m->count * MDC_PROTO_JOINTS * 3))
         return MDC_PROTO_ENOT_FINITE;
+    if (rot && m->count &&
+        (!finite_all(m->rotations, (size_t) m->count * (size_t) m->n_rig_joints * 4) ||
+         !finite_all(m->root, (size_t) m->count * 3)))
+        return MDC_PROTO_ENOT_FINITE;
+    for (int i = 0; m->contacts && i < m->count; i++)
+        if (m->contacts[i] > 3) return MDC_PROTO_ERANGE;
     w_head(b, "frames");
     w_kstr(b, "id", m->id);
     w_kint(b, "handle", m->handle);
@@ -224,8 +233,26 @@ int mdc_proto_encode_frames(mdc_proto_buf_t *b, const mdc_proto_frames_t *m) {
     w_kint(b, "first", m->first);
     w_kint(b, "count", m->count);
     w_kdbl(b, "rate", m->rate);
-    W_KEY(b, "frames");
-    w_block(b, m->data, m->count, MDC_PROTO_JOINTS, 3);
+    if (rot) {
+        W_KEY(b, "rotations");
+        w_block(b, m->rotations, m->count, m->n_rig_joints, 4);
+        W_KEY(b, "root");
+        w_block(b, m->root, m->count, 3, 0);
+    }
+    if (m->data || !rot) {
+        W_KEY(b, "frames");
+        w_block(b, m->data, m->count, MDC_PROTO_JOINTS, 3);
+    }
+    if (m->contacts) {
+        W_KEY(b, "contacts");
+        W_LIT(b, "[");
+        for (int i = 0; i < m->count; i++) {
+            static const char *const cv[4] = {"[0,0]", "[1,0]", "[0,1]", "[1,1]"};
+            if (i) W_LIT(b, ",");
+            W_LIT(b, cv[m->contacts[i] & 3]);
+        }
+        W_LIT(b, "]");
+    }
     W_LIT(b, "}");
     return finish(b);
 }
@@ -267,6 +294,14 @@ int mdc_proto_encode_done(mdc_proto_buf_t *b, const mdc_proto_done_t *m) {
     for (size_t i = 0; i < ns; i++)
         if (!isfinite(m->seams[i].pos) || !isfinite(m->seams[i].vel) || !isfinite(m->seams[i].acc))
             return MDC_PROTO_ENOT_FINITE;
+    if (m->rig_seams && (!m->rig_p95 || (ns && !m->seams))) return MDC_PROTO_ERANGE;
+    for (size_t i = 0; m->rig_seams && i < ns; i++)
+        if (!isfinite(m->rig_seams[i].vel) || !isfinite(m->rig_seams[i].acc) ||
+            !isfinite(m->rig_seams[i].ratio))
+            return MDC_PROTO_ENOT_FINITE;
+    for (int i = 0; m->rig_seams && i < m->samples; i++)
+        if (!isfinite(m->rig_p95[i].vel) || !isfinite(m->rig_p95[i].acc))
+            return MDC_PROTO_ENOT_FINITE;
     w_head(b, "done");
     w_kstr(b, "id", m->id);
     w_kint(b, "handle", m->handle);
@@ -303,7 +338,35 @@ int mdc_proto_encode_done(mdc_proto_buf_t *b, const mdc_proto_done_t *m) {
         }
         W_LIT(b, "]");
     }
-    W_LIT(b, "]}");
+    W_LIT(b, "]");
+    if (m->rig_seams) {
+        W_KEY(b, "rig_seams");
+        W_LIT(b, "[");
+        for (int s = 0; s < m->samples; s++) {
+            W_LIT(b, s ? ",[" : "[");
+            for (int k = 0; k < m->n_seams; k++) {
+                const mdc_proto_rig_seam_t *q = &m->rig_seams[(size_t) s * m->n_seams + k];
+                W_LIT(b, k ? ",{" : "{");
+                w_kdbl(b, "vel", q->vel);
+                w_kdbl(b, "acc", q->acc);
+                w_kstr(b, "joint", q->joint);
+                w_kdbl(b, "ratio", q->ratio);
+                W_LIT(b, "}");
+            }
+            W_LIT(b, "]");
+        }
+        W_LIT(b, "]");
+        W_KEY(b, "rig_p95");
+        W_LIT(b, "[");
+        for (int s = 0; s < m->samples; s++) {
+            W_LIT(b, s ? ",{" : "{");
+            w_kdbl(b, "vel", m->rig_p95[s].vel);
+            w_kdbl(b, "acc", m->rig_p95[s].acc);
+            W_LIT(b, "}");
+        }
+        W_LIT(b, "]");
+    }
+    W_LIT(b, "}");
     W_KEY(b, "counts");
     W_LIT(b, "{");
     w_kint(b, "steps", m->steps);
@@ -377,8 +440,15 @@ int mdc_proto_encode_hello_c(mdc_proto_buf_t *b, const mdc_proto_hello_t *m) {
 
 static void w_clip(mdc_proto_buf_t *b, const mdc_proto_clip_t *c) {
     W_LIT(b, "{");
-    W_KEY(b, "frames");
-    w_block(b, c->frames, c->n_frames, MDC_PROTO_JOINTS, 3);
+    if (c->n_rig_joints > 0) {
+        W_KEY(b, "rotations");
+        w_block(b, c->rotations, c->n_frames, c->n_rig_joints, 4);
+        W_KEY(b, "root");
+        w_block(b, c->root, c->n_frames, 3, 0);
+    } else {
+        W_KEY(b, "frames");
+        w_block(b, c->frames, c->n_frames, MDC_PROTO_JOINTS, 3);
+    }
     if (c->rate > 0) w_kdbl(b, "rate", c->rate);
     if (c->trim_count > 0 && !(c->trim_first == 0 && c->trim_count == c->n_frames)) {
         w_kint(b, "first", c->trim_first);
@@ -394,10 +464,19 @@ int mdc_proto_encode_request(mdc_proto_buf_t *b, int type, const char *id,
     if (bad_id(id, 1) || r->n_clips < 2 || !r->clips || r->n_gaps != r->n_clips - 1 || !r->gaps ||
         (complete && r->n_clips != 2) || r->n_imu < 0 || (r->n_imu && !r->imu) || r->sampler < 0 ||
         r->sampler > 1 || r->padding < 0 || r->padding > 4 || r->encoding < 0 || r->encoding > 1 ||
-        !isfinite(r->eta) || !isfinite(r->deadline_ms))
+        !isfinite(r->eta) || !isfinite(r->deadline_ms) || r->output < 0 || r->output > 2)
         return MDC_PROTO_ERANGE;
     for (int i = 0; i < r->n_clips; i++) {
         const mdc_proto_clip_t *c = &r->clips[i];
+        if (c->n_rig_joints > 0) {
+            if (c->n_rig_joints > MDC_PROTO_RIG_MAX_JOINTS || c->n_frames < 1 || !c->rotations ||
+                !c->root || !isfinite(c->rate))
+                return MDC_PROTO_ERANGE;
+            if (!finite_all(c->rotations, (size_t) c->n_frames * (size_t) c->n_rig_joints * 4) ||
+                !finite_all(c->root, (size_t) c->n_frames * 3))
+                return MDC_PROTO_ENOT_FINITE;
+            continue;
+        }
         if (c->n_frames < 0 || (c->n_frames && !c->frames) || !isfinite(c->rate))
             return MDC_PROTO_ERANGE;
         if (!finite_all(c->frames, (size_t) c->n_frames * MDC_PROTO_JOINTS * 3))
@@ -448,6 +527,10 @@ int mdc_proto_encode_request(mdc_proto_buf_t *b, int type, const char *id,
     if (r->deadline_ms > 0) w_kdbl(b, "deadline_ms", r->deadline_ms);
     w_kstr(b, "encoding", mdc_proto_encoding_name(r->encoding));
     if (r->chunk) w_kint(b, "chunk", r->chunk);
+    if (r->output != (r->clips[0].n_rig_joints > 0 ? MDC_PROTO_OUT_ROTATIONS
+                                                   : MDC_PROTO_OUT_POSITIONS))
+        w_kstr(b, "output", mdc_proto_output_name(r->output));
+    if (r->contacts) W_KEY(b, "contacts"), W_LIT(b, "true");
     if (r->n_imu) {
         W_KEY(b, "imu");
         W_LIT(b, "[");

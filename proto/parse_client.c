@@ -19,6 +19,7 @@ static const char *const samplers[] = {"ddim", "ddpm"};
 static const char *const paddings[] = {"zero", "repeat", "last", "both", "linear"};
 static const char *const encodings[] = {"json", "binary"};
 static const char *const places[] = {"align", "translate", "none"}; /* mdc_proto_place_t */
+static const char *const outputs[] = {"positions", "rotations", "both"}; /* mdc_proto_output_t */
 
 #define NELEM(a) ((int) (sizeof(a) / sizeof((a)[0])))
 
@@ -33,6 +34,7 @@ static int parse_clip(mdc__pctx_t *c, const cJSON *it, mdc_proto_clip_t *clip) {
                          "expected an object {\"frames\": [[[x, y, z] x 17] ...], \"rate\": Hz}, "
                          "got %s",
                          mdc__jtype(it));
+    if (mdc__field(it, "rotations")) return mdc__parse_rot_clip(c, it, clip);
     int rc = mdc__check_fields(c, it, fields, NELEM(fields));
     if (rc < 0) return rc;
     int u = 0;
@@ -246,11 +248,12 @@ static int parse_request(mdc__pctx_t *c, const cJSON *obj, int type, mdc_proto_r
     static const char *const complete_fields[] = {
         "type",      "id",          "clip_a",   "clip_b",  "gap",     "samples",
         "steps",     "eta",         "seed",     "sampler", "padding", "context_a",
-        "context_b", "deadline_ms", "encoding", "chunk",   "imu"};
+        "context_b", "deadline_ms", "encoding", "chunk",   "imu",     "output",
+        "contacts"};
     static const char *const compose_fields[] = {
         "type",    "id",      "clips",     "gaps",      "samples",     "steps",    "eta",   "seed",
         "sampler", "padding", "context_a", "context_b", "deadline_ms", "encoding", "chunk", "imu",
-        "place"};
+        "place",   "output",  "contacts"};
     const mdc_proto_limits_t *L = c->lim;
     int rc = type == MDC_PROTO_T_COMPLETE
                  ? mdc__check_fields(c, obj, complete_fields, NELEM(complete_fields))
@@ -335,6 +338,34 @@ static int parse_request(mdc__pctx_t *c, const cJSON *obj, int type, mdc_proto_r
                                 &r->place)) < 0)
             return rc;
     }
+    /* minor 3: all clips positions or all rotations; what frames replies carry */
+    for (int i = 1; i < r->n_clips; i++)
+        if (!!r->clips[i].n_rig_joints != !!r->clips[0].n_rig_joints) {
+            size_t old = mdc__push_key(c, type == MDC_PROTO_T_COMPLETE ? "clip_b" : "clips");
+            if (type != MDC_PROTO_T_COMPLETE) mdc__push_idx(c, i);
+            rc = mdc__fail(c, MDC_PROTO_EBAD_FIELD,
+                           "a %s clip after a %s clip; all clips of a request are rotations or "
+                           "all are positions",
+                           r->clips[i].n_rig_joints ? "rotation" : "position",
+                           r->clips[0].n_rig_joints ? "rotation" : "position");
+            mdc__pop(c, old);
+            return rc;
+        }
+    int rot = r->clips[0].n_rig_joints > 0;
+    if ((rc = mdc__get_enum(c, obj, "output", outputs, NELEM(outputs),
+                            rot ? MDC_PROTO_OUT_ROTATIONS : MDC_PROTO_OUT_POSITIONS,
+                            &r->output)) < 0 ||
+        (rc = mdc__get_bool(c, obj, "contacts", 0, 0, &r->contacts)) < 0)
+        return rc;
+    if (!rot && r->output != MDC_PROTO_OUT_POSITIONS) {
+        size_t old = mdc__push_key(c, "output");
+        rc = mdc__fail(c, MDC_PROTO_EUNSUPPORTED,
+                       "\"%s\" needs rotation clips on a declared rig (PROTOCOL.md, rigs and "
+                       "rotations); position clips give \"positions\"",
+                       mdc_proto_output_name(r->output));
+        mdc__pop(c, old);
+        return rc;
+    }
     return parse_common(c, obj, r);
 }
 
@@ -371,7 +402,7 @@ int mdc_proto_parse_client(const char *buf, size_t len, const mdc_proto_limits_t
     if (!tv) {
         rc = mdc__fail(&c, MDC_PROTO_EMISSING,
                        "no \"type\" field (hello, complete, compose, "
-                       "cancel, status)");
+                       "cancel, status, rig)");
         goto done;
     }
     if (!cJSON_IsString(tv) || !tv->valuestring) {
@@ -390,13 +421,15 @@ int mdc_proto_parse_client(const char *buf, size_t len, const mdc_proto_limits_t
         m.type = MDC_PROTO_T_CANCEL;
     else if (strcmp(t, "status") == 0)
         m.type = MDC_PROTO_T_STATUS;
+    else if (strcmp(t, "rig") == 0)
+        m.type = MDC_PROTO_T_RIG;
     else {
         char clip[48];
         mdc__proto_clip(clip, sizeof clip, t, strlen(t));
         mdc__push_key(&c, "type");
         rc = mdc__fail(&c, MDC_PROTO_EUNKNOWN_TYPE,
                        "unknown message type '%s' (client messages: hello, complete, compose, "
-                       "cancel, status)",
+                       "cancel, status, rig)",
                        clip);
         goto done;
     }
@@ -436,11 +469,15 @@ int mdc_proto_parse_client(const char *buf, size_t len, const mdc_proto_limits_t
         if ((rc = mdc__get_str(&c, root, "id", 1, 1, "", m.id, sizeof m.id)) < 0) break;
         rc = parse_request(&c, root, m.type, &m.req);
         break;
+    case MDC_PROTO_T_RIG:
+        rc = mdc__parse_rig(&c, root, &m.rig);
+        break;
     }
 done:
     cJSON_Delete(root);
     if (rc < 0) {
         mdc_proto_request_free(&m.req);
+        mdc_proto_rig_free(&m.rig);
         MDC_PROTO_ASSERT(err->code == rc && err->msg[0]);
         return rc;
     }

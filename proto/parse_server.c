@@ -195,6 +195,68 @@ static int parse_hello(mdc__pctx_t *c, const cJSON *o, mdc_proto_hello_reply_t *
     return 0;
 }
 
+/* quality.rig_seams and quality.rig_p95 (minor 3), when present: one row per sample, and
+ * as many seams per row as quality.seams has. */
+static int parse_rig_quality(mdc__pctx_t *c, const cJSON *q, mdc_proto_done_t *d,
+                             mdc_proto_smsg_t *out) {
+    int rc = 0, n = 0, n2 = 0;
+    const cJSON *rs = get_arr(c, q, "rig_seams", 0, -1, &n, &rc);
+    if (rc < 0 || !rs) return rc;
+    const cJSON *rp = get_arr(c, q, "rig_p95", 1, -1, &n2, &rc);
+    if (rc < 0) return rc;
+    if (n != d->samples || n2 != d->samples) {
+        size_t old = mdc__push_key(c, n != d->samples ? "rig_seams" : "rig_p95");
+        rc = mdc__fail(c, MDC_PROTO_EBAD_FIELD, "%d rows, but \"samples\" says %d",
+                       n != d->samples ? n : n2, d->samples);
+        mdc__pop(c, old);
+        return rc;
+    }
+    int ns = d->n_seams;
+    mdc_proto_rig_seam_t *s = calloc((size_t) n * (size_t) ns + 1, sizeof *s);
+    mdc_proto_rig_p95_t *p = calloc((size_t) n + 1, sizeof *p);
+    out->own_[2] = s, out->own_[3] = p;
+    if (!s || !p) return mdc__fail(c, MDC_PROTO_EINTERNAL, "out of memory");
+    size_t old = mdc__push_key(c, "rig_seams");
+    int i = 0;
+    for (const cJSON *row = rs->child; row; row = row->next, i++) {
+        size_t o2 = mdc__push_idx(c, i);
+        if (!cJSON_IsArray(row) || mdc__count(row) != ns)
+            return mdc__fail(c, MDC_PROTO_EBAD_FIELD, "expected an array of %d seams", ns);
+        int k = 0;
+        for (const cJSON *it = row->child; it; it = it->next, k++) {
+            size_t o3 = mdc__push_idx(c, k);
+            mdc_proto_rig_seam_t *x = &s[(size_t) i * ns + k];
+            if (!cJSON_IsObject(it))
+                return mdc__fail(c, MDC_PROTO_EBAD_TYPE, "expected an object, got %s",
+                                 mdc__jtype(it));
+            const cJSON *jn = mdc__field(it, "joint");
+            if (jn && (!cJSON_IsString(jn) || !jn->valuestring))
+                return mdc__fail(c, MDC_PROTO_EBAD_TYPE, "joint: expected a string");
+            if (jn) snprintf(x->joint, sizeof x->joint, "%s", jn->valuestring);
+            if ((rc = get_d(c, it, "vel", &x->vel)) < 0 || (rc = get_d(c, it, "acc", &x->acc)) < 0 ||
+                (rc = get_d(c, it, "ratio", &x->ratio)) < 0)
+                return rc;
+            mdc__pop(c, o3);
+        }
+        mdc__pop(c, o2);
+    }
+    mdc__pop(c, old);
+    old = mdc__push_key(c, "rig_p95");
+    i = 0;
+    for (const cJSON *it = rp->child; it; it = it->next, i++) {
+        size_t o2 = mdc__push_idx(c, i);
+        if (!cJSON_IsObject(it))
+            return mdc__fail(c, MDC_PROTO_EBAD_TYPE, "expected an object, got %s", mdc__jtype(it));
+        if ((rc = get_d(c, it, "vel", &p[i].vel)) < 0 || (rc = get_d(c, it, "acc", &p[i].acc)) < 0)
+            return rc;
+        mdc__pop(c, o2);
+    }
+    mdc__pop(c, old);
+    d->rig_seams = s;
+    d->rig_p95 = p;
+    return 0;
+}
+
 static int parse_done(mdc__pctx_t *c, const cJSON *o, mdc_proto_smsg_t *out) {
     mdc_proto_done_t *d = &out->done;
     int rc = 0, n = 0;
@@ -278,6 +340,7 @@ static int parse_done(mdc__pctx_t *c, const cJSON *o, mdc_proto_smsg_t *out) {
                 mdc__pop(c, o2);
             }
         }
+        if ((rc = parse_rig_quality(c, q, d, out)) < 0) return rc;
         mdc__pop(c, old);
     }
     const cJSON *ct = get_obj(c, o, "counts", &rc);
@@ -367,14 +430,63 @@ static int parse_one(mdc__pctx_t *c, const cJSON *o, int type, mdc_proto_smsg_t 
             (rc = get_i(c, o, "count", 1, 0, BIG, &f->count)) < 0 ||
             (rc = get_d(c, o, "rate", &f->rate)) < 0)
             return rc;
-        const cJSON *a = get_arr(c, o, "frames", 1, f->count, &n, &rc);
+        const cJSON *ro = get_arr(c, o, "rotations", 0, f->count, &n, &rc);
         if (rc < 0) return rc;
-        float *data;
-        if ((rc = block(c, a, "frames", n, MDC_PROTO_JOINTS, 3, &data)) < 0) return rc;
-        out->own_[0] = data;
-        f->data = data;
+        if (ro) { /* minor 3: rotations and root on the connection's rig */
+            int j = n ? mdc__count(ro->child) : 0;
+            if (n && (!cJSON_IsArray(ro->child) || j < 1 || j > MDC_PROTO_RIG_MAX_JOINTS)) {
+                size_t old = mdc__push_key(c, "rotations");
+                mdc__push_idx(c, 0);
+                rc = mdc__fail(c, MDC_PROTO_EBAD_FIELD, "expected 1..%d quaternions",
+                               MDC_PROTO_RIG_MAX_JOINTS);
+                mdc__pop(c, old);
+                return rc;
+            }
+            float *q, *rt;
+            if ((rc = block(c, ro, "rotations", n, j, 4, &q)) < 0) return rc;
+            out->own_[1] = q;
+            const cJSON *ra = get_arr(c, o, "root", 1, f->count, &n, &rc);
+            if (rc < 0) return rc;
+            if ((rc = block(c, ra, "root", n, 3, 0, &rt)) < 0) return rc;
+            out->own_[2] = rt;
+            f->n_rig_joints = j ? j : 1;
+            f->rotations = q;
+            f->root = rt;
+        }
+        const cJSON *a = get_arr(c, o, "frames", !ro, f->count, &n, &rc);
+        if (rc < 0) return rc;
+        if (a) {
+            float *data;
+            if ((rc = block(c, a, "frames", n, MDC_PROTO_JOINTS, 3, &data)) < 0) return rc;
+            out->own_[0] = data;
+            f->data = data;
+        }
+        const cJSON *ca = get_arr(c, o, "contacts", 0, f->count, &n, &rc);
+        if (rc < 0) return rc;
+        if (ca) {
+            unsigned char *ct = malloc((size_t) n + 1);
+            if (!ct) return mdc__fail(c, MDC_PROTO_EINTERNAL, "out of memory");
+            out->own_[3] = ct;
+            size_t old = mdc__push_key(c, "contacts");
+            int i = 0;
+            for (const cJSON *it = ca->child; it; it = it->next, i++) {
+                size_t o2 = mdc__push_idx(c, i);
+                if (!cJSON_IsArray(it) || mdc__count(it) != 2)
+                    return mdc__fail(c, MDC_PROTO_EBAD_FIELD, "expected [left, right]");
+                long long l, r;
+                if ((rc = mdc__int(c, it->child, 0, 1, &l)) < 0 ||
+                    (rc = mdc__int(c, it->child->next, 0, 1, &r)) < 0)
+                    return rc;
+                ct[i] = (unsigned char) (l | r << 1);
+                mdc__pop(c, o2);
+            }
+            mdc__pop(c, old);
+            f->contacts = ct;
+        }
         return 0;
     }
+    case MDC_PROTO_T_RIG:
+        return mdc__parse_rig_reply(c, o, out);
     case MDC_PROTO_T_IMU: {
         mdc_proto_imu_chunk_t *m = &out->imu;
         if ((rc = mdc__get_str(c, o, "id", 1, 1, "", m->id, sizeof m->id)) < 0 ||
@@ -452,7 +564,7 @@ int mdc_proto_parse_server(const char *buf, size_t len, const mdc_proto_limits_t
         const char *t = tv && cJSON_IsString(tv) ? tv->valuestring : NULL;
         static const int types[] = {MDC_PROTO_T_HELLO,  MDC_PROTO_T_ACCEPTED, MDC_PROTO_T_PROGRESS,
                                     MDC_PROTO_T_FRAMES, MDC_PROTO_T_IMU,      MDC_PROTO_T_DONE,
-                                    MDC_PROTO_T_ERROR,  MDC_PROTO_T_STATUS};
+                                    MDC_PROTO_T_ERROR,  MDC_PROTO_T_STATUS,   MDC_PROTO_T_RIG};
         for (size_t i = 0; t && i < sizeof types / sizeof types[0]; i++)
             if (strcmp(t, mdc_proto_type_name(types[i])) == 0) type = types[i];
         if (!tv)

@@ -80,7 +80,7 @@ int mdc_proto_code_parse(const char *wire) {
 
 static const char *const type_names[] = {
     "none",     "hello",    "complete", "compose", "cancel", "status",
-    "accepted", "progress", "frames",   "imu",     "done",   "error",
+    "accepted", "progress", "frames",   "imu",     "done",   "error",  "rig",
 };
 
 const char *mdc_proto_type_name(int type) {
@@ -99,6 +99,11 @@ const char *mdc_proto_pad_name(int p) {
 
 const char *mdc_proto_encoding_name(int e) {
     return e == MDC_PROTO_ENC_BINARY ? "binary" : e == MDC_PROTO_ENC_JSON ? "json" : "?";
+}
+
+const char *mdc_proto_output_name(int o) {
+    static const char *const n[] = {"positions", "rotations", "both"};
+    return o >= 0 && o <= 2 ? n[o] : "?";
 }
 
 const char *mdc_proto_state_name(int state) {
@@ -154,7 +159,11 @@ mdc_proto_imu_spec_t mdc_proto_imu_spec_defaults(int joint) {
 void mdc_proto_request_free(mdc_proto_request_t *r) {
     if (!r) return;
     if (r->clips)
-        for (int i = 0; i < r->n_clips; i++) free(r->clips[i].frames);
+        for (int i = 0; i < r->n_clips; i++) {
+            free(r->clips[i].frames);
+            free(r->clips[i].rotations);
+            free(r->clips[i].root);
+        }
     free(r->clips);
     free(r->gaps);
     free(r->imu);
@@ -164,13 +173,13 @@ void mdc_proto_request_free(mdc_proto_request_t *r) {
 void mdc_proto_msg_free(mdc_proto_msg_t *msg) {
     if (!msg) return;
     mdc_proto_request_free(&msg->req);
+    mdc_proto_rig_free(&msg->rig);
     memset(msg, 0, sizeof *msg);
 }
 
 void mdc_proto_smsg_free(mdc_proto_smsg_t *m) {
     if (!m) return;
-    free(m->own_[0]);
-    free(m->own_[1]);
+    for (size_t i = 0; i < sizeof m->own_ / sizeof m->own_[0]; i++) free(m->own_[i]);
     memset(m, 0, sizeof *m);
 }
 

@@ -56,8 +56,10 @@ extern "C" {
 
 #define MDC_PROTO_SUBPROTOCOL "mdc.v1" /* Sec-WebSocket-Protocol name */
 #define MDC_PROTO_VERSION     1        /* major: bumps only for incompatible changes */
-#define MDC_PROTO_MINOR       2        /* minor: new optional fields / messages (1: compose
-                                        * served, its "place" field; 2: model_fault) */
+#define MDC_PROTO_MINOR       3        /* minor: new optional fields / messages (1: compose
+                                        * served, its "place" field; 2: model_fault; 3: rigs,
+                                        * rotation clips and frames, contacts, rig seams, the
+                                        * token as a subprotocol value) */
 
 #define MDC_PROTO_JOINTS   17 /* Human3.6M layout, names below */
 #define MDC_PROTO_ID_MAX   64 /* request id: 1..64 chars of [A-Za-z0-9_.:-] */
@@ -104,7 +106,10 @@ int mdc_proto_segment_index(const char *name);
     X(EINTERNAL, -17, "internal", "server-side failure (out of memory, model error)")              \
     X(EBAD_BINARY, -18, "bad_binary", "a binary message is malformed")                             \
     X(ELIMIT, -19, "limit", "per-connection limit reached (requests in flight, output)")           \
-    X(EMODEL_FAULT, -20, "model_fault", "the model produced NaN or Inf while sampling")
+    X(EMODEL_FAULT, -20, "model_fault", "the model produced NaN or Inf while sampling")        \
+    X(EBAD_RIG, -21, "bad_rig", "a rig declaration that cannot be used (tree, names, mapping)")   \
+    X(ERIG_CONFLICT, -22, "rig_conflict", "a second, different rig on the same connection")     \
+    X(ENO_RIG, -23, "no_rig", "rotation clips on a connection that declared no rig")
 
 typedef enum mdc_proto_code {
 #define MDC_PROTO_CODE_ENUM_(name, value, wire, msg) MDC_PROTO_##name = value,
@@ -112,7 +117,7 @@ typedef enum mdc_proto_code {
 #undef MDC_PROTO_CODE_ENUM_
 } mdc_proto_code_t;
 
-#define MDC_PROTO_CODE_COUNT 20 /* entries in the table (0 .. -19) */
+#define MDC_PROTO_CODE_COUNT 24 /* entries in the table (0 .. -23) */
 
 /* Wire name ("bad_json") for a code; "internal" for values not in the table. */
 const char *mdc_proto_code_name(int code);
@@ -175,6 +180,7 @@ typedef enum mdc_proto_type {
     MDC_PROTO_T_IMU,
     MDC_PROTO_T_DONE,
     MDC_PROTO_T_ERROR,
+    MDC_PROTO_T_RIG, /* (minor 3) client: a rig declaration; server: the mapping made */
 } mdc_proto_type_t;
 
 /* "complete" for MDC_PROTO_T_COMPLETE ...; "none" when unknown. */
@@ -220,10 +226,15 @@ typedef struct mdc_proto_hello {
     int minor;                           /* its minor, 0 if not given */
 } mdc_proto_hello_t;
 
-/* One input clip. frames is (n_frames, 17, 3) float metres (units already applied), +Y up. */
+/* One input clip. frames is (n_frames, 17, 3) float metres (units already applied), +Y up.
+ * A rotation clip (minor 3, n_rig_joints > 0) has rotations and root instead and frames NULL
+ * (the server fills frames by forward kinematics through the connection's rig). */
 typedef struct mdc_proto_clip {
     int n_frames;
     float *frames;              /* owned by the message */
+    int n_rig_joints;           /* 0: a position clip; else quaternions per frame */
+    float *rotations;           /* (n_frames, n_rig_joints, 4) w x y z, unit (normalised) */
+    float *root;                /* (n_frames, 3) the rig's root_joint position, rig units */
     double rate;                /* Hz; 0 = not given (the model rate) */
     int trim_first, trim_count; /* frames [first, first + count) of the clip are used; the
                                  * parser sets first 0, count n_frames when not given */
@@ -273,7 +284,61 @@ typedef struct mdc_proto_request {
     int n_imu;
     mdc_proto_imu_spec_t *imu; /* (n_imu) owned, may be NULL when n_imu == 0 */
     int place;                 /* compose only: mdc_proto_place_t (align) */
+    int output;                /* mdc_proto_output_t (minor 3): positions for position clips,
+                                * rotations for rotation clips unless the request says */
+    int contacts;              /* 1: frames replies carry per-frame foot contacts (minor 3) */
 } mdc_proto_request_t;
+
+/* What `frames` replies carry (minor 3 "output"). */
+typedef enum mdc_proto_output {
+    MDC_PROTO_OUT_POSITIONS = 0, /* 17 joint positions (the only output before minor 3) */
+    MDC_PROTO_OUT_ROTATIONS = 1, /* rig rotations and root translation */
+    MDC_PROTO_OUT_BOTH = 2,
+} mdc_proto_output_t;
+const char *mdc_proto_output_name(int o); /* "positions", "rotations", "both" */
+
+/* ------------------------------------------------------------------ rigs (minor 3) */
+
+#define MDC_PROTO_RIG_MAX_JOINTS 256 /* joints of a declared rig (End Sites not counted) */
+#define MDC_PROTO_RIG_NAME_MAX   63  /* bytes of a rig joint name */
+#define MDC_PROTO_RIG_QUAT_TOL   1e-3 /* | |q| - 1 | allowed for a rotation quaternion */
+
+/* Euler orders of a rig joint (R = R_a R_b R_c, as BVH channels compose). */
+extern const char *const mdc_proto_rig_orders[6]; /* "XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX" */
+#define MDC_PROTO_RIG_ORDER_ZXY 4
+
+typedef struct mdc_proto_rig_joint {
+    char name[MDC_PROTO_RIG_NAME_MAX + 1];
+    int parent;       /* -1 for the root, else an index into the declared list */
+    double offset[3]; /* rest offset from the parent, rig units */
+    int order;        /* index into mdc_proto_rig_orders (ZXY) */
+} mdc_proto_rig_joint_t;
+
+/* A rig declaration: bvh (text, owned, NUL-terminated) or joints (owned), never both. The
+ * parser checks the joint list's tree (one root, parents in range, no cycle) and names; the
+ * BVH text is parsed and every rig mapped by the server (core/). */
+typedef struct mdc_proto_rig {
+    char *bvh;
+    size_t bvh_len;
+    int n_joints;
+    mdc_proto_rig_joint_t *joints; /* (n_joints) declared order */
+    char root_joint[MDC_PROTO_RIG_NAME_MAX + 1]; /* "" = the root */
+    int units;                     /* -1 inferred, else 0 m, 1 cm, 2 mm, 3 in */
+    int has_pose;
+    float *pose_rot;               /* (n_joints, 4) normalised, when has_pose */
+    float pose_root[3];
+} mdc_proto_rig_t;
+
+/* Frees what a rig declaration owns. */
+void mdc_proto_rig_free(mdc_proto_rig_t *r);
+/* 1 when two declarations are the same rig (PROTOCOL.md "Once per connection"). */
+int mdc_proto_rig_same(const mdc_proto_rig_t *a, const mdc_proto_rig_t *b);
+/* Checks a parsed rotation clip against a rig of n_joints joints and scale (rig units ->
+ * metres): joint count and |root| * scale <= lim->max_coord. path is the clip's JSON path
+ * ("complete.clip_a"). 0, or bad_field / out_of_range with err filled (id set from id). */
+int mdc_proto_check_rig_clip(const mdc_proto_clip_t *clip, int n_joints, double scale,
+                             const mdc_proto_limits_t *lim, const char *path, const char *id,
+                             mdc_proto_err_t *err);
 
 /* One parsed client message. `id` is the request id for complete, compose and cancel, and
  * optional for status ("" = all requests of the connection). */
@@ -282,6 +347,7 @@ typedef struct mdc_proto_msg {
     char id[MDC_PROTO_ID_MAX + 1];
     mdc_proto_hello_t hello; /* type HELLO */
     mdc_proto_request_t req; /* type COMPLETE or COMPOSE */
+    mdc_proto_rig_t rig;     /* type RIG */
 } mdc_proto_msg_t;
 
 /* Parses one client text message (buf need not be NUL-terminated). Strict: unknown fields
@@ -332,7 +398,9 @@ typedef struct mdc_proto_progress {
     int step, total; /* sampler steps done / total for this request (all stages) */
 } mdc_proto_progress_t;
 
-/* Frames [first, first + count) of sample `sample`; data (count, 17, 3) metres. */
+/* Frames [first, first + count) of sample `sample`; data (count, 17, 3) metres. On a rig
+ * (minor 3) rotations and root carry the rig's pose and data may be NULL (output rotations);
+ * contacts, when not NULL, one byte per frame (bit 0 left foot planted, bit 1 right). */
 typedef struct mdc_proto_frames {
     char id[MDC_PROTO_ID_MAX + 1]; /* JSON form */
     uint32_t handle;               /* binary form (from accepted) */
@@ -340,6 +408,10 @@ typedef struct mdc_proto_frames {
     int first, count;
     double rate;
     const float *data; /* borrowed when encoding; owned by the smsg when decoded */
+    int n_rig_joints;          /* 0: no rotations */
+    const float *rotations;    /* (count, n_rig_joints, 4) w x y z */
+    const float *root;         /* (count, 3) rig units */
+    const unsigned char *contacts; /* (count) or NULL */
 } mdc_proto_frames_t;
 
 /* IMU samples [first, first + count) of sensor `sensor` (index into the request's imu list)
@@ -363,6 +435,17 @@ typedef struct mdc_proto_seam {
     double pos, vel, acc;
 } mdc_proto_seam_t;
 
+/* Rotation-space seam figures of one seam on a rig (core/rig.h mdc_rig_seams). */
+typedef struct mdc_proto_rig_seam {
+    double vel, acc;                        /* deg/s, deg/s^2: worst over the rig's joints */
+    char joint[MDC_PROTO_RIG_NAME_MAX + 1]; /* worst relative to its own clip p95 */
+    double ratio;                           /* that multiple */
+} mdc_proto_rig_seam_t;
+
+typedef struct mdc_proto_rig_p95 {
+    double vel, acc; /* the clips' own 95th percentiles, deg/s and deg/s^2 */
+} mdc_proto_rig_p95_t;
+
 typedef struct mdc_proto_done {
     char id[MDC_PROTO_ID_MAX + 1];
     uint32_t handle;
@@ -379,7 +462,32 @@ typedef struct mdc_proto_done {
     long long frames_sent;   /* frame rows sent (all samples) */
     long long imu_sent;      /* IMU rows sent (all samples and sensors) */
     double batch_mean;       /* mean batch size of the network evaluations it took part in */
+    /* rig requests (minor 3); NULL otherwise: rig_seams (samples, n_seams), rig_p95 (samples) */
+    const mdc_proto_rig_seam_t *rig_seams;
+    const mdc_proto_rig_p95_t *rig_p95;
 } mdc_proto_done_t;
+
+/* One of the 17 joints' mapping onto a rig, in the rig reply. */
+typedef struct mdc_proto_rig_rule {
+    char rule[8];                                 /* "joint", "mean", "offset", "lerp" */
+    int n_from;                                   /* 0..8 */
+    char from[8][MDC_PROTO_RIG_NAME_MAX + 1];    /* rig joints it is computed from */
+    char why[256];                                /* the mapper's reason */
+} mdc_proto_rig_rule_t;
+
+/* The server's answer to a rig declaration. */
+typedef struct mdc_proto_rig_reply {
+    int n_joints;
+    const char (*names)[MDC_PROTO_RIG_NAME_MAX + 1]; /* (n_joints) rig order */
+    const int *parents;                              /* (n_joints), -1 for the root */
+    char root_joint[MDC_PROTO_RIG_NAME_MAX + 1];
+    double scale;                                    /* rig units -> metres */
+    char units[128], up[128], facing[256], family[128];
+    int n_mapping;                                   /* 17 from a server (fewer tolerated) */
+    mdc_proto_rig_rule_t mapping[MDC_PROTO_JOINTS];  /* protocol joint order */
+    int n_unmapped;
+    const int *unmapped;                             /* (n_unmapped) indices into names */
+} mdc_proto_rig_reply_t;
 
 typedef enum mdc_proto_req_state_kind {
     MDC_PROTO_STATE_QUEUED = 0,
@@ -420,7 +528,8 @@ typedef struct mdc_proto_smsg {
     mdc_proto_done_t done;
     mdc_proto_err_t error; /* type ERROR: code, id, msg as sent */
     mdc_proto_status_reply_t status;
-    void *own_[2]; /* internal: allocations behind the const pointers above */
+    mdc_proto_rig_reply_t rig; /* type RIG */
+    void *own_[6]; /* internal: allocations behind the const pointers above */
 } mdc_proto_smsg_t;
 
 /* Parses one server text message (for clients). Same strictness as parse_client, except that
@@ -451,6 +560,9 @@ void mdc_proto_smsg_free(mdc_proto_smsg_t *m);
 #define MDC_PROTO_BIN_HEADER  32
 #define MDC_PROTO_BIN_FRAMES  1
 #define MDC_PROTO_BIN_IMU     2
+#define MDC_PROTO_BIN_RIG     3      /* (minor 3) rig frames: root xyz + J quaternions a row */
+#define MDC_PROTO_BIN_NOFLAGS 0xffff /* offset 14 of frames and rig frames */
+#define MDC_PROTO_BIN_CONTACT 0xfffe /* ... when one contact byte per frame follows */
 
 /* Decodes a binary message into out->type FRAMES or IMU (id "", handle set; data owned).
  * Checks magic, version, kind, dims, that the length is exactly header + payload (so the
@@ -497,6 +609,10 @@ int mdc_proto_encode_error(mdc_proto_buf_t *b, const mdc_proto_err_t *e);
 /* binary forms (handle, not id) */
 int mdc_proto_encode_frames_bin(mdc_proto_buf_t *b, const mdc_proto_frames_t *m);
 int mdc_proto_encode_imu_bin(mdc_proto_buf_t *b, const mdc_proto_imu_chunk_t *m);
+/* kind 3: m->rotations and m->root (n_rig_joints 1..256), contacts appended when set */
+int mdc_proto_encode_rigframes_bin(mdc_proto_buf_t *b, const mdc_proto_frames_t *m);
+/* the rig reply */
+int mdc_proto_encode_rig(mdc_proto_buf_t *b, const mdc_proto_rig_reply_t *m);
 
 /* client -> server */
 int mdc_proto_encode_hello_c(mdc_proto_buf_t *b, const mdc_proto_hello_t *m);
@@ -505,6 +621,8 @@ int mdc_proto_encode_hello_c(mdc_proto_buf_t *b, const mdc_proto_hello_t *m);
 int mdc_proto_encode_request(mdc_proto_buf_t *b, int type, const char *id,
                              const mdc_proto_request_t *r);
 int mdc_proto_encode_cancel(mdc_proto_buf_t *b, const char *id);
+/* a rig declaration (bvh or joints form, with root_joint, units and pose when set) */
+int mdc_proto_encode_rig_c(mdc_proto_buf_t *b, const mdc_proto_rig_t *r);
 /* id NULL or "" asks for all of the connection's requests */
 int mdc_proto_encode_status_c(mdc_proto_buf_t *b, const char *id);
 

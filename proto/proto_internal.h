@@ -99,4 +99,14 @@ int mdc__count(const cJSON *arr);
 int mdc__read_block(mdc__pctx_t *c, const cJSON *arr, int n, int d1, int d2, double scale,
                     double maxabs, float *out);
 
+/* ---- rigs (rig.c, minor 3) */
+int mdc__proto_valid_rig_name(const char *s);
+/* The `rig` message's fields (obj is the message). */
+int mdc__parse_rig(mdc__pctx_t *c, const cJSON *obj, mdc_proto_rig_t *r);
+/* A clip object that has "rotations" (path of the clip pushed). */
+int mdc__parse_rot_clip(mdc__pctx_t *c, const cJSON *it, mdc_proto_clip_t *clip);
+/* The server's rig reply into out->rig (allocations in out->own_[0..2]). */
+struct mdc_proto_smsg;
+int mdc__parse_rig_reply(mdc__pctx_t *c, const cJSON *o, struct mdc_proto_smsg *out);
+
 #endif

@@ -155,8 +155,10 @@ static void test_malformed(void) {
     expect_bad(x, n, MDC_PROTO_EBAD_BINARY, "bad magic", "magic");
     memcpy(x, good, n), x[4] = 2;
     expect_bad(x, n, MDC_PROTO_EVERSION, "version 2", "version");
-    memcpy(x, good, n), x[5] = 3;
-    expect_bad(x, n, MDC_PROTO_EBAD_BINARY, "unknown kind 3", "kind");
+    memcpy(x, good, n), x[5] = 4; /* kind 3 is rig frames since minor 3 */
+    expect_bad(x, n, MDC_PROTO_EBAD_BINARY, "unknown kind 4", "kind");
+    memcpy(x, good, n), x[5] = 3; /* frames' dims as rig frames */
+    expect_bad(x, n, MDC_PROTO_EBAD_BINARY, "expected 1..256 joints x 4", "kind 3 dims");
     memcpy(x, good, n), x[6] = 30;
     expect_bad(x, n, MDC_PROTO_EBAD_BINARY, "header size 30", "header size");
     memcpy(x, good, n), x[24] = 16;
