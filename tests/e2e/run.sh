@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs the browser end-to-end test: vendors three.js if needed (scripts/fetch-web-deps.sh),
 # starts mdcd on 127.0.0.1 (a free port) with a small untrained model and the real web root
-# (clients/web), drives Debian's chromium with playwright-core (viewer.test.mjs), stops mdcd
+# (clients/web), drives Debian's chromium with playwright-core (viewer.test.mjs, then the live
+# avatar page: avatar.test.mjs), stops mdcd
 # and checks it exited cleanly. Screenshots: tests/e2e/artifacts/ (git-ignored).
 #
 #   bash tests/e2e/run.sh          # mdcd and mdc from PATH, else $MDC_BUILD_DIR (default build)
@@ -47,6 +48,8 @@ fi
 echo "mdcd on 127.0.0.1:$port serving $root/clients/web"
 MDC_VIEWER_URL="http://127.0.0.1:$port/" MDC_CHROMIUM=$chromium timeout 240 node "$here/viewer.test.mjs"
 rc=$?
+echo "--- the live avatar (clients/web/avatar.html)"
+MDC_VIEWER_URL="http://127.0.0.1:$port/" MDC_CHROMIUM=$chromium timeout 240 node "$here/avatar.test.mjs" || rc=1
 kill -TERM "$pid"
 wait "$pid"
 code=$?
