@@ -40,6 +40,8 @@
 typedef struct clip {
     mdc_motion_t *m; /* 17 joints at the dataset rate */
     char *key;
+    char *name;        /* file stem, for reports */
+    char stratum[96];  /* where the split placed it (assign_auto) */
     int req_split; /* as added: TRAIN, VAL or AUTO */
     int split;     /* TRAIN or VAL */
 } clip_t;
@@ -51,6 +53,8 @@ struct mdc_dataset {
     clip_t *clips;
     int n_clips, cap;
     int n_short;
+    char **short_names; /* (n_short) */
+    int *short_frames;  /* (n_short) */
     /* per split: clip indices and window prefix sums (rebuilt lazily) */
     int dirty;
     int *idx[2];
@@ -73,6 +77,7 @@ mdc_dataset_params_t mdc_dataset_default_params(const mdc_model_config_t *cfg) {
     p.rotate = 1;
     p.mirror = 1;
     p.val_stride = cfg->t_his > 0 ? cfg->t_his : 1;
+    p.scheme = MDC_SCHEME_STRATIFIED;
     return p;
 }
 
@@ -98,6 +103,9 @@ int mdc_dataset_new(const mdc_dataset_params_t *p, mdc_dataset_t **out, mdc_erro
         p->pad < MDC_PAD_ZERO || p->pad > MDC_PAD_LINEAR)
         return mdc_error_set(err, MDC_EINVAL,
                              "dataset: val_fraction in [0,1], val_stride >= 1, known pad needed");
+    if (!mdc_split_scheme_name(p->scheme))
+        return mdc_error_set(err, MDC_EINVAL, "dataset: unknown split scheme %d (stratified or hash)",
+                             p->scheme);
     mdc_dataset_t *ds = calloc(1, sizeof *ds);
     if (!ds) return mdc_error_set(err, MDC_ENOMEM, "out of memory for the dataset");
     ds->p = *p;
@@ -116,7 +124,11 @@ void mdc_dataset_free(mdc_dataset_t *ds) {
     for (int i = 0; i < ds->n_clips; i++) {
         mdc_motion_free(ds->clips[i].m);
         free(ds->clips[i].key);
+        free(ds->clips[i].name);
     }
+    for (int i = 0; i < ds->n_short; i++) free(ds->short_names[i]);
+    free(ds->short_names);
+    free(ds->short_frames);
     free(ds->clips);
     for (int s = 0; s < 2; s++) free(ds->idx[s]), free(ds->cum[s]), free(ds->vcum[s]);
     mdc_dct_close(&ds->dct);
@@ -131,27 +143,88 @@ static uint64_t fnv1a(const char *s) {
     return h;
 }
 
+const char *mdc_split_scheme_name(int scheme) {
+    return scheme == MDC_SCHEME_STRATIFIED ? "stratified" : scheme == MDC_SCHEME_HASH ? "hash" : NULL;
+}
+
+int mdc_split_scheme_parse(const char *name) {
+    if (name && !strcmp(name, "stratified")) return MDC_SCHEME_STRATIFIED;
+    if (name && !strcmp(name, "hash")) return MDC_SCHEME_HASH;
+    return -1;
+}
+
+/* Bandai names: "dataset-<N>_<action>_<style>_<nnn>" (four '_'-separated fields; actions and
+ * styles use '-' inside, never '_'). */
+void mdc_dataset_key_stratum(const char *key, int level, char *out, size_t n) {
+    if (n == 0) return;
+    if (!strncmp(key, "cmu:", 4)) {
+        snprintf(out, n, "cmu");
+        return;
+    }
+    if (!strncmp(key, "h36m:", 5)) {
+        snprintf(out, n, "h36m");
+        return;
+    }
+    const char *f[5];
+    size_t len[5];
+    int nf = 0;
+    for (const char *c = key; nf < 5;) {
+        const char *u = strchr(c, '_');
+        f[nf] = c, len[nf] = u ? (size_t) (u - c) : strlen(c);
+        nf++;
+        if (!u) break;
+        c = u + 1;
+    }
+    int digits = 0;
+    if (nf == 4 && len[0] > 8 && !strncmp(f[0], "dataset-", 8)) {
+        digits = 1;
+        for (size_t k = 8; k < len[0]; k++) digits &= f[0][k] >= '0' && f[0][k] <= '9';
+        for (size_t k = 0; k < len[3]; k++) digits &= f[3][k] >= '0' && f[3][k] <= '9';
+        digits &= len[1] > 0 && len[2] > 0 && len[3] > 0;
+    }
+    if (!digits) {
+        snprintf(out, n, "other");
+        return;
+    }
+    if (level <= 0)
+        snprintf(out, n, "bandai%.*s", (int) (len[0] - 8), f[0] + 8);
+    else if (level == 1)
+        snprintf(out, n, "bandai%.*s:%.*s", (int) (len[0] - 8), f[0] + 8, (int) len[1], f[1]);
+    else
+        snprintf(out, n, "bandai%.*s:%.*s:%.*s", (int) (len[0] - 8), f[0] + 8, (int) len[1], f[1],
+                 (int) len[2], f[2]);
+}
+
 /* One distinct clip key of the AUTO clips, for the split. */
 typedef struct keyrank {
     const char *key;
-    size_t fam_len; /* bytes of the family prefix ("cmu:"), 0 when none */
+    char stratum[96];
+    char lv[3][96]; /* mdc_dataset_key_stratum at levels 0..2 */
+    int pending;
     uint64_t hash;
 } keyrank_t;
 
 static int cmp_keyrank(const void *a_, const void *b_) {
     const keyrank_t *a = a_, *b = b_;
-    size_t n = a->fam_len < b->fam_len ? a->fam_len : b->fam_len;
-    int c = memcmp(a->key, b->key, n);
-    if (c || a->fam_len != b->fam_len) return c ? c : (a->fam_len < b->fam_len ? -1 : 1);
+    int c = strcmp(a->stratum, b->stratum);
+    if (c) return c;
     if (a->hash != b->hash) return a->hash < b->hash ? -1 : 1;
     return strcmp(a->key, b->key);
 }
 
-/* Assigns the AUTO clips: within each key family ("cmu:", "h36m:", or plain names), the
- * distinct keys are ranked by hash and the first round(val_fraction * n) go to validation
- * (at least one when the family has two keys or more, never all unless val_fraction is 1).
- * Ranking by hash makes the choice independent of load order; ranking within a family
- * makes a small family (CMU's 8 subjects) still give validation clips. */
+/* Keys not yet placed whose stratum at `level` is s, among kr[0..n). */
+static int count_left(const keyrank_t *kr, int n, int level, const char *s) {
+    int c = 0;
+    for (int k = 0; k < n; k++) c += !kr[k].stratum[0] && !strcmp(kr[k].lv[level], s);
+    return c;
+}
+
+/* Assigns the AUTO clips: the distinct keys are grouped into strata (dataset.h: the hash
+ * scheme's strata are the key families "cmu:", "h36m:" and plain names), ranked by hash
+ * within a stratum, and the first round(val_fraction * n) of each go to validation (at least
+ * one when the stratum has two keys or more, never all unless val_fraction is 1). Ranking by
+ * hash makes the choice independent of load order; ranking within a stratum makes a small
+ * one (CMU's 8 subjects) still give validation clips. */
 static int assign_auto(mdc_dataset_t *ds) {
     keyrank_t *kr = malloc((size_t) (ds->n_clips + 1) * sizeof *kr);
     if (!kr) return MDC_ENOMEM;
@@ -161,27 +234,57 @@ static int assign_auto(mdc_dataset_t *ds) {
         int dup = 0;
         for (int k = 0; k < n && !dup; k++) dup = !strcmp(kr[k].key, ds->clips[i].key);
         if (dup) continue;
-        const char *colon = strchr(ds->clips[i].key, ':');
         kr[n].key = ds->clips[i].key;
-        kr[n].fam_len = colon ? (size_t) (colon - ds->clips[i].key + 1) : 0;
         kr[n].hash = fnv1a(ds->clips[i].key);
+        kr[n].pending = 0;
+        for (int l = 0; l < 3; l++)
+            mdc_dataset_key_stratum(kr[n].key, l, kr[n].lv[l], sizeof kr[n].lv[l]);
         n++;
     }
+    for (int k = 0; k < n; k++) {
+        if (ds->p.scheme == MDC_SCHEME_HASH) {
+            const char *colon = strchr(kr[k].key, ':');
+            if (colon)
+                snprintf(kr[k].stratum, sizeof kr[k].stratum, "%.*s",
+                         (int) (colon - kr[k].key + 1), kr[k].key);
+            else
+                snprintf(kr[k].stratum, sizeof kr[k].stratum, "plain");
+            continue;
+        }
+        kr[k].stratum[0] = 0;
+    }
+    /* The finest level with enough keys, counting at each level only the keys that a finer
+     * level did not take (so a small style stratum's keys join their action's leftovers, not
+     * an action whose other styles all have strata of their own). */
+    if (ds->p.scheme == MDC_SCHEME_STRATIFIED)
+        for (int level = 2; level >= 0; level--) {
+            for (int k = 0; k < n; k++)
+                if (!kr[k].stratum[0] &&
+                    (level == 0 || count_left(kr, n, level, kr[k].lv[level]) >= MDC_STRATUM_MIN))
+                    kr[k].pending = 1;
+            for (int k = 0; k < n; k++)
+                if (kr[k].pending) {
+                    memcpy(kr[k].stratum, kr[k].lv[level], sizeof kr[k].stratum);
+                    kr[k].pending = 0;
+                }
+        }
     qsort(kr, (size_t) n, sizeof *kr, cmp_keyrank);
     const double frac = ds->p.val_fraction;
     for (int a = 0; a < n;) {
         int b = a;
-        while (b < n && kr[b].fam_len == kr[a].fam_len &&
-               !memcmp(kr[b].key, kr[a].key, kr[a].fam_len))
-            b++;
+        while (b < n && !strcmp(kr[b].stratum, kr[a].stratum)) b++;
         int fam = b - a, n_val = (int) floor(frac * fam + 0.5);
         if (frac > 0 && fam >= 2 && n_val == 0) n_val = 1;
         if (frac < 1 && n_val >= fam) n_val = fam - 1;
         for (int k = a; k < b; k++) {
             int split = k - a < n_val ? MDC_SPLIT_VAL : MDC_SPLIT_TRAIN;
             for (int i = 0; i < ds->n_clips; i++)
-                if (ds->clips[i].req_split == MDC_SPLIT_AUTO && !strcmp(ds->clips[i].key, kr[k].key))
+                if (ds->clips[i].req_split == MDC_SPLIT_AUTO &&
+                    !strcmp(ds->clips[i].key, kr[k].key)) {
                     ds->clips[i].split = split;
+                    snprintf(ds->clips[i].stratum, sizeof ds->clips[i].stratum, "%s",
+                             kr[k].stratum);
+                }
         }
         a = b;
     }
@@ -222,8 +325,8 @@ static void clip_key(const char *path, char *out, size_t n) {
 
 /* ------------------------------------------------------------------ adding clips */
 
-int mdc_dataset_add_motion(mdc_dataset_t *ds, const mdc_motion_t *m, const char *key,
-                           int split, mdc_error_t *err) {
+static int add_named(mdc_dataset_t *ds, const mdc_motion_t *m, const char *key,
+                     const char *name, int split, mdc_error_t *err) {
     if (!m || m->n_joints != J)
         return mdc_error_set(err, MDC_ESHAPE, "dataset: clip '%s' has %d joints, expected %d",
                              key ? key : "?", m ? m->n_joints : 0, J);
@@ -236,6 +339,18 @@ int mdc_dataset_add_motion(mdc_dataset_t *ds, const mdc_motion_t *m, const char 
         return mdc_error_set(err, MDC_ENOMEM, "out of memory copying a clip");
     }
     if (r->n_frames < ds->p.window) {
+        char **nn = realloc(ds->short_names, (size_t) (ds->n_short + 1) * sizeof *nn);
+        if (nn) ds->short_names = nn;
+        int *nf = realloc(ds->short_frames, (size_t) (ds->n_short + 1) * sizeof *nf);
+        if (nf) ds->short_frames = nf;
+        char *nm = strdup(name ? name : "clip");
+        if (!nn || !nf || !nm) {
+            free(nm);
+            mdc_motion_free(r);
+            return mdc_error_set(err, MDC_ENOMEM, "out of memory");
+        }
+        ds->short_names[ds->n_short] = nm;
+        ds->short_frames[ds->n_short] = r->n_frames;
         ds->n_short++;
         mdc_motion_free(r);
         return MDC_OK;
@@ -252,7 +367,10 @@ int mdc_dataset_add_motion(mdc_dataset_t *ds, const mdc_motion_t *m, const char 
     clip_t *c = &ds->clips[ds->n_clips];
     c->m = r;
     c->key = strdup(key ? key : "clip");
-    if (!c->key) {
+    c->name = strdup(name ? name : c->key ? c->key : "clip");
+    c->stratum[0] = 0;
+    if (!c->key || !c->name) {
+        free(c->key), free(c->name);
         mdc_motion_free(r);
         return mdc_error_set(err, MDC_ENOMEM, "out of memory");
     }
@@ -261,6 +379,11 @@ int mdc_dataset_add_motion(mdc_dataset_t *ds, const mdc_motion_t *m, const char 
     ds->n_clips++;
     ds->dirty = 1;
     return MDC_OK;
+}
+
+int mdc_dataset_add_motion(mdc_dataset_t *ds, const mdc_motion_t *m, const char *key,
+                           int split, mdc_error_t *err) {
+    return add_named(ds, m, key, key, split, err);
 }
 
 static int ends_with(const char *s, const char *ext) {
@@ -285,9 +408,12 @@ static int add_file(mdc_dataset_t *ds, const char *path, int split, mdc_error_t 
     } else if ((rc = mdc_motion_read(path, &m, err)) < 0) {
         return rc;
     }
-    char key[256];
+    char key[256], name[256];
     clip_key(path, key, sizeof key);
-    rc = mdc_dataset_add_motion(ds, m, key, split, err);
+    const char *base = strrchr(path, '/');
+    base = base ? base + 1 : path;
+    snprintf(name, sizeof name, "%.*s", (int) strcspn(base, "."), base);
+    rc = add_named(ds, m, key, name, split, err);
     if (rc < 0) mdc_error_prefix(err, rc, "%s", path);
     mdc_motion_free(m);
     return rc;
@@ -405,6 +531,19 @@ const char *mdc_dataset_clip_key(const mdc_dataset_t *ds, int split, int i) {
 const mdc_motion_t *mdc_dataset_clip(const mdc_dataset_t *ds, int split, int i) {
     if (!split_ok(ds, split) || i < 0 || i >= ds->n_split[split]) return NULL;
     return ds->clips[ds->idx[split][i]].m;
+}
+const char *mdc_dataset_clip_name(const mdc_dataset_t *ds, int split, int i) {
+    if (!split_ok(ds, split) || i < 0 || i >= ds->n_split[split]) return NULL;
+    return ds->clips[ds->idx[split][i]].name;
+}
+const char *mdc_dataset_clip_stratum(const mdc_dataset_t *ds, int split, int i) {
+    if (!split_ok(ds, split) || i < 0 || i >= ds->n_split[split]) return NULL;
+    return ds->clips[ds->idx[split][i]].stratum;
+}
+const char *mdc_dataset_short_name(const mdc_dataset_t *ds, int i, int *frames) {
+    if (i < 0 || i >= ds->n_short) return NULL;
+    if (frames) *frames = ds->short_frames[i];
+    return ds->short_names[i];
 }
 int mdc_dataset_n_feat(const mdc_dataset_t *ds) {
     return ds->F;

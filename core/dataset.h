@@ -25,11 +25,23 @@
  * Split (MDC_SPLIT_AUTO): by clip key, so all clips of a key fall on one side. The key is the
  * subject for CMU-style names "SS_TT.bvh" ("cmu:SS": every trial of a subject together), for
  * a clip inside a folder named like a Human3.6M subject ("S9/...": "h36m:S9"), else the file
- * name without its extension (the Bandai sets have no actor ids: clip id). Within each key
- * family (cmu:, h36m:, plain) the distinct keys are ranked by an FNV-1a hash and the first
- * round(val_fraction * n) go to validation (at least one when a family has two keys or
- * more), so the split depends only on which keys are loaded, not on load order. A path added
- * as MDC_SPLIT_TRAIN or MDC_SPLIT_VAL forces its side.
+ * name without its extension (the Bandai sets have no actor ids: clip id). Two schemes
+ * (mdc_dataset_params_t.scheme), both depending only on which keys are loaded, never on load
+ * order:
+ *   - MDC_SCHEME_STRATIFIED (the default): keys are grouped into strata and about
+ *     val_fraction of each stratum goes to validation. The stratum of a Bandai key
+ *     "dataset-N_<action>_<style>_<nnn>" is "bandaiN:<action>:<style>"; one with fewer than
+ *     MDC_STRATUM_MIN keys falls back to "bandaiN:<action>", and that, when still too small,
+ *     to "bandaiN". CMU keys (subjects) are the stratum "cmu", Human3.6M keys "h36m", any
+ *     other key "other". Within a stratum the keys are ranked by an FNV-1a hash and the first
+ *     round(val_fraction * n) go to validation (at least one when the stratum has two keys
+ *     or more, never all unless val_fraction is 1).
+ *   - MDC_SCHEME_HASH (what the bundled model was trained on): the same ranking within each
+ *     key family (cmu:, h36m:, plain) only, so the plain family (every Bandai clip) is one
+ *     stratum and the choice ignores action and style.
+ * Models record the scheme in their file (cmd_train.c: "train.split"); tools that evaluate a
+ * model use the scheme it was trained with. A path added as MDC_SPLIT_TRAIN or MDC_SPLIT_VAL
+ * forces its side.
  *
  * Features of a window (the layouts of transition.c, which the sampler uses at run time):
  * ROOTREL48: joints 1..16 minus the pelvis, world axes; TRAJ51: the same rotated into the
@@ -68,6 +80,24 @@ enum mdc_split {
     MDC_SPLIT_AUTO = 2, /* only for adding: decide by clip key */
 };
 
+/* How MDC_SPLIT_AUTO clips are split (see above). */
+typedef enum mdc_split_scheme {
+    MDC_SCHEME_STRATIFIED = 0,
+    MDC_SCHEME_HASH = 1,
+} mdc_split_scheme_t;
+
+/* Strata with fewer keys than this merge into their parent stratum. */
+#define MDC_STRATUM_MIN 5
+
+/* "stratified" / "hash"; NULL when out of range. */
+const char *mdc_split_scheme_name(int scheme);
+/* The scheme called name, or -1. */
+int mdc_split_scheme_parse(const char *name);
+/* The stratum of a clip key at a level: 0 the source ("bandai2", "cmu", "h36m", "other"),
+ * 1 adds the action ("bandai2:walk"), 2 the style too ("bandai2:walk:normal"); keys without
+ * an action or style give the coarser name. Writes at most n bytes (NUL included). */
+void mdc_dataset_key_stratum(const char *key, int level, char *out, size_t n);
+
 typedef struct mdc_dataset_params {
     int window;          /* W frames (model window) */
     int n_coef;          /* K DCT coefficients */
@@ -80,6 +110,7 @@ typedef struct mdc_dataset_params {
     int rotate;          /* 1: random yaw per training sample */
     int mirror;          /* 1: mirror (with L/R swap) with p = 1/2 per training sample */
     int val_stride;      /* frames between validation window starts (his of the config) */
+    int scheme;          /* mdc_split_scheme_t (STRATIFIED) */
 } mdc_dataset_params_t;
 
 /* From a model config: W, K, layout, rate; his = t_his, fut = t_fut, BOTH_ENDS, 10 %
@@ -106,6 +137,14 @@ long mdc_dataset_n_val_windows(const mdc_dataset_t *ds, int split); /* at val_st
 int mdc_dataset_n_short(const mdc_dataset_t *ds);
 /* Clip key and source of clip i of a split, for logs. */
 const char *mdc_dataset_clip_key(const mdc_dataset_t *ds, int split, int i);
+/* Clip i's name (its file name without the extension, or the key given to add_motion) and
+ * the stratum the split placed it in ("" for a forced split or the hash scheme's families
+ * as "cmu:", "h36m:", "plain"). NULL when out of range. */
+const char *mdc_dataset_clip_name(const mdc_dataset_t *ds, int split, int i);
+const char *mdc_dataset_clip_stratum(const mdc_dataset_t *ds, int split, int i);
+/* The i-th clip left out as shorter than W (0 <= i < n_short): its name, and its length in
+ * frames at the dataset rate (frames may be NULL). NULL when out of range. */
+const char *mdc_dataset_short_name(const mdc_dataset_t *ds, int i, int *frames);
 /* Clip i of a split at the dataset rate, owned by the dataset (NULL when out of range); for
  * tools that cut their own windows (mdc eval: longer or shorter than W, any stride). */
 const mdc_motion_t *mdc_dataset_clip(const mdc_dataset_t *ds, int split, int i);

@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "skeleton.h"
+#include "status.h"
 
 /* ------------------------------------------------------------------ pose vectors */
 
@@ -71,6 +72,23 @@ void mdc_metric_de(const float *preds, int K, const float *gt, int T, int D, dou
     }
     if (ade) *ade = K > 0 ? best_a : 0;
     if (fde) *fde = K > 0 ? best_f : 0;
+}
+
+double mdc_metric_mpjpe(const float *preds, int K, const float *gt, int T, int J) {
+    double best = INFINITY;
+    const size_t D = (size_t) 3 * J;
+    for (int k = 0; k < K; k++) {
+        const float *p = preds + (size_t) k * T * D;
+        double sum = 0;
+        for (size_t i = 0; i < (size_t) T * J; i++) {
+            double dx = (double) p[3 * i] - gt[3 * i], dy = (double) p[3 * i + 1] - gt[3 * i + 1],
+                   dz = (double) p[3 * i + 2] - gt[3 * i + 2];
+            sum += sqrt(dx * dx + dy * dy + dz * dz);
+        }
+        double mean = T > 0 && J > 0 ? sum / ((double) T * J) : 0;
+        if (mean < best) best = mean;
+    }
+    return K > 0 ? best : 0;
 }
 
 double mdc_metric_apd(const float *preds, int K, int T, int D) {
@@ -201,6 +219,141 @@ double mdc_metric_penetration(const mdc_motion_t *m, int first, int count, doubl
     }
     if (below) *below = f1 > f0 ? (double) n_below / (f1 - f0) : 0;
     return depth;
+}
+
+double mdc_metric_float(const mdc_motion_t *m, int first, int count, double floor_y,
+                        double height, double *lift) {
+    int f0 = first < 0 ? 0 : first, f1 = first + count > m->n_frames ? m->n_frames : first + count;
+    int n_float = 0;
+    double sum = 0;
+    for (int f = f0; f < f1; f++) {
+        double h = fmin(mdc_motion_at(m, f, feet[0])[1], mdc_motion_at(m, f, feet[1])[1]) - floor_y;
+        sum += h;
+        n_float += h > height;
+    }
+    if (lift) *lift = f1 > f0 ? sum / (f1 - f0) : 0;
+    return f1 > f0 ? (double) n_float / (f1 - f0) : 0;
+}
+
+/* ------------------------------------------------------------------ joint angles */
+
+const char *const mdc_metric_angle_names[MDC_METRIC_N_ANGLES] = {
+    "r_knee", "l_knee", "r_elbow", "l_elbow", "r_hip", "l_hip",
+    "r_shoulder", "l_shoulder", "spine", "neck"};
+
+/* (a, b, c): the angle at b between b->a and b->c. */
+static const int angle_joints[MDC_METRIC_N_ANGLES][3] = {
+    {MDC_J_R_HIP, MDC_J_R_KNEE, MDC_J_R_ANKLE},       {MDC_J_L_HIP, MDC_J_L_KNEE, MDC_J_L_ANKLE},
+    {MDC_J_R_SHOULDER, MDC_J_R_ELBOW, MDC_J_R_WRIST}, {MDC_J_L_SHOULDER, MDC_J_L_ELBOW, MDC_J_L_WRIST},
+    {MDC_J_SPINE, MDC_J_R_HIP, MDC_J_R_KNEE},         {MDC_J_SPINE, MDC_J_L_HIP, MDC_J_L_KNEE},
+    {MDC_J_THORAX, MDC_J_R_SHOULDER, MDC_J_R_ELBOW},  {MDC_J_THORAX, MDC_J_L_SHOULDER, MDC_J_L_ELBOW},
+    {MDC_J_PELVIS, MDC_J_SPINE, MDC_J_THORAX},        {MDC_J_THORAX, MDC_J_NECK, MDC_J_HEAD}};
+
+void mdc_metric_angles(const mdc_motion_t *m, int frame, double *out) {
+    const float *lh = mdc_motion_at(m, frame, MDC_J_L_HIP), *rh = mdc_motion_at(m, frame, MDC_J_R_HIP);
+    const double L[3] = {(double) lh[0] - rh[0], (double) lh[1] - rh[1], (double) lh[2] - rh[2]};
+    for (int i = 0; i < MDC_METRIC_N_ANGLES; i++) {
+        const float *a = mdc_motion_at(m, frame, angle_joints[i][0]);
+        const float *b = mdc_motion_at(m, frame, angle_joints[i][1]);
+        const float *c = mdc_motion_at(m, frame, angle_joints[i][2]);
+        double u[3], v[3];
+        for (int k = 0; k < 3; k++) u[k] = (double) a[k] - b[k], v[k] = (double) c[k] - b[k];
+        double dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+        double x[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
+                       u[0] * v[1] - u[1] * v[0]};
+        double cr = sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+        double deg = atan2(cr, dot) * (180.0 / M_PI);
+        if (i < 2) {
+            /* Knee: with the thigh t = knee - hip = -u and the shank s = v, a normal bend has
+             * (t x s) along the hips' left axis; u x v = -(t x s), so a normal bend gives
+             * (u x v) . L < 0 and the interior angle stays below 180. */
+            double side = x[0] * L[0] + x[1] * L[1] + x[2] * L[2];
+            if (side > 0) deg = 360.0 - deg;
+        }
+        out[i] = deg;
+    }
+}
+
+int mdc_metric_angle_range(const mdc_motion_t *const *clips, int n, int frame_step, double q_lo,
+                           double q_hi, mdc_angle_range_t *out) {
+    if (frame_step < 1) frame_step = 1;
+    size_t total = 0;
+    for (int c = 0; c < n; c++) total += (size_t) (clips[c]->n_frames + frame_step - 1) / frame_step;
+    memset(out, 0, sizeof *out);
+    if (total == 0) return MDC_EINVAL;
+    double *v = malloc(sizeof(double) * total * MDC_METRIC_N_ANGLES);
+    if (!v) return MDC_ENOMEM;
+    size_t k = 0;
+    for (int c = 0; c < n; c++)
+        for (int f = 0; f < clips[c]->n_frames; f += frame_step, k++) {
+            double a[MDC_METRIC_N_ANGLES];
+            mdc_metric_angles(clips[c], f, a);
+            for (int i = 0; i < MDC_METRIC_N_ANGLES; i++) v[(size_t) i * total + k] = a[i];
+        }
+    for (int i = 0; i < MDC_METRIC_N_ANGLES; i++) {
+        out->lo[i] = mdc_metric_quantile(v + (size_t) i * total, total, q_lo);
+        out->hi[i] = mdc_metric_quantile(v + (size_t) i * total, total, q_hi);
+    }
+    out->n_frames = (long) total;
+    free(v);
+    return MDC_OK;
+}
+
+double mdc_metric_angle_violation(const mdc_motion_t *m, int first, int count,
+                                  const mdc_angle_range_t *r, double *max_excess, double *excess) {
+    int f0 = first < 0 ? 0 : first, f1 = first + count > m->n_frames ? m->n_frames : first + count;
+    double worst = 0, ex[MDC_METRIC_N_ANGLES] = {0};
+    int n_out = 0;
+    for (int f = f0; f < f1; f++) {
+        double a[MDC_METRIC_N_ANGLES];
+        mdc_metric_angles(m, f, a);
+        int any = 0;
+        for (int i = 0; i < MDC_METRIC_N_ANGLES; i++) {
+            double e = a[i] < r->lo[i] ? r->lo[i] - a[i] : a[i] > r->hi[i] ? a[i] - r->hi[i] : 0;
+            if (e > 0) any = 1;
+            if (e > ex[i]) ex[i] = e;
+            if (e > worst) worst = e;
+        }
+        n_out += any;
+    }
+    if (max_excess) *max_excess = worst;
+    if (excess) memcpy(excess, ex, sizeof ex);
+    return f1 > f0 ? (double) n_out / (f1 - f0) : 0;
+}
+
+/* ------------------------------------------------------------------ joint speed */
+
+static double joint_step_speed(const mdc_motion_t *m, int t, int j) {
+    const float *p = mdc_motion_at(m, t, j), *q = mdc_motion_at(m, t + 1, j);
+    double dx = (double) q[0] - p[0], dy = (double) q[1] - p[1], dz = (double) q[2] - p[2];
+    return sqrt(dx * dx + dy * dy + dz * dz) * m->rate;
+}
+
+void mdc_metric_joint_speed_max(const mdc_motion_t *m, int first, int count, double *out) {
+    int t0 = first < 0 ? 0 : first, t1 = first + count > m->n_frames ? m->n_frames : first + count;
+    for (int j = 0; j < MDC_H36M_JOINTS; j++) {
+        double best = 0;
+        for (int t = t0; t + 1 < t1; t++) {
+            double s = joint_step_speed(m, t, j);
+            if (s > best) best = s;
+        }
+        out[j] = best;
+    }
+}
+
+double mdc_metric_speed_ratio(const mdc_motion_t *m, int first, int count, const double *ref) {
+    int t0 = first - 1, t1 = first + count - 1; /* inclusive steps, as mdc_metric_skating */
+    if (t0 < 0) t0 = 0;
+    if (t1 > m->n_frames - 2) t1 = m->n_frames - 2;
+    double worst = 0;
+    for (int j = 0; j < MDC_H36M_JOINTS; j++) {
+        if (!(ref[j] >= 1e-3)) continue;
+        for (int t = t0; t <= t1; t++) {
+            double r = joint_step_speed(m, t, j) / ref[j];
+            if (r > worst) worst = r;
+        }
+    }
+    return worst;
 }
 
 /* ------------------------------------------------------------------ jerk */

@@ -59,6 +59,11 @@ void mdc_metric_pelvis(const mdc_motion_t *m, int first, int count, float *out);
  * may be NULL. */
 void mdc_metric_de(const float *preds, int K, const float *gt, int T, int D, double *ade,
                    double *fde);
+/* Mean per-joint position error (MPJPE, as the motion-prediction literature reports it):
+ * best of K of the mean over T frames and J joints of the Euclidean distance of a joint,
+ * preds (K, T, 3J) and gt (T, 3J) (for pose vectors J = 16: root-relative, the pelvis
+ * excluded; for the pelvis track J = 1). */
+double mdc_metric_mpjpe(const float *preds, int K, const float *gt, int T, int J);
 /* Average pairwise distance: mean over the K(K-1)/2 unordered pairs of the L2 distance
  * between the flattened T*D futures (torch.pdist); 0 when K < 2. */
 double mdc_metric_apd(const float *preds, int K, int T, int D);
@@ -109,6 +114,50 @@ double mdc_metric_skating(const mdc_motion_t *m, int first, int count, double fl
  * be NULL) the share of those frames in which either ankle is more than tol under floor_y. */
 double mdc_metric_penetration(const mdc_motion_t *m, int first, int count, double floor_y,
                               double tol, double *below);
+
+/* Foot float over frames [first, first + count) (clipped): the share of frames in which
+ * neither ankle is within height (m) of floor_y (both feet off the ground: a float in a clip
+ * that should walk, or a jump); lift (may be NULL) <- the mean height of the lower ankle
+ * above floor_y. */
+double mdc_metric_float(const mdc_motion_t *m, int first, int count, double floor_y,
+                        double height, double *lift);
+
+/* ------------------------------------------------------------------ joint angles */
+
+/* Interior angles (degrees) at 10 joints, each between the bones to its neighbours: knees
+ * (hip-knee-ankle) and elbows (shoulder-elbow-wrist), hips (spine-hip-knee), shoulders
+ * (thorax-shoulder-elbow), the spine (pelvis-spine-thorax) and the neck (thorax-neck-head).
+ * The knees are signed by the hips' left-right axis: below 180 a normal bend, above 180 a
+ * knee bending backwards (190 = 10 degrees past straight); the others lie in [0, 180]. */
+#define MDC_METRIC_N_ANGLES 10
+extern const char *const mdc_metric_angle_names[MDC_METRIC_N_ANGLES];
+void mdc_metric_angles(const mdc_motion_t *m, int frame, double *out);
+
+/* The range of each angle in real motion: its q_lo and q_hi quantiles over every
+ * frame_step-th frame of n clips (mdc eval uses the training split, 0.005 and 0.995).
+ * Allocates its scratch; MDC_ENOMEM, MDC_EINVAL when no frame is given. */
+typedef struct mdc_angle_range {
+    double lo[MDC_METRIC_N_ANGLES], hi[MDC_METRIC_N_ANGLES];
+    long n_frames; /* frames the quantiles came from */
+} mdc_angle_range_t;
+int mdc_metric_angle_range(const mdc_motion_t *const *clips, int n, int frame_step, double q_lo,
+                           double q_hi, mdc_angle_range_t *out);
+/* Angle violations over frames [first, first + count) (clipped): returns the share of frames
+ * with any angle outside its range; max_excess (may be NULL) <- the largest excursion beyond
+ * a bound (degrees, 0 when none), excess (may be NULL, MDC_METRIC_N_ANGLES values) <- each
+ * angle's largest excursion. */
+double mdc_metric_angle_violation(const mdc_motion_t *m, int first, int count,
+                                  const mdc_angle_range_t *r, double *max_excess, double *excess);
+
+/* ------------------------------------------------------------------ joint speed */
+
+/* out (17) <- each joint's largest speed |p_t+1 - p_t| * rate (m/s) over the frame steps
+ * inside [first, first + count) (clipped): a clip's own top speed per joint. */
+void mdc_metric_joint_speed_max(const mdc_motion_t *m, int first, int count, double *out);
+/* The largest ratio, over the frame steps touching [first, first + count) (as
+ * mdc_metric_skating counts them) and the 17 joints, of a joint's speed to ref[j] (its top
+ * speed in the clip; joints with ref below 1 mm/s are skipped). 1.25 is issue 16's bound. */
+double mdc_metric_speed_ratio(const mdc_motion_t *m, int first, int count, const double *ref);
 
 /* ------------------------------------------------------------------ jerk */
 

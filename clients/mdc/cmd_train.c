@@ -80,6 +80,9 @@ static void usage(FILE *f) {
             "  --his-max N        vary known start frames per window in [t_his, N]\n"
             "  --fut-max N        vary known end frames per window in [t_fut, N]\n"
             "  --val-fraction F   share of clip keys held out (default 0.1)\n"
+            "  --split-scheme S   stratified (default: about F of each action/style stratum)\n"
+            "                     | hash (the bundled model's split; core/dataset.h); written\n"
+            "                     into the model file as train.split, kept on --resume\n"
             "  --threads T        trainer threads (default: all cores)\n"
             "  --split-gemm 0|1   1 (default with T > 1): the trainer splits GEMMs over its T\n"
             "                     threads, OpenBLAS at 1; 0: GEMMs on T OpenBLAS threads\n"
@@ -99,6 +102,7 @@ typedef struct opts {
     double lr, gamma, cond_keep, dropout, val_fraction;
     int milestones[MDC_TRAIN_MAX_MILESTONES], n_milestones, bench;
     long split_gemm;
+    int scheme; /* mdc_split_scheme_t, -1 = not given */
 } opts_t;
 
 static int parse_milestones(const char *s, opts_t *o) {
@@ -122,6 +126,7 @@ static int parse(int argc, char **argv, opts_t *o) {
     o->val_every = 500, o->epoch_steps = 0, o->ema_start = 2000, o->lr = 3e-4, o->gamma = 0.9;
     o->cond_keep = 0.8, o->dropout = -1, o->val_fraction = 0.1, o->his_max = -1, o->fut_max = -1;
     o->split_gemm = -1;
+    o->scheme = -1;
     mdc_train_params_t d = mdc_train_default_params();
     o->n_milestones = d.n_milestones;
     memcpy(o->milestones, d.milestones, sizeof o->milestones);
@@ -170,6 +175,12 @@ static int parse(int argc, char **argv, opts_t *o) {
                 return 2;
             }
             o->set[o->n_set++] = v;
+        } else if (!strcmp(a, "--split-scheme")) {
+            if ((o->scheme = mdc_split_scheme_parse(v)) < 0) {
+                fprintf(stderr, "mdc train: --split-scheme: expected stratified or hash, got '%s'\n",
+                        v);
+                return 2;
+            }
         } else if (!strcmp(a, "--milestones")) {
             if (parse_milestones(v, o)) {
                 fprintf(stderr, "mdc train: --milestones: expected epochs like 75,150 (at most "
@@ -330,13 +341,55 @@ static void fmt_eta(double s, char *buf, size_t n) {
         snprintf(buf, n, "%ldm%02lds", t / 60, t % 60);
 }
 
-static int checkpoint(mdc_trainer_t *tr, const char *run, mdc_error_t *err) {
+/* Adds the split to a written file's metadata ("train.split": the scheme name,
+ * "train.val_fraction"), so `mdc eval` scores the model on clips its training never saw and
+ * --resume keeps the split. Keys outside "mdc." are ignored by the model and checkpoint
+ * loaders. The file is rewritten atomically (safetensors.h); the tensors' bytes are copied as
+ * read, which is host order on the little-endian hosts mdc supports. */
+static int stamp_split(const char *path, int scheme, double val_fraction, mdc_error_t *err) {
+    mdc_safetensors_t *st = NULL;
+    int rc = mdc_safetensors_open(path, &st, err);
+    if (rc < 0) return rc;
+    mdc_st_entry_t *ent = calloc((size_t) st->n_tensors + 1, sizeof *ent);
+    const char **meta = calloc(2 * ((size_t) st->n_meta + 2), sizeof *meta);
+    if (!ent || !meta) {
+        free(ent), free(meta);
+        mdc_safetensors_free(st);
+        return mdc_error_set(err, MDC_ENOMEM, "out of memory rewriting %s", path);
+    }
+    for (int i = 0; i < st->n_tensors; i++) {
+        const mdc_st_tensor_t *t = &st->tensors[i];
+        ent[i] = (mdc_st_entry_t){t->name, t->dtype, t->ndim, t->shape,
+                                  mdc_safetensors_data(st, t)};
+    }
+    int nm = 0;
+    for (int i = 0; i < st->n_meta; i++)
+        if (strncmp(st->meta_keys[i], "train.", 6)) {
+            meta[2 * nm] = st->meta_keys[i];
+            meta[2 * nm + 1] = st->meta_values[i];
+            nm++;
+        }
+    char frac[32];
+    snprintf(frac, sizeof frac, "%g", val_fraction);
+    meta[2 * nm] = "train.split", meta[2 * nm + 1] = mdc_split_scheme_name(scheme), nm++;
+    meta[2 * nm] = "train.val_fraction", meta[2 * nm + 1] = frac, nm++;
+    rc = mdc_safetensors_write(path, ent, st->n_tensors, meta, nm, err);
+    free(ent), free(meta);
+    mdc_safetensors_free(st);
+    return rc;
+}
+
+static int checkpoint(mdc_trainer_t *tr, const char *run, int scheme, double val_fraction,
+                      mdc_error_t *err) {
     char path[4096];
     snprintf(path, sizeof path, "%s/ckpt.safetensors", run);
     int rc = mdc_trainer_save(tr, path, err);
+    if (rc == 0) rc = stamp_split(path, scheme, val_fraction, err);
     if (rc < 0) return rc;
     snprintf(path, sizeof path, "%s/model.safetensors", run);
-    return mdc_model_save(mdc_trainer_ema(tr), path, err);
+    rc = mdc_model_save(mdc_trainer_ema(tr), path, err);
+    if (rc == 0) rc = stamp_split(path, scheme, val_fraction, err);
+    return rc;
 }
 
 /* Statuses that mean the command line asked for something impossible (exit 2). */
@@ -447,9 +500,36 @@ static int run(int argc, char **argv) {
     }
     const mdc_model_config_t *c = mdc_model_get_config(m);
 
-    /* data */
+    /* data: a resumed run keeps its checkpoint's split (a checkpoint without one predates
+     * the stratified split: hash) */
+    if (o.resume) {
+        mdc_safetensors_t *st = NULL;
+        if ((rc = mdc_safetensors_open(ckpt, &st, &err)) < 0) {
+            fprintf(stderr, "mdc train: %s\n", err.msg);
+            mdc_model_free(m);
+            return 1;
+        }
+        const char *v = mdc_safetensors_meta(st, "train.split");
+        int had = v ? mdc_split_scheme_parse(v) : MDC_SCHEME_HASH;
+        const char *vf = mdc_safetensors_meta(st, "train.val_fraction");
+        double had_frac = vf ? atof(vf) : 0.1;
+        const int has_vf = vf != NULL;
+        mdc_safetensors_free(st);
+        if (had < 0 || (o.scheme >= 0 && o.scheme != had) ||
+            (has_vf && fabs(had_frac - o.val_fraction) > 1e-9 && o.val_fraction != 0.1)) {
+            fprintf(stderr,
+                    "mdc train: --resume %s: the run was split '%s' with val fraction %g; drop "
+                    "--split-scheme/--val-fraction or pass those\n",
+                    run_dir, had >= 0 ? mdc_split_scheme_name(had) : "(unknown)", had_frac);
+            mdc_model_free(m);
+            return 2;
+        }
+        o.scheme = had, o.val_fraction = had_frac;
+    }
+    if (o.scheme < 0) o.scheme = MDC_SCHEME_STRATIFIED;
     mdc_dataset_params_t dp = mdc_dataset_default_params(c);
     dp.val_fraction = o.val_fraction;
+    dp.scheme = o.scheme;
     if (o.his_max >= 0) dp.his_max = (int) o.his_max;
     if (o.fut_max >= 0) dp.fut_max = (int) o.fut_max;
     mdc_dataset_t *ds = NULL;
@@ -470,9 +550,11 @@ static int run(int argc, char **argv) {
         if ((rc = mdc_dataset_add_path(ds, o.val[i], MDC_SPLIT_VAL, &err)) < 0) goto fail;
     long n_train = mdc_dataset_n_windows(ds, MDC_SPLIT_TRAIN);
     fprintf(stderr,
-            "mdc train: data: %d training clips (%ld frames, %ld windows), %d validation clips "
-            "(%ld frames), %d clips shorter than %d frames skipped; loaded in %.1f s\n",
-            mdc_dataset_n_clips(ds, 0), mdc_dataset_n_frames(ds, 0), n_train,
+            "mdc train: data: %s split, %d training clips (%ld frames, %ld windows), %d "
+            "validation clips (%ld frames), %d clips shorter than %d frames skipped; loaded in "
+            "%.1f s\n",
+            mdc_split_scheme_name(o.scheme), mdc_dataset_n_clips(ds, 0),
+            mdc_dataset_n_frames(ds, 0), n_train,
             mdc_dataset_n_clips(ds, 1), mdc_dataset_n_frames(ds, 1), mdc_dataset_n_short(ds),
             c->window, mdc_cli_now() - t_load);
     if (n_train <= 0) {
@@ -568,14 +650,14 @@ static int run(int argc, char **argv) {
             loss_sum = 0, n_sum = 0, t_mark = now;
         }
         if (step % o.ckpt_every == 0 || last) {
-            if ((rc = checkpoint(tr, run_dir, &err)) < 0) {
+            if ((rc = checkpoint(tr, run_dir, o.scheme, o.val_fraction, &err)) < 0) {
                 status = 1;
                 break;
             }
         }
     }
     if (status == 0 && g_stop) {
-        if ((rc = checkpoint(tr, run_dir, &err)) < 0) {
+        if ((rc = checkpoint(tr, run_dir, o.scheme, o.val_fraction, &err)) < 0) {
             status = 1;
         } else {
             fprintf(stderr,

@@ -294,6 +294,77 @@ static void test_keys(void) {
     mdc_motion_free(m);
 }
 
+/* The stratified split: about 10% of each action/style stratum held out, small strata merged
+ * upwards, CMU subjects as one stratum, independent of load order; the hash scheme keeps the
+ * old rule (one ranking over every plain key). */
+static int val_names(int scheme, int reverse, char names[][64], int *n_val) {
+    mdc_model_config_t c = cfg_for(MDC_LAYOUT_ROOTREL48);
+    mdc_dataset_params_t p = mdc_dataset_default_params(&c);
+    p.scheme = scheme;
+    mdc_dataset_t *ds = NULL;
+    mdc_error_t err = {0};
+    if (mdc_dataset_new(&p, &ds, &err) < 0) return -1;
+    char keys[51][64];
+    int n = 0;
+    for (int i = 0; i < 20; i++) snprintf(keys[n++], 64, "dataset-2_walk_normal_%03d", 2 * i + 1);
+    for (int i = 0; i < 12; i++) snprintf(keys[n++], 64, "dataset-2_run_active_%03d", i + 1);
+    for (int i = 0; i < 3; i++) snprintf(keys[n++], 64, "dataset-2_kick_old_%03d", i + 1);
+    for (int i = 0; i < 16; i++) snprintf(keys[n++], 64, "cmu:%02d", i / 2 + 1);
+    mdc_motion_t *m = synth_clip(130, 50, 9);
+    for (int k = 0; k < n; k++)
+        if (mdc_dataset_add_motion(ds, m, keys[reverse ? n - 1 - k : k], MDC_SPLIT_AUTO, &err) < 0)
+            return -1;
+    mdc_motion_free(m);
+    *n_val = mdc_dataset_n_clips(ds, MDC_SPLIT_VAL);
+    for (int i = 0; i < *n_val && i < 51; i++)
+        snprintf(names[i], 64, "%s|%s", mdc_dataset_clip_key(ds, MDC_SPLIT_VAL, i),
+                 mdc_dataset_clip_stratum(ds, MDC_SPLIT_VAL, i));
+    qsort(names, (size_t) *n_val, 64, (int (*)(const void *, const void *)) strcmp);
+    mdc_dataset_free(ds);
+    return 0;
+}
+
+static void test_stratified(void) {
+    char st[96];
+    mdc_dataset_key_stratum("dataset-2_walk-turn-left_normal_001", 2, st, sizeof st);
+    T_CHECK(!strcmp(st, "bandai2:walk-turn-left:normal"), "stratum %s", st);
+    mdc_dataset_key_stratum("dataset-1_bow_not-confident_001", 1, st, sizeof st);
+    T_CHECK(!strcmp(st, "bandai1:bow"), "stratum %s", st);
+    mdc_dataset_key_stratum("cmu:07", 2, st, sizeof st);
+    T_CHECK(!strcmp(st, "cmu"), "stratum %s", st);
+    mdc_dataset_key_stratum("dance_x_001", 2, st, sizeof st);
+    T_CHECK(!strcmp(st, "other"), "stratum %s", st);
+    T_CHECK(mdc_split_scheme_parse("stratified") == MDC_SCHEME_STRATIFIED &&
+                mdc_split_scheme_parse("hash") == MDC_SCHEME_HASH &&
+                mdc_split_scheme_parse("random") == -1 && !mdc_split_scheme_name(7),
+            "scheme names");
+    static char a[51][64], b[51][64];
+    int na = 0, nb = 0;
+    T_CHECK(val_names(MDC_SCHEME_STRATIFIED, 0, a, &na) == 0, "stratified split failed");
+    T_CHECK(val_names(MDC_SCHEME_STRATIFIED, 1, b, &nb) == 0, "stratified split failed");
+    int walk = 0, run = 0, left = 0, cmu = 0;
+    for (int i = 0; i < na; i++) {
+        printf("  val: %s\n", a[i]);
+        walk += strstr(a[i], "|bandai2:walk:normal") != NULL;
+        run += strstr(a[i], "|bandai2:run:active") != NULL;
+        left += strstr(a[i], "_kick_old_") && strstr(a[i], "|bandai2") && !strchr(strchr(a[i], '|') + 1, ':');
+        cmu += !strncmp(a[i], "cmu:", 4);
+    }
+    /* walk 20 keys -> 2, run 12 -> 1, the 3 kick keys merge into "bandai2" -> 1, 8 CMU
+     * subjects -> 1 subject (its 2 clips) */
+    T_CHECK(walk == 2 && run == 1 && left == 1 && cmu == 2 && na == 6,
+            "held out walk %d run %d kick %d cmu %d of %d", walk, run, left, cmu, na);
+    int same = na == nb;
+    for (int i = 0; same && i < na; i++) same = !strcmp(a[i], b[i]);
+    T_CHECK(same, "the split depends on load order (%d vs %d clips)", na, nb);
+    /* hash: 35 plain keys -> round(3.5) = 4 of them, whatever their action; 1 CMU subject */
+    T_CHECK(val_names(MDC_SCHEME_HASH, 0, a, &na) == 0, "hash split failed");
+    int plain = 0;
+    for (int i = 0; i < na; i++) plain += !strncmp(a[i], "dataset-2", 9) && strstr(a[i], "|plain");
+    printf("  hash scheme: %d validation clips, %d of them Bandai\n", na, plain);
+    T_CHECK(plain == 4 && na == 6, "hash scheme held out %d plain of %d", plain, na);
+}
+
 /* Training and sampling must agree on the features: for clip A = frames [0, 20) and clip B =
  * frames [110, ...) of one motion with a 90-frame gap, the transition's window is frames
  * 0..124, and the condition the sampler feeds the network (transition.c's canonical frame
@@ -356,6 +427,7 @@ int main(void) {
     T_RUN(test_augmentation);
     T_RUN(test_condition);
     T_RUN(test_keys);
+    T_RUN(test_stratified);
     T_RUN(test_shared_data);
     return T_DONE();
 }
