@@ -305,7 +305,13 @@ static void warm_start(int seg, const double *P, int nf, double rate, frame_stat
             break;
         }
     }
-    if (fstar <= 0) return; /* bent at once (the hinge decides) or straight throughout */
+    if (fstar == 0) return; /* bent at once: the hinge decides */
+    /* No clearly bent frame within WARM_S: the limb is straight or only partly bent (hinge
+     * weight 0 < w < 1). A partly bent limb's reference relaxes from the first guess towards
+     * the hinge by (1 - w) per frame, which read as a burst of twist rate over the first
+     * frames (up to 9.5 rad/s at an ankle in the first 100 ms); running the whole look-ahead
+     * backwards first lets that relaxation happen before frame 0. */
+    if (fstar < 0) fstar = nf - 1 < look ? nf - 1 : look;
     for (int f = fstar; f >= 0; f--) segment_frame(seg, P + (size_t) f * MDC_H36M_JOINTS * 3, st);
 }
 

@@ -441,6 +441,43 @@ static void test_straight_elbow(void) {
 
 /* The sensor rate only samples the same curves: 100 Hz sample k equals 200 Hz sample 2k and
  * 50 Hz sample k/2, for every channel of a moving, rotating body, hardware model off. */
+/* A partly bent elbow at rest (8 degrees, bent diagonally so its hinge is 45 degrees from the
+ * chest's axis): its hinge weight is below 1, so the forearm's reference relaxes from the
+ * first guess towards the hinge over several frames. imu.c warm_start runs the first second
+ * backwards first; without it the gyroscope read a twist burst at the start of the clip. */
+static void pose_partly_bent(double t, double P[NJ][3], const void *ud) {
+    (void) t;
+    (void) ud;
+    memcpy(P, stick, sizeof stick);
+    double th = 8.0 * M_PI / 180, *e = P[MDC_J_L_ELBOW], *w = P[MDC_J_L_WRIST];
+    w[0] = e[0] + 0.24 * sin(th) * M_SQRT1_2, w[1] = e[1] - 0.24 * cos(th);
+    w[2] = e[2] + 0.24 * sin(th) * M_SQRT1_2;
+}
+
+static void test_partly_bent_rest(void) {
+    mdc_motion_t m = make_motion(2.0, 50.0, pose_partly_bent, NULL);
+    mdc_imu_sensor_t s;
+    mdc_imu_sensor_init(&s, MDC_J_L_WRIST, NULL);
+    mdc_imu_output_t o;
+    mdc_error_t err = {0};
+    double worst[2] = {0, 0};
+    for (int est = 0; est < 2; est++) { /* raw, then with the estimator */
+        mdc_imu_params_t p = est ? mdc_imu_default_params() : raw_params();
+        T_CHECK(mdc_imu_synth(&m, &s, 1, 100.0, &p, &o, &err) == MDC_OK, "%s", err.msg);
+        for (int k = 0; k < o.n_samples; k++) {
+            const float *v = mdc_imu_at(&o, 0, k);
+            worst[est] = fmax(worst[est], sqrt((double) v[3] * v[3] + (double) v[4] * v[4] +
+                                               (double) v[5] * v[5]));
+        }
+        mdc_imu_output_close(&o);
+    }
+    printf("  elbow bent 8 degrees at rest: worst |w| %.2e rad/s raw, %.2e with the estimator "
+           "(bound 1e-4)\n",
+           worst[0], worst[1]);
+    T_CHECK(worst[0] < 1e-4 && worst[1] < 1e-4, "|w| %g %g", worst[0], worst[1]);
+    free(m.pos);
+}
+
 static void test_rate_independence(void) {
     spin_t sp = {{0.6, 0.0, 0.8}, 2.0};
     mdc_motion_t m = make_motion(3.0, 50.0, pose_spin, &sp);
@@ -657,6 +694,7 @@ int main(void) {
     T_RUN(test_rotation_axes);
     T_RUN(test_free_fall);
     T_RUN(test_straight_elbow);
+    T_RUN(test_partly_bent_rest);
     T_RUN(summary);
     T_RUN(test_rate_independence);
     T_RUN(test_band_basis);

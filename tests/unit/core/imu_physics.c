@@ -338,6 +338,83 @@ static void test_walking_ends(void) {
         checked, worst, wname);
 }
 
+/* The largest |a| (g = 0) or |w| (g = 1) of sensor s in the first and last 100 ms of m's raw
+ * derivatives (no estimator). */
+static double raw_end_max(const mdc_motion_t *m, int s, int g) {
+    mdc_imu_sensor_t se;
+    mdc_imu_sensor_parse(sensor_names[s], &se, NULL);
+    mdc_imu_params_t p = mdc_imu_default_params();
+    p.raw = 1;
+    mdc_imu_output_t o;
+    if (mdc_imu_synth(m, &se, 1, 100.0, &p, &o, NULL) < 0) return 0;
+    double mx = 0;
+    for (int k = 0; k < 10 && k < o.n_samples; k++)
+        for (int side = 0; side < 2; side++) {
+            const float *v = mdc_imu_at(&o, 0, side ? o.n_samples - 1 - k : k) + 3 * g;
+            mx = fmax(mx, sqrt((double) v[0] * v[0] + (double) v[1] * v[1] + v[2] * v[2]));
+        }
+    mdc_imu_output_close(&o);
+    return mx;
+}
+
+/* The issue's literal form on every clip: per clip, sensor and signal (|a|, |w|), the largest
+ * value in the first and last 100 ms against the interior 99th percentile (the interior: all
+ * samples but those 100 ms), on every clip long enough for the estimator, whatever the stride.
+ * Printed: how many clips have every sensor-end within 1.2x (a clip that starts or ends
+ * mid-movement legitimately does not). Checked: no end is a spike over 3x + 1 g or 1 rad/s
+ * (a partly bent limb's first frames read up to 37x, 9.5 rad/s, before warm_start ran the
+ * first second backwards). */
+static void test_ends_literal(void) {
+    int checked = 0, clips_ok = 0, fails = 0, spikes = 0;
+    double worst = 0;
+    char wname[256] = "";
+    for (int i = 0; i < n_all; i++) {
+        clip_imu_t c;
+        int rc = clip_load(all[i], &c);
+        if (rc == 0 && c.o.n_samples > 40) {
+            int n = c.o.n_samples, e = 10, ok = 1;
+            for (int s = 0; s < NS; s++)
+                for (int g = 0; g < 2; g++) {
+                    const double *v = (g ? c.wmag : c.amag) + s * n;
+                    double emax = 0;
+                    for (int k = 0; k < e; k++) emax = fmax(emax, fmax(v[k], v[n - 1 - k]));
+                    double ip99 = quantile(v + e, n - 2 * e, 0.99);
+                    double r = emax / ip99;
+                    /* never a spike: 3x the interior p99 plus 1 g or 1 rad/s, unless the raw
+                     * derivatives of the clip have it too (then it is in the capture) */
+                    if (emax > 3 * ip99 + (g ? 1.0 : MDC_IMU_GRAVITY)) {
+                        double rmax = raw_end_max(c.m, s, g);
+                        spikes++;
+                        T_CHECK(emax <= rmax, "%s: %s %s ends max %.3f, interior p99 %.3f, raw "
+                                "ends max %.3f", all[i], sensor_names[s], g ? "|w|" : "|a|", emax,
+                                ip99, rmax);
+                        printf("    over 3x: %s %s %s: ends max %.3f, interior p99 %.3f; raw "
+                               "derivatives' ends max %.3f\n", strrchr(all[i], '/') + 1,
+                               sensor_names[s], g ? "|w|" : "|a|", emax, ip99, rmax);
+                    }
+                    if (r > 1.2) {
+                        ok = 0;
+                        if (fails++ < 40)
+                            printf("    over: %s %s %s: ends max %.3f, interior p99 %.3f (%.2fx)\n",
+                                   strrchr(all[i], '/') + 1, sensor_names[s], g ? "|w|" : "|a|",
+                                   emax, ip99, r);
+                    }
+                    if (r > worst) {
+                        worst = r;
+                        snprintf(wname, sizeof wname, "%s %s %s", strrchr(all[i], '/') + 1,
+                                 sensor_names[s], g ? "|w|" : "|a|");
+                    }
+                }
+            checked++;
+            clips_ok += ok;
+        }
+        if (rc >= 0) clip_free(&c);
+    }
+    printf("  ends, literal: %d of %d clips with every sensor-end within 1.2x of the interior p99 "
+           "(%d sensor-ends over); worst %.3f (%s); %d over 3x + 1 g or 1 rad/s\n",
+           clips_ok, checked, fails, worst, wname, spikes);
+}
+
 static void test_standing(void) {
     int segments = 0;
     double worst_a[2] = {0, 0}, worst_w[2] = {0, 0};
@@ -370,6 +447,7 @@ int main(void) {
     T_RUN(test_walking);
     T_RUN(test_walking_ends);
     T_RUN(test_ends);
+    T_RUN(test_ends_literal);
     T_RUN(test_standing);
     for (int i = 0; i < n_walks; i++) free(walks[i]);
     for (int i = 0; i < n_all; i++) free(all[i]);
