@@ -28,6 +28,14 @@
  *     (params.passes) settles the rest; limbs are exact after the last sweep. After each
  *     sweep the joint that carries the pelvis (the deepest joint with position channels at
  *     or above the pelvis rule's joints) is shifted so the pelvis point is on its target.
+ *   - Torso positions. Aiming each bone from its parent point leaves the torso points off
+ *     their targets wherever the rig's distances between them change with the pose (a spine
+ *     point halfway between two rotating joints, a chest that bends): the errors add up
+ *     along the chain (1-3 cm at the shoulders). So, for a frame on the rig's own layout (not
+ *     retargeted), a few sweeps turn each spine, neck and head driver to the rotation that
+ *     best carries the torso points it moves (hips, spine to head, shoulders) onto their
+ *     absolute targets (Horn's fit about the driver), and the limbs are aimed again, so
+ *     their directions stay exact.
  *   - Retargeted frames (a clip not on the rig, and gaps next to one): tables disagree on
  *     what some points mean (the neck point is the skull base in one, the eyes in another;
  *     the hips sit above or below the pelvis joint), so there the thorax -> head-top
@@ -53,6 +61,7 @@
 #define MAX_BONES    8    /* bones per driver */
 #define LINK_MAX_DEG 20.0 /* largest swing of a link joint per solve (see the links) */
 #define CLIP_PASSES  4    /* sweeps of a retargeted clip's first frame, x params.passes */
+#define TORSO_SWEEPS 3    /* sweeps of the torso's position refinement (refine_torso) */
 
 typedef struct rule {
     int kind, n;
@@ -676,6 +685,175 @@ static int lr_pair(const driver_t *dv, int *l, int *r) {
     return 0;
 }
 
+/* 1 when 17-joint point h turns rigidly with rig joint D (every joint its rule reads is D or
+ * below it; a point on D itself does not move, which the fit below tolerates). */
+static int point_moves_with(const mdc_rig_t *rig, int D, int h) {
+    const rule_t *r = &rig->rule[h];
+    for (int k = 0; k < r->n; k++)
+        if (!is_anc_or_self(rig, D, r->src[k])) return 0;
+    return r->n > 0;
+}
+
+/* 1 for the torso points (the hips, spine to head, the shoulders), whose places the torso
+ * drivers share (the design note, "Torso positions"); the hips pin the pelvis's turn, which
+ * also carries the spine's base. */
+static int torso_point(int h) {
+    return h == MDC_J_R_HIP || h == MDC_J_L_HIP || h == MDC_J_SPINE || h == MDC_J_THORAX ||
+           h == MDC_J_NECK || h == MDC_J_HEAD || h == MDC_J_L_SHOULDER || h == MDC_J_R_SHOULDER;
+}
+
+/* 1 for a driver of limb bones only (thigh, shin, upper arm, forearm). */
+static int limb_driver(const driver_t *dv) {
+    for (int b = 0; b < dv->n_bones; b++) {
+        int j = dv->bone[b];
+        if (j != MDC_J_R_KNEE && j != MDC_J_R_ANKLE && j != MDC_J_L_KNEE && j != MDC_J_L_ANKLE &&
+            j != MDC_J_L_ELBOW && j != MDC_J_L_WRIST && j != MDC_J_R_ELBOW && j != MDC_J_R_WRIST)
+            return 0;
+    }
+    return dv->n_bones > 0;
+}
+
+/* Position refinement of the torso: each driver of a spine, neck or head bone (the pelvis's
+ * own included: it turns the hips and the spine's base), parents first, turns to the rotation
+ * that best carries the torso points it moves onto their absolute targets (Horn's fit about
+ * its own position, which is least squares on the positions), and the pelvis point is put
+ * back on its target; TORSO_SWEEPS sweeps. Only for frames whose targets are on the rig's own
+ * layout (not retargeted); the limbs are aimed again afterwards, so their directions stay
+ * exact. */
+static void refine_torso(const mdc_rig_t *rig, const double *Tf, scratch_t *s) {
+    double X[3 * MDC_H36M_JOINTS];
+    for (int sweep = 0; sweep < TORSO_SWEEPS; sweep++) {
+        for (int d = 0; d < rig->n_drivers; d++) {
+            const driver_t *dv = &rig->drv[d];
+            int torso = 0;
+            for (int b = 0; b < dv->n_bones; b++) {
+                int j = dv->bone[b];
+                if (j == MDC_J_SPINE || j == MDC_J_THORAX || j == MDC_J_NECK || j == MDC_J_HEAD)
+                    torso = 1;
+            }
+            if (torso != 1) continue;
+            fk(rig, s->q, s->t, s->wp, s->wq);
+            rule_points(rig, s->wp, s->wq, X);
+            const double *pivot = s->wp + 3 * dv->joint;
+            double v[MDC_H36M_JOINTS][3], u[MDC_H36M_JOINTS][3], wsum = 0;
+            int n = 0;
+            for (int h = 0; h < MDC_H36M_JOINTS; h++) {
+                if (!torso_point(h) || !point_moves_with(rig, dv->joint, h)) continue;
+                for (int a = 0; a < 3; a++)
+                    v[n][a] = X[3 * h + a] - pivot[a], u[n][a] = Tf[3 * h + a] - pivot[a];
+                wsum += mdc__dot3(v[n], v[n]);
+                n++;
+            }
+            if (n == 0 || wsum < 1e-12) continue;
+            double dq[4];
+            q_fit(dq, (const double(*)[3]) v, (const double(*)[3]) u, n, 0.002 * wsum);
+            turn_joint(rig, s, dv->joint, dq);
+            place_pelvis(rig, Tf, s);
+        }
+    }
+}
+
+/* One driver of the top-down sweep (the design note: swing, pair fit, Horn's fit, held
+ * points, links) towards the targets Tf (file axes and units). */
+static void aim_driver(const mdc_rig_t *rig, const driver_t *dv, const double *Tf, int retarget,
+                       scratch_t *s) {
+    double X[3 * MDC_H36M_JOINTS];
+    fk(rig, s->q, s->t, s->wp, s->wq);
+    rule_points(rig, s->wp, s->wq, X);
+    double v[2 * MAX_BONES][3], u[2 * MAX_BONES][3];
+    int n = 0;
+    double wsum = 0;
+    /* Held points: where the earlier drivers put them relative to their parent
+     * point, which this driver does not move; as vectors from the pivot. */
+    const double *pivot = s->wp + 3 * dv->joint;
+    for (int b = 0; b < dv->n_held; b++) {
+        int j = dv->held[b], p = mdc_h36m_parents[j];
+        if (retarget && (j == MDC_J_NECK || j == MDC_J_HEAD)) continue;
+        double vv[3], uu[3];
+        for (int a = 0; a < 3; a++)
+            vv[a] = X[3 * j + a] - pivot[a],
+            uu[a] = X[3 * p + a] + Tf[3 * j + a] - Tf[3 * p + a] - pivot[a];
+        double nv = mdc__norm3(vv);
+        if (nv < 1e-9 || mdc__norm3(uu) < 1e-9) continue;
+        memcpy(v[n], vv, sizeof vv), memcpy(u[n], uu, sizeof uu);
+        wsum += nv * nv;
+        n++;
+    }
+    int n_held = n, n_roll = 0;
+    double vr[2 * MAX_BONES][3], ur[2 * MAX_BONES][3];
+    for (int b = 0; b < dv->n_bones; b++) {
+        int j = dv->bone[b], p = mdc_h36m_parents[j];
+        /* Retargeted: tables disagree on where the neck point is (skull base, eyes,
+         * nose), so the head top is aimed from the thorax and the head keeps the
+         * base pose's attitude on the neck. */
+        if (retarget && j == MDC_J_HEAD) continue;
+        if (retarget && j == MDC_J_NECK) j = MDC_J_HEAD;
+        double vv[3], uu[3];
+        for (int a = 0; a < 3; a++)
+            vv[a] = X[3 * j + a] - X[3 * p + a], uu[a] = Tf[3 * j + a] - Tf[3 * p + a];
+        double nv = mdc__norm3(vv), nu = mdc__norm3(uu);
+        if (nv < 1e-9 || nu < 1e-9) continue;
+        for (int a = 0; a < 3; a++) v[n][a] = vv[a], u[n][a] = uu[a] / nu * nv;
+        /* Retargeted: the left/right children's offsets from their parent point are
+         * layout (hips above or below the pelvis joint), not pose; they do not roll. */
+        if (!retarget || mdc_h36m_mirror[j] == j) {
+            memcpy(vr[n_roll], v[n], sizeof vv), memcpy(ur[n_roll], u[n], sizeof uu);
+            n_roll++;
+        }
+        wsum += nv * nv;
+        n++;
+    }
+    if (n_roll == 0 || !retarget) {
+        memcpy(vr, v, sizeof vr), memcpy(ur, u, sizeof ur);
+        n_roll = n;
+    }
+    if (n == 0) return;
+    double dq[4];
+    int l = 0, r = 0;
+    double xc[3] = {0, 0, 0}, xt[3] = {0, 0, 0};
+    if (lr_pair(dv, &l, &r))
+        for (int a = 0; a < 3; a++)
+            xc[a] = X[3 * l + a] - X[3 * r + a], xt[a] = Tf[3 * l + a] - Tf[3 * r + a];
+    if (n == 1 && n_held == 0) {
+        double a1[3], b1[3], nv = mdc__norm3(v[0]);
+        for (int a = 0; a < 3; a++) a1[a] = v[0][a] / nv, b1[a] = u[0][a] / nv;
+        q_between(dq, a1, b1);
+    } else if (!lr_pair(dv, &l, &r) ||
+               !pair_fit(xc, xt, (const double(*)[3]) vr, (const double(*)[3]) ur, n_roll, dq)) {
+        q_fit(dq, (const double(*)[3]) v, (const double(*)[3]) u, n,
+              (n == 2 ? 0.05 : 0.002) * wsum);
+    }
+    turn_joint(rig, s, dv->joint, dq);
+    /* Links: an unmapped joint between a branching driver and a child (a collar, a
+     * buttock) swings so the child sits on its target relative to the parent. */
+    for (int b = 0; b < dv->n_bones; b++) {
+        int L = dv->link[b];
+        /* Retargeted: where the hips sit on the pelvis is the table's layout. */
+        if (L < 0 || (retarget && mdc_h36m_parents[dv->bone[b]] == MDC_J_PELVIS)) continue;
+        fk(rig, s->q, s->t, s->wp, s->wq);
+        rule_points(rig, s->wp, s->wq, X);
+        int j = dv->bone[b], p = mdc_h36m_parents[j];
+        double c[3], t[3];
+        for (int a = 0; a < 3; a++) {
+            c[a] = X[3 * j + a] - s->wp[3 * L + a];
+            t[a] = X[3 * p + a] + Tf[3 * j + a] - Tf[3 * p + a] - s->wp[3 * L + a];
+        }
+        double nc = mdc__norm3(c), nt = mdc__norm3(t);
+        if (nc < 1e-9 || nt < 1e-9) continue;
+        for (int a = 0; a < 3; a++) c[a] /= nc, t[a] /= nt;
+        q_between(dq, c, t);
+        /* At most LINK_MAX_DEG: a link absorbs the network's small departures from
+         * the rig's layout, it does not fold a collar. */
+        double half = acos(fmin(1, fabs(dq[0])));
+        if (half > 0.5 * LINK_MAX_DEG * MDC__PI / 180) {
+            double k = sin(0.5 * LINK_MAX_DEG * MDC__PI / 180) / sin(half);
+            dq[0] = cos(0.5 * LINK_MAX_DEG * MDC__PI / 180) * (dq[0] < 0 ? -1 : 1);
+            for (int a = 1; a < 4; a++) dq[a] *= k;
+        }
+        turn_joint(rig, s, L, dq);
+    }
+}
+
 /* Solves s->q / s->t (holding the base pose) so the rule points follow T (17 x 3, metres,
  * output space). floor_w in [0, 1]: how much of the lower ankle's height error is removed by
  * moving the pelvis (retargeted frames). */
@@ -688,104 +866,13 @@ static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, doubl
     }
     place_pelvis(rig, Tf, s);
     for (int pass = 0; pass < passes; pass++) {
-        for (int d = 0; d < rig->n_drivers; d++) {
-            const driver_t *dv = &rig->drv[d];
-            fk(rig, s->q, s->t, s->wp, s->wq);
-            rule_points(rig, s->wp, s->wq, X);
-            double v[2 * MAX_BONES][3], u[2 * MAX_BONES][3];
-            int n = 0;
-            double wsum = 0;
-            /* Held points: where the earlier drivers put them relative to their parent
-             * point, which this driver does not move; as vectors from the pivot. */
-            const double *pivot = s->wp + 3 * dv->joint;
-            for (int b = 0; b < dv->n_held; b++) {
-                int j = dv->held[b], p = mdc_h36m_parents[j];
-                if (retarget && (j == MDC_J_NECK || j == MDC_J_HEAD)) continue;
-                double vv[3], uu[3];
-                for (int a = 0; a < 3; a++)
-                    vv[a] = X[3 * j + a] - pivot[a],
-                    uu[a] = X[3 * p + a] + Tf[3 * j + a] - Tf[3 * p + a] - pivot[a];
-                double nv = mdc__norm3(vv);
-                if (nv < 1e-9 || mdc__norm3(uu) < 1e-9) continue;
-                memcpy(v[n], vv, sizeof vv), memcpy(u[n], uu, sizeof uu);
-                wsum += nv * nv;
-                n++;
-            }
-            int n_held = n, n_roll = 0;
-            double vr[2 * MAX_BONES][3], ur[2 * MAX_BONES][3];
-            for (int b = 0; b < dv->n_bones; b++) {
-                int j = dv->bone[b], p = mdc_h36m_parents[j];
-                /* Retargeted: tables disagree on where the neck point is (skull base, eyes,
-                 * nose), so the head top is aimed from the thorax and the head keeps the
-                 * base pose's attitude on the neck. */
-                if (retarget && j == MDC_J_HEAD) continue;
-                if (retarget && j == MDC_J_NECK) j = MDC_J_HEAD;
-                double vv[3], uu[3];
-                for (int a = 0; a < 3; a++)
-                    vv[a] = X[3 * j + a] - X[3 * p + a], uu[a] = Tf[3 * j + a] - Tf[3 * p + a];
-                double nv = mdc__norm3(vv), nu = mdc__norm3(uu);
-                if (nv < 1e-9 || nu < 1e-9) continue;
-                for (int a = 0; a < 3; a++) v[n][a] = vv[a], u[n][a] = uu[a] / nu * nv;
-                /* Retargeted: the left/right children's offsets from their parent point are
-                 * layout (hips above or below the pelvis joint), not pose; they do not roll. */
-                if (!retarget || mdc_h36m_mirror[j] == j) {
-                    memcpy(vr[n_roll], v[n], sizeof vv), memcpy(ur[n_roll], u[n], sizeof uu);
-                    n_roll++;
-                }
-                wsum += nv * nv;
-                n++;
-            }
-            if (n_roll == 0 || !retarget) {
-                memcpy(vr, v, sizeof vr), memcpy(ur, u, sizeof ur);
-                n_roll = n;
-            }
-            if (n == 0) continue;
-            double dq[4];
-            int l = 0, r = 0;
-            double xc[3] = {0, 0, 0}, xt[3] = {0, 0, 0};
-            if (lr_pair(dv, &l, &r))
-                for (int a = 0; a < 3; a++)
-                    xc[a] = X[3 * l + a] - X[3 * r + a], xt[a] = Tf[3 * l + a] - Tf[3 * r + a];
-            if (n == 1 && n_held == 0) {
-                double a1[3], b1[3], nv = mdc__norm3(v[0]);
-                for (int a = 0; a < 3; a++) a1[a] = v[0][a] / nv, b1[a] = u[0][a] / nv;
-                q_between(dq, a1, b1);
-            } else if (!lr_pair(dv, &l, &r) || !pair_fit(xc, xt, (const double(*)[3]) vr,
-                                                         (const double(*)[3]) ur, n_roll, dq)) {
-                q_fit(dq, (const double(*)[3]) v, (const double(*)[3]) u, n,
-                      (n == 2 ? 0.05 : 0.002) * wsum);
-            }
-            turn_joint(rig, s, dv->joint, dq);
-            /* Links: an unmapped joint between a branching driver and a child (a collar, a
-             * buttock) swings so the child sits on its target relative to the parent. */
-            for (int b = 0; b < dv->n_bones; b++) {
-                int L = dv->link[b];
-                /* Retargeted: where the hips sit on the pelvis is the table's layout. */
-                if (L < 0 || (retarget && mdc_h36m_parents[dv->bone[b]] == MDC_J_PELVIS)) continue;
-                fk(rig, s->q, s->t, s->wp, s->wq);
-                rule_points(rig, s->wp, s->wq, X);
-                int j = dv->bone[b], p = mdc_h36m_parents[j];
-                double c[3], t[3];
-                for (int a = 0; a < 3; a++) {
-                    c[a] = X[3 * j + a] - s->wp[3 * L + a];
-                    t[a] = X[3 * p + a] + Tf[3 * j + a] - Tf[3 * p + a] - s->wp[3 * L + a];
-                }
-                double nc = mdc__norm3(c), nt = mdc__norm3(t);
-                if (nc < 1e-9 || nt < 1e-9) continue;
-                for (int a = 0; a < 3; a++) c[a] /= nc, t[a] /= nt;
-                q_between(dq, c, t);
-                /* At most LINK_MAX_DEG: a link absorbs the network's small departures from
-                 * the rig's layout, it does not fold a collar. */
-                double half = acos(fmin(1, fabs(dq[0])));
-                if (half > 0.5 * LINK_MAX_DEG * MDC__PI / 180) {
-                    double k = sin(0.5 * LINK_MAX_DEG * MDC__PI / 180) / sin(half);
-                    dq[0] = cos(0.5 * LINK_MAX_DEG * MDC__PI / 180) * (dq[0] < 0 ? -1 : 1);
-                    for (int a = 1; a < 4; a++) dq[a] *= k;
-                }
-                turn_joint(rig, s, L, dq);
-            }
-        }
+        for (int d = 0; d < rig->n_drivers; d++) aim_driver(rig, &rig->drv[d], Tf, retarget, s);
         place_pelvis(rig, Tf, s);
+    }
+    if (!retarget) {
+        refine_torso(rig, Tf, s);
+        for (int d = 0; d < rig->n_drivers; d++)
+            if (limb_driver(&rig->drv[d])) aim_driver(rig, &rig->drv[d], Tf, retarget, s);
     }
     if (floor_w > 0) {
         fk(rig, s->q, s->t, s->wp, s->wq);

@@ -181,15 +181,15 @@ typedef struct sample_state {
     int n_gen;       /* frames committed so far */
     mdc_task_t task; /* this stage's task */
     int task_ready;
-    canon_t canon;   /* canonical frame of this stage's window */
+    canon_t canon; /* canonical frame of this stage's window */
 } sample_state_t;
 
 struct mdc_transition {
     const mdc_engine_t *eng;
     mdc_transition_params_t p;
-    mdc_motion_t *a, *b;     /* inputs at the model rate */
-    int his, gap, fut;       /* output layout */
-    int chunk;               /* frames committed by every stage but the last */
+    mdc_motion_t *a, *b; /* inputs at the model rate */
+    int his, gap, fut;   /* output layout */
+    int chunk;           /* frames committed by every stage but the last */
     int n_stages, stage;
     int steps_per_stage;
     /* this stage's window: ctx known frames, then `commit` generated frames, then either B's
@@ -231,8 +231,8 @@ static int check_clip(const char *which, const mdc_motion_t *m, mdc_error_t *err
     return MDC_OK;
 }
 
-static int to_model_rate(const char *which, const mdc_motion_t *m, double rate,
-                         mdc_motion_t **out, mdc_error_t *err) {
+static int to_model_rate(const char *which, const mdc_motion_t *m, double rate, mdc_motion_t **out,
+                         mdc_error_t *err) {
     if (fabs(m->rate - rate) < 1e-9) {
         *out = mdc_motion_copy(m);
         return *out ? MDC_OK : mdc_error_set(err, MDC_ENOMEM, "out of memory copying clip");
@@ -384,8 +384,7 @@ static void plan_stage(mdc_transition_t *tr) {
 }
 
 int mdc_transition_new(const mdc_engine_t *eng, const mdc_motion_t *a, const mdc_motion_t *b,
-                       const mdc_transition_params_t *p, mdc_transition_t **out,
-                       mdc_error_t *err) {
+                       const mdc_transition_params_t *p, mdc_transition_t **out, mdc_error_t *err) {
     *out = NULL;
     if (!eng || !p) return mdc_error_set(err, MDC_EINVAL, "no engine or parameters");
     const mdc_model_config_t *cfg = mdc_model_get_config(eng->model);
@@ -400,8 +399,8 @@ int mdc_transition_new(const mdc_engine_t *eng, const mdc_motion_t *a, const mdc
     if (fut < 1) fut = 1;
     if (his + fut > W - 1)
         return mdc_error_set(err, MDC_ERANGE,
-                             "context his %d + fut %d leaves no room in the %d-frame window",
-                             his, fut, W);
+                             "context his %d + fut %d leaves no room in the %d-frame window", his,
+                             fut, W);
     if (p->gap < 1 || p->gap > MDC_TRANSITION_MAX_GAP)
         return mdc_error_set(err, MDC_ERANGE, "gap %d out of range [1, %d] frames", p->gap,
                              MDC_TRANSITION_MAX_GAP);
@@ -504,18 +503,78 @@ static double bone_len(const float *pose, int j) {
 
 /* Gives generated frames [first, first + n) of the gap the bone lengths interpolated between
  * A's last and B's first frame; parents precede children in the Human3.6M order. */
+/* The pelvis's own frame in a 17-joint pose: x along the hip line (right -> left hip), y
+ * towards the spine point (orthogonal to x), z = x cross y; origin at the hips' midpoint.
+ * R holds x, y, z as columns. Returns 0 when the hips coincide or the spine is on their line. */
+static int pelvis_frame(const float *X, double R[9], double M[3]) {
+    const float *hr = X + 3 * MDC_J_R_HIP, *hl = X + 3 * MDC_J_L_HIP, *sp = X + 3 * MDC_J_SPINE;
+    double x[3], y[3], z[3];
+    for (int a = 0; a < 3; a++) {
+        M[a] = 0.5 * ((double) hr[a] + hl[a]);
+        x[a] = (double) hl[a] - hr[a];
+        y[a] = sp[a] - M[a];
+    }
+    double nx = sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+    if (nx < 1e-6) return 0;
+    for (int a = 0; a < 3; a++) x[a] /= nx;
+    double d = y[0] * x[0] + y[1] * x[1] + y[2] * x[2];
+    for (int a = 0; a < 3; a++) y[a] -= d * x[a];
+    double ny = sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2]);
+    if (ny < 1e-6) return 0;
+    for (int a = 0; a < 3; a++) y[a] /= ny;
+    z[0] = x[1] * y[2] - x[2] * y[1];
+    z[1] = x[2] * y[0] - x[0] * y[2];
+    z[2] = x[0] * y[1] - x[1] * y[0];
+    for (int a = 0; a < 3; a++) {
+        R[3 * a] = x[a];
+        R[3 * a + 1] = y[a];
+        R[3 * a + 2] = z[a];
+    }
+    return 1;
+}
+
+/* Where the pelvis point sits in its own frame (pelvis_frame): R^T (pelvis - M). */
+static int pelvis_offset(const float *X, double o[3]) {
+    double R[9], M[3];
+    if (!pelvis_frame(X, R, M)) return 0;
+    for (int b = 0; b < 3; b++) {
+        o[b] = 0;
+        for (int a = 0; a < 3; a++) o[b] += R[3 * a + b] * (X[a] - M[a]);
+    }
+    return 1;
+}
+
 static void fix_bones(const mdc_transition_t *tr, float *gen, int first, int n) {
     const float *pa = mdc_motion_at(tr->a, tr->a->n_frames - 1, 0), *pb = tr->b->pos;
+    double oa[3], ob[3];
+    int layout = pelvis_offset(pa, oa) && pelvis_offset(pb, ob);
     for (int i = 0; i < n; i++) {
         double u = (double) (first + i + 1) / (tr->gap + 1);
         float *pose = gen + (size_t) (first + i) * 3 * MDC_H36M_JOINTS;
         float old[3 * MDC_H36M_JOINTS];
         memcpy(old, pose, sizeof old);
+        /* Pelvis layout: the pelvis point, both hips and (nearly) the spine's base are one rigid
+         * bone in a body, but the network places the pelvis point against the hips freely,
+         * and mid-gap it drifts towards the layout of the other dataset's skeletons (4 cm
+         * below the hip line where the clips have it 2.5 cm above, on CMU). The pelvis point
+         * is put where the clips have it in the frame of the generated hips and spine
+         * (interpolated from A's last to B's first frame); the hips, legs and spine keep the
+         * network's positions, so only the root moves. */
+        double R[9], M[3];
+        if (layout && pelvis_frame(old, R, M)) {
+            for (int a = 0; a < 3; a++) {
+                double v = M[a];
+                for (int b = 0; b < 3; b++) v += R[3 * a + b] * ((1 - u) * oa[b] + u * ob[b]);
+                pose[a] = (float) v;
+            }
+        }
         for (int j = 1; j < MDC_H36M_JOINTS; j++) {
             int par = mdc_h36m_parents[j];
+            /* children of the pelvis aim from its new place; the rest keep their bone vectors */
+            const float *from = par == 0 ? pose : old + 3 * par;
             double want = (1 - u) * bone_len(pa, j) + u * bone_len(pb, j);
-            double d[3] = {old[3 * j] - old[3 * par], old[3 * j + 1] - old[3 * par + 1],
-                           old[3 * j + 2] - old[3 * par + 2]};
+            double d[3] = {old[3 * j] - from[0], old[3 * j + 1] - from[1],
+                           old[3 * j + 2] - from[2]};
             double n2 = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
             double k = n2 > 1e-9 ? want / n2 : 0.0;
             for (int a = 0; a < 3; a++) pose[3 * j + a] = (float) (pose[3 * par + a] + k * d[a]);
@@ -567,8 +626,8 @@ int mdc_transition_next(mdc_transition_t *tr, mdc_error_t *err) {
     if (tr->finished) return 0;
     for (int i = 0; i < tr->n_jobs; i++)
         if (!mdc_job_done(tr->jobs[i]))
-            return mdc_error_set(err, MDC_EINVAL, "stage %d: sample %d is not finished",
-                                 tr->stage, i);
+            return mdc_error_set(err, MDC_EINVAL, "stage %d: sample %d is not finished", tr->stage,
+                                 i);
     const mdc_model_config_t *cfg = mdc_model_get_config(tr->eng->model);
     float *win = malloc(sizeof(float) * cfg->window * cfg->n_feat);
     if (!win) return mdc_error_set(err, MDC_ENOMEM, "out of memory");

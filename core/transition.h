@@ -43,9 +43,14 @@
  * Bone lengths. A generated frame is a set of joint positions, so the network's bones
  * stretch a little. With bone_fix on, each generated frame is walked from the pelvis outwards
  * and every joint is put on its bone's direction at the length interpolated between A's last
- * and B's first frame (the directions stay the network's). This runs after seam blending;
- * next to a seam the blended frames already have the known frames' lengths, so it moves them
- * little there.
+ * and B's first frame (the directions stay the network's). First, the pelvis point is put
+ * where the clips have it relative to the hips: in a body the pelvis point and both hips are
+ * one rigid bone, but the network places them freely, and mid-gap it drifts towards the
+ * layout of another dataset's skeletons (on CMU clips, 4 cm below the hip line where the
+ * clips have it 2.5 cm above), which no rig can play. Its offset in the frame of the hip line
+ * and the spine point is interpolated from A's last to B's first frame; the hips, legs and
+ * spine keep their places. This runs after seam blending; next to a seam the blended frames
+ * already have the known frames' lengths and layout, so it moves them little there.
  *
  * Foot contacts. With foot_fix on, once every stage is done the whole gap of each sample goes
  * through the contact-aware foot solve (footfix.h): feet near the floor and slow are pinned

@@ -120,5 +120,42 @@ rc=$?
 layout=$(sed -n 's/^rig layout \([0-9,]*\) .*/\1/p' "$tmp/slog")
 check "compose --rig a: A's rig, layout ${layout:-?} sums to the frames" \
     "[[ $rc == 0 && -n '$layout' ]] && diff <(hier $a) <(hier $tmp/s.bvh) >/dev/null && [[ \$(( ${layout//,/+} )) == \$(sed -n 's/^Frames: *//p' $tmp/s.bvh) ]]"
+
+# Positions: the 17 points of the solved frames against the generated motion they were solved
+# for (--rig-joints), A and B on one rig, at the default 100 steps. The pelvis layout (the
+# transition's bone fix) and the torso's position refinement (core/rig.c) keep the hips and
+# legs within 1 cm on both rigs (the CMU pair had 6 cm before: the network's pelvis point
+# drifts against the hips mid-gap) and, on the Bandai rig, every point but the spine's
+# midpoint rule within 1 cm.
+points() { # name A B
+    mdc complete --model "$model" --from "$2" --to "$3" --gap 60 --seed 1 --out "$tmp/$1.bvh" \
+        --rig-joints "$tmp/$1.json" --quiet >/dev/null 2>&1 || return 1
+    python3 - "$tmp/$1.json" <<'PY'
+import json, math, sys
+m = json.load(open(sys.argv[1]))
+names = ("pelvis r_hip r_knee r_ankle l_hip l_knee l_ankle spine thorax neck head l_shoulder "
+         "l_elbow l_wrist r_shoulder r_elbow r_wrist").split()
+worst = [0.0] * 17
+for P, T in zip(m["points17"], m["target17"]):
+    if T is not None:
+        for j in range(17):
+            worst[j] = max(worst[j], 1000 * math.dist(P[j], T[j]))
+print(" ".join("%s=%.1f" % (n, w) for n, w in zip(names, worst)))
+PY
+}
+pb=$(points bandai "$a" "$b")
+echo "bandai walk -> bow, worst per point (mm): $pb"
+worst_of() { echo "$1" | tr ' ' '\n' | awk -F= -v keep="$2" '$1 ~ keep { if ($2 > w) w = $2 } END { print w + 0 }'; }
+check "Bandai rig: hips and legs within 1 cm ($(worst_of "$pb" 'hip|knee|ankle') mm)" \
+    "[[ -n '$pb' ]] && awk 'BEGIN { exit !($(worst_of "$pb" 'hip|knee|ankle') < 10) }'"
+check "Bandai rig: every point but the spine within 1 cm ($(worst_of "$pb" '^(pelvis|r_|l_|thorax|neck|head)') mm)" \
+    "[[ -n '$pb' ]] && awk 'BEGIN { exit !($(worst_of "$pb" '^(pelvis|r_|l_|thorax|neck|head)') < 10) }'"
+cmu2=$data/cmu/train/13/13_10.bvh
+if [[ -f $cmu2 ]]; then
+    pc=$(points cmu "$cmu" "$cmu2")
+    echo "CMU 03_01 -> 13_10, worst per point (mm): $pc"
+    check "CMU rig: hips and legs within 1 cm ($(worst_of "$pc" 'hip|knee|ankle') mm)" \
+        "[[ -n '$pc' ]] && awk 'BEGIN { exit !($(worst_of "$pc" 'hip|knee|ankle') < 10) }'"
+fi
 echo "$fail failed"
 [[ $fail == 0 ]]
