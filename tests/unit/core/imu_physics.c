@@ -357,15 +357,38 @@ static double raw_end_max(const mdc_motion_t *m, int s, int g) {
     return mx;
 }
 
+/* The raw derivatives' (no estimator) end max / interior p99 of sensor s, signal g, in m. */
+static double raw_end_ratio(const mdc_motion_t *m, int s, int g) {
+    mdc_imu_sensor_t se;
+    mdc_imu_sensor_parse(sensor_names[s], &se, NULL);
+    mdc_imu_params_t p = mdc_imu_default_params();
+    p.raw = 1;
+    mdc_imu_output_t o;
+    if (mdc_imu_synth(m, &se, 1, 100.0, &p, &o, NULL) < 0) return 0;
+    int n = o.n_samples, e = 10;
+    double *v = malloc(sizeof(double) * (size_t) n), emax = 0;
+    for (int k = 0; k < n; k++) {
+        const float *x = mdc_imu_at(&o, 0, k) + 3 * g;
+        v[k] = sqrt((double) x[0] * x[0] + (double) x[1] * x[1] + (double) x[2] * x[2]);
+    }
+    for (int k = 0; k < e; k++) emax = fmax(emax, fmax(v[k], v[n - 1 - k]));
+    double r = emax / quantile(v + e, n - 2 * e, 0.99);
+    free(v);
+    mdc_imu_output_close(&o);
+    return r;
+}
+
 /* The issue's literal form on every clip: per clip, sensor and signal (|a|, |w|), the largest
  * value in the first and last 100 ms against the interior 99th percentile (the interior: all
  * samples but those 100 ms), on every clip long enough for the estimator, whatever the stride.
  * Printed: how many clips have every sensor-end within 1.2x (a clip that starts or ends
- * mid-movement legitimately does not). Checked: no end is a spike over 3x + 1 g or 1 rad/s
+ * mid-movement legitimately does not), and of the sensor-ends over, how many are over with the
+ * raw derivatives too (the motion, not the estimator); MDC_IMU_ENDS_ALL=1 lists every one.
+ * Checked: no end is a spike over 3x + 1 g or 1 rad/s
  * (a partly bent limb's first frames read up to 37x, 9.5 rad/s, before warm_start ran the
  * first second backwards). */
 static void test_ends_literal(void) {
-    int checked = 0, clips_ok = 0, fails = 0, spikes = 0;
+    int checked = 0, clips_ok = 0, fails = 0, spikes = 0, in_motion = 0, est_only = 0;
     double worst = 0;
     char wname[256] = "";
     for (int i = 0; i < n_all; i++) {
@@ -394,7 +417,12 @@ static void test_ends_literal(void) {
                     }
                     if (r > 1.2) {
                         ok = 0;
-                        if (fails++ < 40)
+                        if (raw_end_ratio(c.m, s, g) > 1.2)
+                            in_motion++;
+                        else if (est_only++ < 40 || getenv("MDC_IMU_ENDS_ALL"))
+                            printf("    estimator-only: %s %s %s: %.2fx\n", strrchr(all[i], '/') + 1,
+                                   sensor_names[s], g ? "|w|" : "|a|", r);
+                        if (fails++ < 40 || getenv("MDC_IMU_ENDS_ALL"))
                             printf("    over: %s %s %s: ends max %.3f, interior p99 %.3f (%.2fx)\n",
                                    strrchr(all[i], '/') + 1, sensor_names[s], g ? "|w|" : "|a|",
                                    emax, ip99, r);
@@ -413,6 +441,9 @@ static void test_ends_literal(void) {
     printf("  ends, literal: %d of %d clips with every sensor-end within 1.2x of the interior p99 "
            "(%d sensor-ends over); worst %.3f (%s); %d over 3x + 1 g or 1 rad/s\n",
            clips_ok, checked, fails, worst, wname, spikes);
+    printf("  ends, literal: of the %d over, %d are over with raw derivatives too (the clip starts "
+           "or ends mid-movement), %d only with the estimator\n",
+           fails, in_motion, est_only);
 }
 
 static void test_standing(void) {
