@@ -13,10 +13,17 @@
 // the transition (skeleton, plots, timeline, status) and names the field as the page labels
 // it, not by its wire path (userError). Below 900 px the sidebar folds behind a button.
 //
+// Both clips uploaded as BVH on one hierarchy, and a server that speaks minor 3: the request
+// goes out on the clips' own rig (a second connection through the client library, clients/js,
+// served as ./mdc/: the rig is declared once, the clips are sent as local rotations, the reply
+// carries rotations and positions), and "Export BVH" writes the transition in the uploaded
+// file's own hierarchy and channel order. Otherwise the 17-joint path, as before.
+//
 // window.mdcViewer exposes the state for tests (tests/e2e): state, counters, last error.
 
 import { MdcClient } from './proto.js';
-import { JOINTS, loadClip, syntheticClip, clipToBVH, clipToCSV, imuToCSV } from './motion.js';
+import { MdcClient as RigClient } from './mdc/index.js';
+import { JOINTS, loadClip, syntheticClip, clipToBVH, clipToCSV, imuToCSV, bvhRig, rigFramesToBVH } from './motion.js';
 import { createView, COLOURS } from './render.js';
 import { ImuPlot } from './plot.js';
 
@@ -41,7 +48,8 @@ window.mdcViewer = {
   get imuSensorsPlotted() { return plot.sensors.map((x) => x.name); }, get imuEmptyText() { return plot.sensors.length ? null : plot.emptyText; },
   get clips() { return { a: S.clips.a && { n: S.clips.a.n, rate: S.clips.a.rate, source: S.clips.a.source }, b: S.clips.b && { n: S.clips.b.n, rate: S.clips.b.rate, source: S.clips.b.source } }; },
   exportText: (kind) => exportText(kind),
-  loadClipText: (which, text, name) => loadClip(text, name).then((c) => setClip(which, c)),
+  loadClipText: (which, text, name) => loadClip(text, name).then((c) => setClip(which, withText(c, text))),
+  get rigMode() { return S.req ? !!S.req.rig : null; }, get rigReply() { return S.rigConn ? S.rigConn.reply : null; },
 };
 
 let view = null;
@@ -165,7 +173,7 @@ async function loadSource(which) {
 async function readFile(which, file) {
   try {
     const text = await file.text();
-    setClip(which, await loadClip(text, file.name));
+    setClip(which, withText(await loadClip(text, file.name), text));
     clearError();
   } catch (e) {
     showError('bad_file', e.message);
@@ -213,14 +221,61 @@ function frameList(clip, first, count) {
 
 // ---------------------------------------------------------------- the request
 
+function withText(clip, text) {
+  if (text.trimStart().startsWith('HIERARCHY')) clip.bvhText = text;
+  return clip;
+}
+
+// The clips' own rig when both are BVH files with one hierarchy and the server has rigs.
+function rigFor(A, B) {
+  if (!A.bvhText || !B.bvhText || (S.hello.minor ?? 0) < 3) return null;
+  const ra = A.rig || (A.rig = bvhRig(A.bvhText)), rb = B.rig || (B.rig = bvhRig(B.bvhText));
+  return ra.hierarchy === rb.hierarchy ? ra : null;
+}
+
+// One connection per rig (a connection declares one rig): made again when clip A's file changes.
+async function rigConnection(A) {
+  if (S.rigConn && S.rigConn.text === A.bvhText) return S.rigConn;
+  if (S.rigConn) S.rigConn.client.close();
+  const client = new RigClient(S.client.url, { retries: 1, client: 'mdc-viewer/0.2' });
+  S.rigConn = { text: A.bvhText, client, reply: null };
+  S.rigConn.reply = await client.declareRig({ bvh: A.bvhText });
+  return S.rigConn;
+}
+
+// Frames [first, first + count) of a BVH rig as a rotation clip.
+function rigClip(rig, root, first, count) {
+  const rotations = [], rootPos = [];
+  for (let f = first; f < first + count; f++) {
+    const [p, q] = rig.frame(f, root);
+    rotations.push(q.map((x) => x.map((v) => +v.toFixed(7))));
+    rootPos.push(p.map((v) => +v.toFixed(5)));
+  }
+  return { rotations, root: rootPos, rate: rig.rate };
+}
+
+// The library's stream, fed to the same handlers as the 17-joint path.
+function feed(stream, h, r) {
+  stream.on('accepted', h.onAccepted).on('progress', h.onProgress).on('imu', h.onImu);
+  stream.on('frames', (c) => h.onFrames(c));
+  stream.on('rotations', (c) => {
+    if (!r.rot[c.sample]) r.rot[c.sample] = new Float32Array(r.total * c.stride);
+    r.stride = c.stride;
+    r.rot[c.sample].set(c.data, c.first * c.stride);
+  });
+  stream.done.then(h.onDone, h.onError);
+}
+
 function chosenSensors() {
   return SENSOR_CHOICES.filter((j) => $(`sensor-${j}`).checked);
 }
 
-function generate() {
+async function generate() {
   clearError();
   plot.emptyText = sensorsEmptyText();
   const h = S.hello, A = S.clips.a, B = S.clips.b;
+  let rig = null;
+  try { rig = rigFor(A, B); } catch (e) { showError('bad_file', e.message); return; }
   const his = Math.max(1, h.model.his), fut = Math.max(1, h.model.fut);
   // enough frames at the clip's rate to cover the model's context after resampling
   const na = Math.min(A.n, Math.ceil((his * A.rate) / h.rate) + 2, h.limits.max_frames);
@@ -241,7 +296,7 @@ function generate() {
   S.req = {
     id: null, total: h.model.his + gap + h.model.fut, rate: h.rate, samples,
     layout: [h.model.his, gap, h.model.fut], frames: [], got: [], done: false,
-    sensors, preset, step: 0, steps: req.steps,
+    sensors, preset, step: 0, steps: req.steps, rig: null, rot: [], stride: 0,
   };
   S.framesReceived = 0;
   S.imuRows = 0;
@@ -254,7 +309,7 @@ function generate() {
   setProgress(0, 'sent, waiting for the server…');
   updateButtons();
   const r = S.req;
-  r.id = S.client.complete(req, {
+  const handlers = {
     onAccepted: (m) => {
       if (m.frames > 0) r.total = m.frames;
       r.rate = m.rate || r.rate;
@@ -281,10 +336,12 @@ function generate() {
       r.seams = d.quality && d.quality.seams;
       setState('done');
       const sj = r.seams && r.seams[0] ? ` · seam jumps ${r.seams[0].map((x) => `${(x.pos * 100).toFixed(1)} cm`).join(' / ')}` : '';
-      setProgress(1, `done: ${d.samples} × ${d.frames} frames in ${d.timings.total_ms.toFixed(0)} ms (first frame ${d.timings.first_frame_ms.toFixed(0)} ms)${sj}`);
+      const onRig = r.rig ? ` · on the clips' own rig (${r.rig.joints} joints, ${r.rig.family}): Export BVH writes that hierarchy` : '';
+      setProgress(1, `done: ${d.samples} × ${d.frames} frames in ${d.timings.total_ms.toFixed(0)} ms (first frame ${d.timings.first_frame_ms.toFixed(0)} ms)${sj}${onRig}`);
       updateButtons();
     },
     onError: (e) => {
+      if (S.req !== r) return; // a newer request replaced this one
       const u = userError(e);
       clearTransition(`failed: ${u.text}`);
       setState('error');
@@ -292,7 +349,22 @@ function generate() {
       markField(u.field);
       updateButtons();
     },
-  });
+  };
+  if (!rig) { r.id = S.client.complete(req, handlers); return; }
+  // on the clips' own rig: rotations in, rotations and positions out
+  try {
+    const conn = await rigConnection(A);
+    const root = conn.reply.joints.indexOf(conn.reply.root_joint);
+    const ra = Math.min(rig.n, Math.ceil((his * rig.rate) / h.rate) + 2), rb = Math.min(B.rig.n, Math.ceil((fut * B.rig.rate) / h.rate) + 2);
+    r.rig = { rig, root, first: rig.n - ra, joints: conn.reply.joints.length, family: conn.reply.family };
+    const rreq = { ...req, clip_a: rigClip(rig, root, rig.n - ra, ra), clip_b: rigClip(B.rig, root, 0, rb), output: 'both' };
+    const stream = conn.client.complete(rreq);
+    r.id = stream.id;
+    r.stream = stream;
+    feed(stream, handlers, r);
+  } catch (e) {
+    handlers.onError(e);
+  }
 }
 
 function sensorsEmptyText() {
@@ -326,6 +398,9 @@ function exportText(kind) {
   const r = S.req;
   if (!r || !r.done) return null;
   const fr = r.frames[S.sample];
+  if (kind === 'bvh' && r.rig && r.rot[S.sample]) {
+    return rigFramesToBVH(r.rig.rig, r.rig.root, r.rot[S.sample], r.stride, r.total, r.rate, r.rig.first);
+  }
   if (kind === 'bvh') return clipToBVH(fr, r.total, r.rate);
   if (kind === 'csv') return clipToCSV(fr, r.total, r.rate);
   if (kind === 'imu') return imuToCSV(plot.sensors);
@@ -456,7 +531,10 @@ async function main() {
     $(`file-${w}`).addEventListener('change', (e) => { if (e.target.files[0]) readFile(w, e.target.files[0]); });
   });
   $('go').addEventListener('click', generate);
-  $('cancel').addEventListener('click', () => { if (S.req && S.req.id) S.client.cancel(S.req.id); });
+  $('cancel').addEventListener('click', () => {
+    if (S.req && S.req.stream) S.req.stream.cancel();
+    else if (S.req && S.req.id) S.client.cancel(S.req.id);
+  });
   $('export-bvh').addEventListener('click', () => download('bvh', '.bvh'));
   $('export-csv').addEventListener('click', () => download('csv', '.csv'));
   $('export-imu').addEventListener('click', () => download('imu', '_imu.csv'));

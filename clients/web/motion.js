@@ -353,3 +353,100 @@ export function imuToCSV(sensors) {
   }
   return out.join('\n') + '\n';
 }
+
+// ---------------------------------------------------------------- a BVH's own rig (minor 3)
+//
+// For requests on the uploaded clip's own rig (PROTOCOL.md "Rigs and rotations"): the rig
+// joints are the ROOT and JOINT entries in file order (End Sites carry no rotation), each
+// frame's local rotation is the product of its rotation channels in file order (R = R1 R2 R3,
+// degrees), as a quaternion [w, x, y, z]; the root translation is the position channels of the
+// rig's root joint. rigFramesToBVH writes frames back in the file's own HIERARCHY and channel
+// order, decomposing each quaternion into the joint's Euler order.
+
+const matToQuat = (m) => {
+  const [a, b, c, d, e, f, g, h, i] = m, t = a + e + i;
+  let q;
+  if (t > 0) { const s = 0.5 / Math.sqrt(t + 1); q = [0.25 / s, (h - f) * s, (c - g) * s, (d - b) * s]; }
+  else if (a > e && a > i) { const s = 2 * Math.sqrt(1 + a - e - i); q = [(h - f) / s, 0.25 * s, (b + d) / s, (c + g) / s]; }
+  else if (e > i) { const s = 2 * Math.sqrt(1 + e - a - i); q = [(c - g) / s, (b + d) / s, 0.25 * s, (f + h) / s]; }
+  else { const s = 2 * Math.sqrt(1 + i - a - e); q = [(d - b) / s, (c + g) / s, (f + h) / s, 0.25 * s]; }
+  const n = Math.hypot(...q);
+  return q.map((x) => x / n);
+};
+export const quatToMat = ([w, x, y, z]) => [
+  1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+  2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+  2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)];
+
+// R = R_a(t1) R_b(t2) R_c(t3) (intrinsic, axes a, b, c a permutation of X, Y, Z) -> degrees.
+export function matToEuler(m, order) {
+  const ax = [...order].map((c) => 'XYZ'.indexOf(c)), [a, b, c] = ax;
+  const even = (b - a + 3) % 3 === 1 ? 1 : -1; // XYZ, YZX, ZXY
+  const R = (r, k) => m[r * 3 + k];
+  const s2 = Math.max(-1, Math.min(1, even * R(a, c)));
+  const t2 = Math.asin(s2);
+  let t1, t3;
+  if (Math.abs(s2) < 0.9999999) {
+    t1 = Math.atan2(-even * R(b, c), R(c, c));
+    t3 = Math.atan2(-even * R(a, b), R(a, a));
+  } else { // gimbal lock: put the whole turn on the first axis
+    t1 = Math.atan2(even * R(c, b), R(b, b));
+    t3 = 0;
+  }
+  const deg = 180 / Math.PI;
+  return [t1 * deg, t2 * deg, t3 * deg];
+}
+export function eulerToMat(angles, order) {
+  return [...order].reduce((r, axis, k) => mul(r, rotAxis(axis, angles[k])), I3);
+}
+
+export function bvhRig(text) {
+  const b = parseBVH(text);
+  const hierarchy = text.slice(text.indexOf('HIERARCHY'), text.search(/\bMOTION\b/));
+  const keep = b.joints.map((j, i) => (j.end ? -1 : i)).filter((i) => i >= 0);
+  const rigIndex = new Map(keep.map((k, r) => [k, r]));
+  const joints = keep.map((k) => {
+    const j = b.joints[k];
+    const rotCh = j.channels.filter((c) => c.endsWith('rotation')).map((c) => c[0]).join('');
+    return { name: j.name, parent: j.parent < 0 ? -1 : rigIndex.get(j.parent), offset: j.offset, channels: j.channels, first: j.first, order: rotCh };
+  });
+  const rate = 1 / b.frameTime;
+  // rotation frames: per frame [root xyz, then w x y z per joint] (the wire's kind-3 layout)
+  const frame = (f, rootJoint) => {
+    const row = f * b.nch, out = [];
+    const rj = joints[rootJoint];
+    const pos = rj.offset.slice();
+    rj.channels.forEach((c, i) => { if (c.endsWith('position')) pos['XYZ'.indexOf(c[0])] = b.data[row + rj.first + i]; });
+    const quats = joints.map((j) => {
+      let r = I3;
+      j.channels.forEach((c, i) => { if (c.endsWith('rotation')) r = mul(r, rotAxis(c[0], b.data[row + j.first + i])); });
+      return matToQuat(r);
+    });
+    out.push(pos, quats);
+    return out;
+  };
+  return { hierarchy, joints, n: b.n, rate, nch: b.nch, data: b.data, frame };
+}
+
+// Rotation frames (frames x (3 + 4 J): root, then w x y z per rig joint) back to BVH text in
+// the uploaded file's hierarchy. Joints other than the root joint keep their position channels
+// at the values of `template` frame (a frame of the upload), since the rig moves them by
+// rotation only.
+export function rigFramesToBVH(rig, rootJoint, rot, stride, n, rate, templateFrame = 0) {
+  const lines = [rig.hierarchy.trimEnd(), 'MOTION', `Frames: ${n}`, `Frame Time: ${(1 / rate).toFixed(7)}`];
+  const trow = templateFrame * rig.nch;
+  for (let f = 0; f < n; f++) {
+    const o = f * stride, vals = new Array(rig.nch);
+    rig.joints.forEach((j, r) => {
+      const e = matToEuler(quatToMat([rot[o + 3 + 4 * r], rot[o + 4 + 4 * r], rot[o + 5 + 4 * r], rot[o + 6 + 4 * r]]), j.order || 'ZXY');
+      let k = 0;
+      j.channels.forEach((c, i) => {
+        if (c.endsWith('rotation')) vals[j.first + i] = e[k++];
+        else if (r === rootJoint) vals[j.first + i] = rot[o + 'XYZ'.indexOf(c[0])];
+        else vals[j.first + i] = rig.data[trow + j.first + i];
+      });
+    });
+    lines.push(vals.map((v) => (Math.abs(v) < 5e-7 ? 0 : v).toFixed(6)).join(' '));
+  }
+  return `${lines.join('\n')}\n`;
+}

@@ -218,6 +218,45 @@ try {
   await scrubTo(1);
   await page.screenshot({ path: path.join(art, 'viewer.png'), fullPage: true });
 
+  // --- both clips one BVH rig (minor 3): the transition on that rig, exported in its hierarchy
+  if ((hello.minor ?? 0) >= 3) {
+    const here = path.dirname(new URL(import.meta.url).pathname);
+    // mixamo.bvh at 50 Hz (the model rate), so the context rows come back as sent
+    const src = fs.readFileSync(path.join(here, '../data/rigs/mixamo.bvh'), 'utf8').replace(/Frame Time:\s*[0-9.]+/, 'Frame Time: 0.02');
+    await page.selectOption('#encoding', 'binary');
+    await page.fill('#gap', '6');
+    for (const w of ['a', 'b']) {
+      await page.setInputFiles(`#file-${w}`, { name: `mixamo-${w}.bvh`, mimeType: 'text/plain', buffer: Buffer.from(src) });
+      await page.waitForFunction((x) => mdcViewer.clips[x] && mdcViewer.clips[x].source.startsWith('BVH') && mdcViewer.clips[x].n === 40, w, { timeout: 10000 });
+    }
+    await page.click('#go');
+    await waitState(['done', 'error'], 60000);
+    const rs = await V('({s: mdcViewer.state, rig: mdcViewer.rigMode, reply: mdcViewer.rigReply, err: mdcViewer.lastError, layout: mdcViewer.layout})');
+    check('two uploads on one BVH rig: the transition ran on that rig', rs.s === 'done' && rs.rig && rs.reply && rs.reply.joints.length === 35,
+      rs.err ? `${rs.err.code}: ${rs.err.message}` : `${rs.reply && rs.reply.joints.length} joints, ${rs.reply && rs.reply.family}, layout ${rs.layout}`);
+    const out = await V('mdcViewer.exportText("bvh")');
+    fs.writeFileSync(path.join(art, 'transition-rig.bvh'), out || '');
+    const hier = src.slice(0, src.indexOf('MOTION'));
+    const total = rs.layout ? rs.layout.reduce((x, y) => x + y, 0) : -1;
+    const rows = out ? out.slice(out.indexOf('Frame Time:')).trim().split('\n').slice(1).map((l) => l.trim().split(/\s+/).map(Number)) : [];
+    const srcRows = src.slice(src.indexOf('Frame Time:')).trim().split('\n').slice(1).map((l) => l.trim().split(/\s+/).map(Number));
+    // output frame 0 is clip A's frame 40 - layout[0]: the same channel values (to float32 and Euler round trips)
+    let worst = Infinity;
+    if (rows.length && rs.layout) {
+      const a0 = srcRows[40 - rs.layout[0]];
+      worst = Math.max(...rows[0].map((v, i) => { const d = Math.abs(v - a0[i]) % 360; return Math.min(d, 360 - d); }));
+    }
+    check('Export BVH on the uploaded rig: its own hierarchy, every frame, clip A\'s rows where it is copied', out && out.startsWith(hier.trimEnd()) &&
+      out.includes(`Frames: ${total}`) && rows.length === total && rows.every((r) => r.length === srcRows[0].length) && worst < 0.01,
+      `${rows.length} rows of ${rows[0] ? rows[0].length : 0} channels, worst difference at frame 0 ${worst.toExponential(2)} (degrees or cm)`);
+    // and it reads back as a clip (the page's parser and the server's mapping)
+    await page.evaluate((t) => mdcViewer.loadClipText('a', t, 'transition-rig.bvh'), out);
+    const back = await V('mdcViewer.clips.a');
+    check('the exported rig BVH loads back as a clip', back && back.n === total, back && `${back.n} frames, ${back.source}`);
+  } else {
+    console.log(`skip    transition on the uploaded BVH's own rig (the server speaks minor ${hello.minor}; rigs need minor 3)`);
+  }
+
   // --- 800 px wide: the sidebar folds behind the Settings button, the view takes the width
   await page.setViewportSize({ width: 800, height: 1000 });
   await page.waitForTimeout(300);
