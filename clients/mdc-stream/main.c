@@ -44,10 +44,13 @@
 #include <libwebsockets.h>
 #include <uv.h>
 
+#include "clip.h"
 #include "imu.h"
 #include "motion.h"
+#include "opts.h"
 #include "proto.h"
 #include "skelmap.h"
+#include "wsclient.h"
 
 #define CLIENT_NAME "mdc-stream/0.1"
 
@@ -94,7 +97,7 @@ typedef struct app {
     uv_loop_t loop;
     uv_timer_t timer;
     uv_signal_t sigint;
-    struct lws_context *ctx;
+    mdcc_ws_t ws;
     struct lws *wsi;
     int closing;
     int exit_code;
@@ -103,8 +106,7 @@ typedef struct app {
     txmsg_t tx[4]; /* FIFO of pending outgoing messages */
     int tx_head, tx_count;
 
-    char *rx;
-    size_t rx_len, rx_cap;
+    mdcc_rx_t rx;
 
     int got_hello, sent, accepted, cancel_sent, interrupted;
     mdc_proto_hello_reply_t hello;
@@ -138,11 +140,9 @@ static void die_later(int code, const char *fmt, ...) {
     finish(code);
 }
 
-static double now_s(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double) ts.tv_sec + (double) ts.tv_nsec * 1e-9;
-}
+static double now_s(void) { return mdcc_now(); }
+
+static void print_options(FILE *f); /* the option rows, from the table below */
 
 static void usage(FILE *f) {
     fprintf(
@@ -154,43 +154,10 @@ static void usage(FILE *f) {
         "and writes A's tail, the generated frames and B's head, plus the virtual IMU readings.\n"
         "With --compose, asks for one sequence of all the clips with every junction generated\n"
         "(clip 0, gap 0, clip 1, ...), streamed part by part, and writes the whole of it.\n"
-        "\n"
-        "  --from FILE        clip A (.bvh, .json or .csv, 17-joint layout via core's mapping)\n"
-        "  --to FILE          clip B\n"
-        "  --skeleton MAP     BVH mapping table: built-in name, table file or 'auto' (default:\n"
-        "                     the built-in that fits, else automatic; docs/RIGS.md)\n"
-        "  --gap N            frames to generate at the model rate\n"
-        "  --out FILE         result, format by extension: .bvh, .json or .csv; sample k > 0\n"
-        "                     goes to NAME_sK.EXT\n"
-        "  --compose CLIP...  instead of --from/--to: two or more clips, in order (every\n"
-        "                     argument up to the next option)\n"
-        "  --gaps LIST        with --compose: frames per junction, one number for all or a\n"
-        "                     comma-separated list with one per junction (default: --gap)\n"
-        "  --place MODE       with --compose: align (server default: turn and move each clip\n"
-        "                     to continue the last) | translate | none\n"
-        "options:\n"
-        "  --server HOST:PORT mdcd address (default $MDC_SERVER or 127.0.0.1:8700); a\n"
-        "                     ws://HOST:PORT/ URL is accepted too\n"
-        "  --samples K        independent samples (default 1)\n"
-        "  --steps S          sampler steps (default: the server's default_steps)\n"
-        "  --seed S           seed (default: the server picks one and it is printed)\n"
-        "  --eta E            DDIM eta in [0, 1] (default 0)\n"
-        "  --sampler NAME     ddim (default) | ddpm\n"
-        "  --padding NAME     both (default) | zero | repeat | last | linear\n"
-        "  --context-a N      frames of A used as context (default: the model's his)\n"
-        "  --context-b N      frames of B used as context (default: the model's fut)\n"
-        "  --deadline MS      the server gives up after MS milliseconds (default none)\n"
-        "  --binary           ask for binary frames/IMU (less bandwidth; same result)\n"
-        "  --chunk N          frames per streamed message (default: the server's)\n"
-        "  --sensor SPEC      a virtual IMU, JOINT[:PRESET[:NAME]], e.g. l_wrist or\n"
-        "                     pelvis:bmi160:hip (repeatable, up to 16)\n"
-        "  --imu-rate HZ      sensor rate (default: the output frame rate)\n"
-        "  --mag              also the magnetometer (9 channels instead of 6)\n"
-        "  --imu-out FILE     IMU CSV (default: OUT with _imu.csv when sensors are asked for)\n"
-        "  --id ID            request id (default mdc-stream-PID)\n"
-        "  --timeout S        give up when the server is silent for S seconds (default 120)\n"
-        "  --quiet            no progress output\n"
-        "  --help             this text\n"
+        "\n");
+    print_options(f);
+    fprintf(
+        f,
         "\n"
         "Progress goes to stderr (a live line on a terminal, every 25%% otherwise).\n"
         "Ctrl-C cancels the request on the server (a second Ctrl-C quits at once).\n"
@@ -251,16 +218,9 @@ static void tx_flush_request(void) {
 /* ------------------------------------------------------------------ the request */
 
 static int read_clip(const char *path, double rate, mdc_motion_t **out) {
-    mdc_error_t err = {{0}};
-    if (mdc_motion_read_rate(path, rate, out, &err) < 0) {
-        die_later(EX_LOCAL, "%s: %s", path, err.msg);
-        return -1;
-    }
-    if ((*out)->n_joints != MDC_PROTO_JOINTS) {
-        die_later(EX_LOCAL, "%s: %d joints, expected the 17-joint Human3.6M layout", path,
-                  (*out)->n_joints);
-        mdc_motion_free(*out);
-        *out = NULL;
+    char why[1200];
+    if (mdcc_read_clip(path, rate, out, why, sizeof why) < 0) {
+        die_later(EX_LOCAL, "%s", why);
         return -1;
     }
     return 0;
@@ -746,7 +706,7 @@ static void close_cb(uv_handle_t *h) {
  * (destroy once inside the loop, once more after uv_run returns; docs/ARCHITECTURE.md). */
 static void on_stop(uv_timer_t *t) {
     (void) t;
-    if (g.ctx) lws_context_destroy(g.ctx);
+    mdcc_ws_stop(&g.ws);
     uv_close((uv_handle_t *) &g.timer, close_cb);
     uv_close((uv_handle_t *) &g.sigint, close_cb);
 }
@@ -809,9 +769,7 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
     case LWS_CALLBACK_CLIENT_ESTABLISHED: {
         last_rx = now_s();
         txmsg_t *t = tx_push();
-        mdc_proto_hello_t h = {{0}, MDC_PROTO_VERSION, MDC_PROTO_MINOR};
-        snprintf(h.client, sizeof h.client, "%s", CLIENT_NAME);
-        if (!t || mdc_proto_encode_hello_c(&t->b, &h) < 0) {
+        if (!t || mdcc_hello(&t->b, CLIENT_NAME) < 0) {
             die_later(EX_FAILED, "out of memory");
             return 0;
         }
@@ -820,27 +778,19 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
     }
     case LWS_CALLBACK_CLIENT_RECEIVE: {
         last_rx = now_s();
-        if (g.rx_len + len + 1 > g.rx_cap) {
-            size_t cap = (g.rx_len + len + 1) * 2;
-            char *p = realloc(g.rx, cap);
-            if (!p) {
-                die_later(EX_FAILED, "out of memory");
-                return -1;
-            }
-            g.rx = p;
-            g.rx_cap = cap;
+        int whole = mdcc_rx_take(&g.rx, wsi, in, len);
+        if (whole < 0) {
+            die_later(EX_FAILED, "out of memory");
+            return -1;
         }
-        memcpy(g.rx + g.rx_len, in, len);
-        g.rx_len += len;
-        g.rx[g.rx_len] = 0;
-        if (lws_is_final_fragment(wsi) && lws_remaining_packet_payload(wsi) == 0) {
+        if (whole) {
             if (!g.closing) {
                 if (lws_frame_is_binary(wsi))
-                    on_binary(g.rx, g.rx_len);
+                    on_binary(g.rx.buf, g.rx.len);
                 else
-                    on_text(g.rx, g.rx_len);
+                    on_text(g.rx.buf, g.rx.len);
             }
-            g.rx_len = 0;
+            g.rx.len = 0;
         }
         return 0;
     }
@@ -915,57 +865,8 @@ static int probe(const char *host, int port) {
 
 /* ------------------------------------------------------------------ command line */
 
-static int parse_int(const char *flag, const char *s, long lo, long hi, int *out) {
-    char *end;
-    errno = 0;
-    long v = strtol(s, &end, 10);
-    if (end == s || *end || errno || v < lo || v > hi) {
-        fprintf(stderr, "mdc-stream: %s: expected an integer in [%ld, %ld], got '%s'\n", flag, lo,
-                hi, s);
-        return -1;
-    }
-    *out = (int) v;
-    return 0;
-}
-
-static int parse_double(const char *flag, const char *s, double lo, double hi, double *out) {
-    char *end;
-    errno = 0;
-    double v = strtod(s, &end);
-    if (end == s || *end || errno || !isfinite(v) || v < lo || v > hi) {
-        fprintf(stderr, "mdc-stream: %s: expected a number in [%g, %g], got '%s'\n", flag, lo, hi,
-                s);
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
 static int parse_server(const char *s, opts_t *o) {
-    if (strncmp(s, "ws://", 5) == 0) s += 5;
-    const char *colon = strrchr(s, ':');
-    size_t hl = colon ? (size_t) (colon - s) : strlen(s);
-    if (hl == 0 || hl >= sizeof o->host) goto bad;
-    memcpy(o->host, s, hl);
-    o->host[hl] = 0;
-    if (o->host[0] == '[' && o->host[hl - 1] == ']') {
-        memmove(o->host, o->host + 1, hl - 2);
-        o->host[hl - 2] = 0;
-    }
-    o->port = 8700;
-    if (colon) {
-        char port[16];
-        const char *slash = strchr(colon, '/');
-        size_t pl = slash ? (size_t) (slash - colon - 1) : strlen(colon + 1);
-        if (pl == 0 || pl >= sizeof port) goto bad;
-        memcpy(port, colon + 1, pl);
-        port[pl] = 0;
-        if (parse_int("--server", port, 1, 65535, &o->port) < 0) return -1;
-    }
-    return 0;
-bad:
-    fprintf(stderr, "mdc-stream: --server: expected HOST:PORT or ws://HOST:PORT/, got '%s'\n", s);
-    return -1;
+    return mdcc_parse_server("mdc-stream", s, o->host, sizeof o->host, &o->port);
 }
 
 static int parse_sensor(const char *spec, opts_t *o) {
@@ -1003,6 +904,102 @@ static int parse_sensor(const char *spec, opts_t *o) {
     return 0;
 }
 
+static int opt_server(const char *v, void *user) {
+    return parse_server(v, user);
+}
+static int opt_sensor(const char *v, void *user) {
+    return parse_sensor(v, user);
+}
+
+/* Every BVH this process reads (core/skelmap.h). */
+static int opt_skeleton(const char *v, void *user) {
+    (void) user;
+    mdc_error_t serr = {{0}};
+    if (mdc_skelmap_set_preferred(v, &serr) < 0) {
+        fprintf(stderr, "mdc-stream: --skeleton: %s\n", serr.msg);
+        return -1;
+    }
+    return 0;
+}
+
+static const char *const place_names[] = {"align", "translate", "none", NULL};
+static const char *const sampler_names[] = {"ddim", "ddpm", NULL};
+static const int sampler_values[] = {MDC_PROTO_SAMPLER_DDIM, MDC_PROTO_SAMPLER_DDPM};
+static const char *const padding_names[] = {"zero", "repeat", "last", "both", "linear", NULL};
+static int place_k = -1;
+
+/* The command line: parsing, ranges and the option rows of --help (clients/common/opts.h). */
+static const mdcc_opt_t options[] = {
+    MDCC_STRING("--from", "--from FILE",
+                "clip A (.bvh, .json or .csv, 17-joint layout via core's mapping)", &g.o.from),
+    MDCC_STRING("--to", "--to FILE", "clip B", &g.o.to),
+    MDCC_FN("--skeleton", "--skeleton MAP",
+            "BVH mapping table: built-in name, table file or 'auto' (default:\n"
+            "the built-in that fits, else automatic; docs/RIGS.md)",
+            opt_skeleton, NULL),
+    MDCC_INT("--gap", "--gap N", "frames to generate at the model rate", &g.o.gap, 1, 1000000),
+    MDCC_STRING("--out", "--out FILE",
+                "result, format by extension: .bvh, .json or .csv; sample k > 0\n"
+                "goes to NAME_sK.EXT",
+                &g.o.out),
+    MDCC_TEXT("--compose CLIP...", "instead of --from/--to: two or more clips, in order (every\n"
+                                   "argument up to the next option)"),
+    MDCC_STRING("--gaps", "--gaps LIST",
+                "with --compose: frames per junction, one number for all or a\n"
+                "comma-separated list with one per junction (default: --gap)",
+                &g.o.gaps),
+    MDCC_CHOICE("--place", "--place MODE",
+                "with --compose: align (server default: turn and move each clip\n"
+                "to continue the last) | translate | none",
+                &place_k, place_names, NULL),
+    MDCC_TEXT(NULL, "options:"),
+    MDCC_FN("--server", "--server HOST:PORT",
+            "mdcd address (default $MDC_SERVER or 127.0.0.1:8700); a\n"
+            "ws://HOST:PORT/ URL is accepted too",
+            opt_server, &g.o),
+    MDCC_INT("--samples", "--samples K", "independent samples (default 1)", &g.o.samples, 1, 4096),
+    MDCC_INT("--steps", "--steps S", "sampler steps (default: the server's default_steps)",
+             &g.o.steps, 1, 100000),
+    MDCC_U64("--seed", "--seed S", "seed (default: the server picks one and it is printed)",
+             &g.o.seed, &g.o.has_seed),
+    MDCC_DOUBLE("--eta", "--eta E", "DDIM eta in [0, 1] (default 0)", &g.o.eta, 0, 1),
+    MDCC_CHOICE("--sampler", "--sampler NAME", "ddim (default) | ddpm", &g.o.sampler, sampler_names,
+                sampler_values),
+    MDCC_CHOICE("--padding", "--padding NAME", "both (default) | zero | repeat | last | linear",
+                &g.o.padding, padding_names, NULL),
+    MDCC_INT("--context-a", "--context-a N",
+             "frames of A used as context (default: the model's his)", &g.o.context_a, 1, 1000000),
+    MDCC_INT("--context-b", "--context-b N",
+             "frames of B used as context (default: the model's fut)", &g.o.context_b, 1, 1000000),
+    MDCC_DOUBLE("--deadline", "--deadline MS",
+                "the server gives up after MS milliseconds (default none)", &g.o.deadline_ms, 0,
+                1e9),
+    MDCC_FLAG("--binary", "--binary", "ask for binary frames/IMU (less bandwidth; same result)",
+              &g.o.binary),
+    MDCC_INT("--chunk", "--chunk N", "frames per streamed message (default: the server's)",
+             &g.o.chunk, 1, 1000000),
+    MDCC_FN("--sensor", "--sensor SPEC",
+            "a virtual IMU, JOINT[:PRESET[:NAME]], e.g. l_wrist or\n"
+            "pelvis:bmi160:hip (repeatable, up to 16)",
+            opt_sensor, &g.o),
+    MDCC_DOUBLE("--imu-rate", "--imu-rate HZ", "sensor rate (default: the output frame rate)",
+                &g.o.imu_rate, 1, 100000),
+    MDCC_FLAG("--mag", "--mag", "also the magnetometer (9 channels instead of 6)", &g.o.mag),
+    MDCC_STRING("--imu-out", "--imu-out FILE",
+                "IMU CSV (default: OUT with _imu.csv when sensors are asked for)", &g.o.imu_out),
+    MDCC_STRING("--id", "--id ID", "request id (default mdc-stream-PID)", &g.o.id),
+    MDCC_DOUBLE("--timeout", "--timeout S",
+                "give up when the server is silent for S seconds (default 120)", &g.o.timeout_s,
+                0.1, 1e6),
+    MDCC_FLAG("--quiet", "--quiet", "no progress output", &g.o.quiet),
+    MDCC_TEXT("--help", "this text"),
+};
+static const int n_options = MDCC_N(options);
+
+static void print_options(FILE *f) {
+    mdcc_opt_help(f, options, n_options, 19);
+}
+
 static int parse_args(int argc, char **argv, opts_t *o) {
     static char idbuf[64];
     memset(o, 0, sizeof *o);
@@ -1018,18 +1015,6 @@ static int parse_args(int argc, char **argv, opts_t *o) {
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             usage(stdout);
             exit(0);
-        }
-        if (!strcmp(a, "--binary")) {
-            o->binary = 1;
-            continue;
-        }
-        if (!strcmp(a, "--mag")) {
-            o->mag = 1;
-            continue;
-        }
-        if (!strcmp(a, "--quiet")) {
-            o->quiet = 1;
-            continue;
         }
         if (!strcmp(a, "--compose")) {
             if (o->n_clips) {
@@ -1050,101 +1035,14 @@ static int parse_args(int argc, char **argv, opts_t *o) {
             }
             continue;
         }
-        if (strncmp(a, "--", 2) != 0 || i + 1 >= argc) {
-            fprintf(stderr, "mdc-stream: %s: %s (see --help)\n", a,
-                    strncmp(a, "--", 2) ? "unexpected argument" : "needs a value");
-            return -1;
-        }
-        const char *v = argv[++i];
-        int rc = 0;
-        if (!strcmp(a, "--skeleton")) { /* every BVH this process reads (core/skelmap.h) */
-            mdc_error_t serr = {{0}};
-            if (mdc_skelmap_set_preferred(v, &serr) < 0) {
-                fprintf(stderr, "mdc-stream: --skeleton: %s\n", serr.msg);
-                return -1;
-            }
-            continue;
-        }
-        if (!strcmp(a, "--from"))
-            o->from = v;
-        else if (!strcmp(a, "--to"))
-            o->to = v;
-        else if (!strcmp(a, "--out"))
-            o->out = v;
-        else if (!strcmp(a, "--imu-out"))
-            o->imu_out = v;
-        else if (!strcmp(a, "--server"))
-            rc = parse_server(v, o);
-        else if (!strcmp(a, "--gap"))
-            rc = parse_int(a, v, 1, 1000000, &o->gap);
-        else if (!strcmp(a, "--samples"))
-            rc = parse_int(a, v, 1, 4096, &o->samples);
-        else if (!strcmp(a, "--steps"))
-            rc = parse_int(a, v, 1, 100000, &o->steps);
-        else if (!strcmp(a, "--context-a"))
-            rc = parse_int(a, v, 1, 1000000, &o->context_a);
-        else if (!strcmp(a, "--context-b"))
-            rc = parse_int(a, v, 1, 1000000, &o->context_b);
-        else if (!strcmp(a, "--chunk"))
-            rc = parse_int(a, v, 1, 1000000, &o->chunk);
-        else if (!strcmp(a, "--eta"))
-            rc = parse_double(a, v, 0, 1, &o->eta);
-        else if (!strcmp(a, "--deadline"))
-            rc = parse_double(a, v, 0, 1e9, &o->deadline_ms);
-        else if (!strcmp(a, "--imu-rate"))
-            rc = parse_double(a, v, 1, 100000, &o->imu_rate);
-        else if (!strcmp(a, "--timeout"))
-            rc = parse_double(a, v, 0.1, 1e6, &o->timeout_s);
-        else if (!strcmp(a, "--sensor"))
-            rc = parse_sensor(v, o);
-        else if (!strcmp(a, "--id"))
-            o->id = v;
-        else if (!strcmp(a, "--gaps"))
-            o->gaps = v;
-        else if (!strcmp(a, "--place")) {
-            if (strcmp(v, "align") && strcmp(v, "translate") && strcmp(v, "none")) {
-                fprintf(stderr, "mdc-stream: --place: expected align, translate or none, got "
-                                "'%s'\n", v);
-                return -1;
-            }
-            o->place = v;
-        }
-        else if (!strcmp(a, "--seed")) {
-            char *end;
-            errno = 0;
-            o->seed = strtoull(v, &end, 10);
-            if (end == v || *end || errno || *v == '-') {
-                fprintf(stderr, "mdc-stream: --seed: expected an unsigned integer, got '%s'\n", v);
-                return -1;
-            }
-            o->has_seed = 1;
-        } else if (!strcmp(a, "--sampler")) {
-            if (!strcmp(v, "ddim"))
-                o->sampler = MDC_PROTO_SAMPLER_DDIM;
-            else if (!strcmp(v, "ddpm"))
-                o->sampler = MDC_PROTO_SAMPLER_DDPM;
-            else {
-                fprintf(stderr, "mdc-stream: --sampler: expected ddim or ddpm, got '%s'\n", v);
-                return -1;
-            }
-        } else if (!strcmp(a, "--padding")) {
-            int p = -1;
-            for (int k = 0; k <= MDC_PROTO_PAD_LINEAR; k++)
-                if (!strcmp(v, mdc_proto_pad_name(k))) p = k;
-            if (p < 0) {
-                fprintf(stderr,
-                        "mdc-stream: --padding: expected zero, repeat, last, both or "
-                        "linear, got '%s'\n",
-                        v);
-                return -1;
-            }
-            o->padding = p;
-        } else {
+        int rc = mdcc_opt_take("mdc-stream", options, n_options, argc, argv, &i);
+        if (rc == MDCC_OPT_UNKNOWN) {
             fprintf(stderr, "mdc-stream: unknown option %s (see --help)\n", a);
             return -1;
         }
         if (rc < 0) return -1;
     }
+    o->place = place_k >= 0 ? place_names[place_k] : NULL;
     if (o->n_clips) {
         if (o->from || o->to) {
             fprintf(stderr, "mdc-stream: --compose replaces --from and --to\n");
@@ -1206,8 +1104,7 @@ int main(int argc, char **argv) {
             return EX_LOCAL;
         }
         /* A BVH skeleton that nothing maps is bad input (exit 2), told before connecting. */
-        size_t n = strlen(p);
-        if (n > 4 && !strcasecmp(p + n - 4, ".bvh")) {
+        if (mdcc_is_bvh(p)) {
             mdc_motion_t *m = NULL;
             mdc_error_t e = {{0}};
             int rc = mdc_motion_read_rate(p, 0, &m, &e);
@@ -1241,8 +1138,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "mdc-stream: out of memory\n");
         return EX_FAILED;
     }
-    lws_set_log_level(LLL_ERR, NULL);
-    if (getenv("MDC_STREAM_LWS_DEBUG")) lws_set_log_level(LLL_ERR | LLL_WARN | LLL_NOTICE, NULL);
+    mdcc_ws_log_level("MDC_STREAM_LWS_DEBUG");
     uv_loop_init(&g.loop);
     uv_timer_init(&g.loop, &g.timer);
     uv_timer_init(&g.loop, &stop_timer);
@@ -1250,46 +1146,19 @@ int main(int argc, char **argv) {
     uv_signal_start(&g.sigint, on_sigint, SIGINT);
     signal(SIGPIPE, SIG_IGN);
 
-    struct lws_context_creation_info info;
-    memset(&info, 0, sizeof info);
-    void *foreign[1] = {&g.loop};
-    info.port = CONTEXT_PORT_NO_LISTEN;
-    info.protocols = protocols;
-    info.options = LWS_SERVER_OPTION_LIBUV;
-    info.foreign_loops = foreign;
-    info.count_threads = 1;
-    info.timeout_secs = 10;
-    g.ctx = lws_create_context(&info);
-    if (!g.ctx) {
-        fprintf(stderr, "mdc-stream: cannot create the libwebsockets context (is "
-                        "libwebsockets-evlib-uv installed?)\n");
-        return EX_FAILED;
-    }
-    char hosthdr[300];
-    snprintf(hosthdr, sizeof hosthdr, "%s:%d", g.o.host, g.o.port);
-    struct lws_client_connect_info ci;
-    memset(&ci, 0, sizeof ci);
-    ci.context = g.ctx;
-    ci.address = g.o.host;
-    ci.port = g.o.port;
-    ci.path = "/";
-    ci.host = hosthdr;
-    ci.origin = hosthdr;
-    ci.protocol = MDC_PROTO_SUBPROTOCOL;
-    ci.pwsi = &g.wsi;
+    if (mdcc_ws_init(&g.ws, &g.loop, protocols, 0, "mdc-stream") < 0) return EX_FAILED;
     g.t_start = last_rx = now_s();
-    if (!lws_client_connect_via_info(&ci) && !g.closing)
+    if (mdcc_ws_connect(&g.ws, g.o.host, g.o.port, NULL, &g.wsi) < 0 && !g.closing)
         die_later(EX_DOWN, "cannot connect to %s:%d", g.o.host, g.o.port);
     uv_timer_start(&g.timer, on_tick, 250, 250);
     uv_run(&g.loop, UV_RUN_DEFAULT);
-    lws_context_destroy(g.ctx); /* second half (ARCHITECTURE.md), then the closes finish */
-    uv_close((uv_handle_t *) &stop_timer, close_cb);
-    uv_run(&g.loop, UV_RUN_DEFAULT);
-    uv_loop_close(&g.loop);
+    uv_handle_t *left[1] = {(uv_handle_t *) &stop_timer};
+    mdcc_ws_finish(&g.ws, left, 1); /* second half of the teardown (ARCHITECTURE.md) */
     for (int i = 0; i < g.o.samples; i++) free(g.frames[i]);
     for (int i = 0; i < g.o.samples * g.o.n_sensors; i++) free(g.imu[i]);
     free(g.frames), free(g.next_frame), free(g.imu), free(g.imu_rows), free(g.imu_cap);
-    free(g.imu_channels), free(g.imu_rate), free(g.rx), free(g.o.gap_list);
+    free(g.imu_channels), free(g.imu_rate), free(g.o.gap_list);
+    mdcc_rx_free(&g.rx);
     for (int i = 0; i < 4; i++)
         if (g.tx[i].used) mdc_proto_buf_free(&g.tx[i].b);
     return g.exit_code;

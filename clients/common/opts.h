@@ -1,0 +1,112 @@
+/*
+ * clients/common/opts.h - option tables for the network clients (mdc-load, mdc-stream): one
+ * table gives the flags, their parsing with range checks, and the option part of --help, the
+ * way server/config.c's table does for mdcd.
+ *
+ *   static int n; static double eta; static const char *out;
+ *   static const mdcc_opt_t table[] = {
+ *       MDCC_TEXT(NULL, "options:"),
+ *       MDCC_INT("--gap", "--gap N", "frames to generate", &n, 1, 1000000),
+ *       MDCC_DOUBLE("--eta", "--eta E", "DDIM eta in [0, 1]", &eta, 0, 1),
+ *       MDCC_STRING("--out", "--out FILE", "result\nsecond help line", &out),
+ *   };
+ *   for (int i = 1; i < argc; i++) {
+ *       int rc = mdcc_opt_take("mdc-x", table, MDCC_N(table), argc, argv, &i);
+ *       if (rc == MDCC_OPT_UNKNOWN) ... the program's own "unknown option" message
+ *       if (rc < 0) return -1;   // the message is printed: "mdc-x: --gap: expected ..."
+ *   }
+ *   mdcc_opt_help(stdout, table, MDCC_N(table), 19);   // in usage()
+ *
+ * Rows: an option row has a name ("--gap"); a row without a name (MDCC_TEXT) only prints in
+ * the help: with a label it is laid out like an option ("(default)", "--from A --to B"), without
+ * one its text is printed as it is (a section heading). An option whose label is NULL is parsed
+ * but not listed (its help is on another row). Help text: lines separated by '\n', the first
+ * beside the label (padded to `width` after two spaces), the others under it.
+ *
+ * Messages go to stderr in the programs' form "PROG: FLAG: expected ..., got 'VALUE'". This is
+ * client code: it prints, and never exits.
+ */
+#ifndef MDC_CLIENTS_COMMON_OPTS_H
+#define MDC_CLIENTS_COMMON_OPTS_H
+
+#include <stdint.h>
+#include <stdio.h>
+
+typedef enum mdcc_opt_kind {
+    MDCC_OPT_TEXT,   /* help only */
+    MDCC_OPT_FLAG,   /* no value: *(int *) dst = 1 */
+    MDCC_OPT_INT,    /* *(int *) dst, an integer in [lo, hi] */
+    MDCC_OPT_DOUBLE, /* *(double *) dst, a finite number in [lo, hi] */
+    MDCC_OPT_U64,    /* *(uint64_t *) dst, an unsigned decimal integer; *(int *) seen = 1 */
+    MDCC_OPT_STRING, /* *(const char **) dst = the argument (borrowed from argv) */
+    MDCC_OPT_CHOICE, /* *(int *) dst = values[k] for the k-th of choices (NULL-terminated) */
+    MDCC_OPT_FN,     /* fn(value, user): 0, or -1 with its message printed */
+} mdcc_opt_kind_t;
+
+typedef struct mdcc_opt {
+    mdcc_opt_kind_t kind;
+    const char *name;  /* "--gap"; NULL for a help-only row */
+    const char *label; /* help column: "--gap N"; NULL: not listed */
+    const char *help;  /* '\n'-separated lines */
+    void *dst;
+    double lo, hi;                            /* INT, DOUBLE */
+    const char *const *choices;               /* CHOICE */
+    const int *values;                        /* CHOICE: NULL means the index itself */
+    int (*fn)(const char *value, void *user); /* FN */
+    void *user;                               /* FN; U64: int *seen */
+} mdcc_opt_t;
+
+#define MDCC_N(table) ((int) (sizeof(table) / sizeof *(table)))
+/* One row each; fields not named stay zero. */
+#define MDCC_TEXT(label_, help_)                                                                   \
+    { .kind = MDCC_OPT_TEXT, .label = label_, .help = help_ }
+#define MDCC_FLAG(name_, label_, help_, dst_)                                                      \
+    { .kind = MDCC_OPT_FLAG, .name = name_, .label = label_, .help = help_, .dst = dst_ }
+#define MDCC_INT(name_, label_, help_, dst_, lo_, hi_)                                             \
+    {                                                                                              \
+        .kind = MDCC_OPT_INT, .name = name_, .label = label_, .help = help_, .dst = dst_,          \
+        .lo = lo_, .hi = hi_                                                                       \
+    }
+#define MDCC_DOUBLE(name_, label_, help_, dst_, lo_, hi_)                                          \
+    {                                                                                              \
+        .kind = MDCC_OPT_DOUBLE, .name = name_, .label = label_, .help = help_, .dst = dst_,       \
+        .lo = lo_, .hi = hi_                                                                       \
+    }
+#define MDCC_U64(name_, label_, help_, dst_, seen_)                                                \
+    {                                                                                              \
+        .kind = MDCC_OPT_U64, .name = name_, .label = label_, .help = help_, .dst = dst_,          \
+        .user = seen_                                                                              \
+    }
+#define MDCC_STRING(name_, label_, help_, dst_)                                                    \
+    { .kind = MDCC_OPT_STRING, .name = name_, .label = label_, .help = help_, .dst = dst_ }
+#define MDCC_CHOICE(name_, label_, help_, dst_, choices_, values_)                                 \
+    {                                                                                              \
+        .kind = MDCC_OPT_CHOICE, .name = name_, .label = label_, .help = help_, .dst = dst_,       \
+        .choices = choices_, .values = values_                                                     \
+    }
+#define MDCC_FN(name_, label_, help_, fn_, user_)                                                  \
+    { .kind = MDCC_OPT_FN, .name = name_, .label = label_, .help = help_, .fn = fn_, .user = user_ }
+
+enum { MDCC_OPT_UNKNOWN = 1 };
+
+/* Takes argv[*i] (and its value, advancing *i): 0 done; MDCC_OPT_UNKNOWN when it starts with
+ * "--" and no row has that name (nothing printed); -1 with the message printed for a
+ * non-option argument, a missing value or a bad one. */
+int mdcc_opt_take(const char *prog, const mdcc_opt_t *t, int n, int argc, char **argv, int *i);
+
+/* The option rows of a usage text. */
+void mdcc_opt_help(FILE *f, const mdcc_opt_t *t, int n, int width);
+
+/* Number parsers with the clients' messages: 0, or -1 with
+ * "PROG: FLAG: expected an integer in [LO, HI], got 'S'" (or "a number") on stderr. */
+int mdcc_parse_int(const char *prog, const char *flag, const char *s, long lo, long hi, int *out);
+int mdcc_parse_double(const char *prog, const char *flag, const char *s, double lo, double hi,
+                      double *out);
+/* "PROG: FLAG: expected an unsigned integer, got 'S'": no sign, no overflow. */
+int mdcc_parse_u64(const char *prog, const char *flag, const char *s, uint64_t *out);
+
+/* --server HOST:PORT, HOST (port 8700), ws://HOST:PORT/ or [IPv6]:PORT: 0, or -1 with
+ * "PROG: --server: expected HOST:PORT or ws://HOST:PORT/, got 'S'" printed. */
+int mdcc_parse_server(const char *prog, const char *s, char *host, size_t host_cap, int *port);
+
+#endif
