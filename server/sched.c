@@ -32,6 +32,7 @@
 
 #include "log.h"
 #include "metrics.h"
+#include "rigconn.h"
 #include "scompose.h"
 #include "wire.h"
 
@@ -85,6 +86,7 @@ void srv_request_free(srv_request_t *r) {
     mdc_proto_request_free(&r->preq);
     mdc_motion_free(r->a);
     mdc_motion_free(r->b);
+    srv_rigconn_request_free(r);
     free(r);
 }
 
@@ -434,6 +436,13 @@ static int start_request(worker_t *w, srv_request_t *r) {
         return -1;
     }
     mdc_error_t err = {{0}};
+    if (r->rig && srv_rigconn_prepare(r, &err) < 0) {
+        pthread_mutex_lock(&s->lock);
+        active_unlink(s, r);
+        pthread_mutex_unlock(&s->lock);
+        end_request_code(s, r, SRV_OUT_INVALID, MDC_PROTO_EUNSUPPORTED, err.msg);
+        return -1;
+    }
     if (r->is_compose) {
         int code = MDC_PROTO_EINTERNAL;
         int chunk = r->chunk > 0 ? r->chunk : s->p.frames_per_chunk;
@@ -541,6 +550,16 @@ static void finish_request(worker_t *w, srv_request_t *r) {
         return;
     }
     d.seams = seams;
+    int on_rig = r->rig && r->preq.output != MDC_PROTO_OUT_POSITIONS;
+    mdc_proto_rig_seam_t *rseams = on_rig ? calloc((size_t) d.n_samples * 2, sizeof *rseams) : NULL;
+    mdc_proto_rig_p95_t *rp95 = on_rig ? calloc((size_t) d.n_samples, sizeof *rp95) : NULL;
+    if (on_rig && (!rseams || !rp95)) {
+        free(seams), free(rseams), free(rp95);
+        end_request(s, r, SRV_OUT_FAILED, "out of memory");
+        return;
+    }
+    d.rig_seams = rseams;
+    d.rig_p95 = rp95;
     int chunk = r->chunk > 0 ? r->chunk : s->p.frames_per_chunk;
     for (int smp = 0; smp < r->tp.n_samples; smp++) {
         if (atomic_load(&r->stop)) break;
@@ -548,18 +567,54 @@ static void finish_request(worker_t *w, srv_request_t *r) {
         mdc_error_t err = {{0}};
         int rc = mdc_transition_result(r->tr, smp, &m, &err);
         if (rc < 0) {
-            free(seams);
+            free(seams), free(rseams), free(rp95);
             end_request(s, r, SRV_OUT_FAILED, err.msg[0] ? err.msg : mdc_strerror(rc));
             return;
         }
         d.n_frames = m->n_frames;
         mdc_transition_seams(m, his, gap, &seams[smp]);
+        srv_rig_sample_t rs;
+        memset(&rs, 0, sizeof rs);
+        unsigned char *contacts = r->preq.contacts ? malloc((size_t) m->n_frames) : NULL;
+        if (rc == 0 && r->preq.contacts)
+            rc = contacts ? mdc_rig_wire_contacts(m, his, gap, contacts, &err)
+                          : mdc_error_set(&err, MDC_ENOMEM, "out of memory");
+        if (rc == 0 && on_rig) rc = srv_rigconn_solve(r, m, his, gap, &rs, &err);
+        if (rc < 0) {
+            mdc_motion_free(m);
+            free(contacts);
+            free(seams), free(rseams), free(rp95);
+            end_request(s, r, SRV_OUT_FAILED, err.msg[0] ? err.msg : mdc_strerror(rc));
+            return;
+        }
+        if (on_rig) {
+            for (int k = 0; k < 2 && k < rs.n_seams; k++) rseams[2 * smp + k] = rs.seam[k];
+            rp95[smp] = rs.p95;
+        }
         for (int f = 0; f < m->n_frames; f += chunk) {
             int n = m->n_frames - f < chunk ? m->n_frames - f : chunk;
-            srv_msg_t *msg = srv_wire_frames(r, m, smp, f, n);
-            if (!msg) {
+            srv_wire_rows_t rows = {
+                .pos = r->preq.output != MDC_PROTO_OUT_ROTATIONS
+                           ? m->pos + (size_t) f * MDC_H36M_JOINTS * 3
+                           : NULL,
+                .n_rig = on_rig ? rs.n_joints : 0,
+                .rot = on_rig ? rs.rot + (size_t) f * rs.n_joints * 4 : NULL,
+                .root = on_rig ? rs.root + (size_t) f * 3 : NULL,
+                .contacts = contacts ? contacts + f : NULL,
+            };
+            srv_msg_t *msg = srv_wire_frames_rows(r, &rows, smp, f, n, m->rate);
+            /* binary with positions and rotations: the kind-1 message follows the kind-3 one */
+            srv_msg_t *msg2 = NULL;
+            if (msg && on_rig && rows.pos && r->preq.encoding == MDC_PROTO_ENC_BINARY) {
+                rows.n_rig = 0;
+                msg2 = srv_wire_frames_rows(r, &rows, smp, f, n, m->rate);
+            }
+            if (!msg || (on_rig && rows.pos && r->preq.encoding == MDC_PROTO_ENC_BINARY && !msg2)) {
+                srv_msg_free(msg);
                 mdc_motion_free(m);
-                free(seams);
+                free(contacts);
+                srv_rig_sample_close(&rs);
+                free(seams), free(rseams), free(rp95);
                 end_request(s, r, SRV_OUT_FAILED, "out of memory encoding frames");
                 return;
             }
@@ -568,14 +623,17 @@ static void finish_request(worker_t *w, srv_request_t *r) {
                 srv_metrics_observe(SRV_H_TTFF, r->t_first_frame - r->t_recv);
             }
             emit(s, msg);
+            if (msg2) emit(s, msg2);
             srv_metrics_count(SRV_C_FRAMES, (uint64_t) n);
             d.frames_sent += n;
         }
+        free(contacts);
+        srv_rig_sample_close(&rs);
         if (r->preq.n_imu > 0) {
             long long n = stream_imu(s, r, m, smp, his, gap, &err);
             if (n < 0) {
                 mdc_motion_free(m);
-                free(seams);
+                free(seams), free(rseams), free(rp95);
                 end_request(s, r, SRV_OUT_FAILED, err.msg[0] ? err.msg : mdc_strerror((int) n));
                 return;
             }
@@ -585,7 +643,7 @@ static void finish_request(worker_t *w, srv_request_t *r) {
     }
     int stop = atomic_load(&r->stop);
     if (stop) {
-        free(seams);
+        free(seams), free(rseams), free(rp95);
         end_request(s, r, stop, outcome_message(stop));
         return;
     }
@@ -597,7 +655,7 @@ static void finish_request(worker_t *w, srv_request_t *r) {
     d.steps = (long long) mdc_transition_steps_total(r->tr) * d.n_samples;
     d.mean_batch = r->n_batches ? (double) r->rows_sum / (double) r->n_batches : 0;
     srv_msg_t *msg = srv_wire_done(r, &d);
-    free(seams);
+    free(seams), free(rseams), free(rp95);
     if (msg) msg->flags |= SRV_MSG_FINAL;
     emit(s, msg);
     srv_metrics_request_outcome(SRV_OUT_DONE);

@@ -33,9 +33,12 @@
 #include <stdatomic.h>
 #include <stdint.h>
 
+#include "bvh.h"
 #include "outq.h"
 #include "proto.h"
 #include "transition.h"
+
+struct srv_rig; /* rigconn.h */
 
 /* ------------------------------------------------------------------ models */
 
@@ -64,6 +67,8 @@ typedef struct srv_request {
     double t_recv;                    /* srv_now() when the message arrived */
     double deadline;                  /* srv_now()-based deadline, 0 = none */
     int is_compose;                   /* a `compose` (scompose.h), else a `complete` */
+    struct srv_rig *rig;              /* rotation clips: the connection's rig (a reference,
+                                       * rigconn.h), else NULL */
 
     /* scheduler-private */
     struct srv_request *next, *prev; /* pending queue or active registry */
@@ -75,6 +80,8 @@ typedef struct srv_request {
     mdc_transition_params_t tp;
     mdc_transition_t *tr;             /* complete */
     struct srv_compose *cs;           /* compose: built at admission (scompose.c) */
+    mdc_bvh_t **rig_clips;            /* (n_rig_clips) rotation clips on the rig (rigconn.c) */
+    int n_rig_clips;
     int steps_since_progress;
     long long rows_sum, n_batches; /* batch sizes this request saw */
 } srv_request_t;

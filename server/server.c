@@ -61,6 +61,7 @@
 #include "outq.h"
 #include "bvhmap.h"
 #include "proto.h"
+#include "rigconn.h"
 #include "rxcheck.h"
 #include "sched.h"
 #include "wire.h"
@@ -99,6 +100,7 @@ typedef struct sess {
     inflight_t *inf;
     int n_inf, cap_inf;
     uint32_t next_handle;
+    srv_rig_t *rig; /* the declared rig (rigconn.h), NULL until one is */
     /* http */
     char *http_body;
     size_t http_len;
@@ -458,6 +460,13 @@ static void on_complete(srv_t *s, sess_t *ss, mdc_proto_msg_t *msg, double t_rec
             return;
         }
     }
+    mdc_proto_err_t rerr;
+    if (srv_rigconn_check(ss->rig, &msg->req, compose ? "compose" : "complete", &s->lim, id,
+                          &rerr) < 0) {
+        srv_metrics_request_outcome(SRV_OUT_INVALID);
+        sess_send(s, ss, srv_wire_perr(ss->id, &rerr));
+        return;
+    }
     if (inf_find_id(ss, id)) {
         refuse(s, ss, SRV_OUT_INVALID, MDC_PROTO_EDUP_ID, id,
                "a request with this id is still running on this connection");
@@ -492,6 +501,7 @@ static void on_complete(srv_t *s, sess_t *ss, mdc_proto_msg_t *msg, double t_rec
     snprintf(r->id, sizeof r->id, "%s", id);
     r->preq = msg->req; /* moves the arrays */
     memset(&msg->req, 0, sizeof msg->req);
+    if (r->preq.clips[0].n_rig_joints) r->rig = srv_rig_retain(ss->rig);
     r->seed = r->preq.has_seed ? r->preq.seed : pick_seed(s);
     r->chunk = r->preq.chunk > 0 ? r->preq.chunk : s->cfg->frames_per_chunk;
     r->t_recv = t_recv;
@@ -631,6 +641,7 @@ static void on_message(srv_t *s, sess_t *ss, const char *data, size_t len, int b
     case MDC_PROTO_T_COMPOSE: on_complete(s, ss, &msg, t_recv); break;
     case MDC_PROTO_T_CANCEL: on_cancel(s, ss, &msg); break;
     case MDC_PROTO_T_STATUS: on_status(s, ss, &msg); break;
+    case MDC_PROTO_T_RIG: sess_send(s, ss, srv_rigconn_declare(ss->id, &ss->rig, &msg.rig)); break;
     default:
         send_error(s, ss, MDC_PROTO_EUNKNOWN_TYPE, NULL, "message type not handled by the server");
     }
@@ -694,6 +705,75 @@ static int token_equal(const char *want, size_t wl, const char *got, size_t gl) 
     for (size_t i = 0; i < wl; i++)
         diff |= (unsigned char) want[i] ^ (unsigned char) (gl ? got[i % gl] : 0);
     return diff == 0;
+}
+
+/* The prefix of the browser form of the token: a Sec-WebSocket-Protocol value
+ * "base64url.bearer.mdcd.<token in base64url without padding>" (PROTOCOL.md, "Browser
+ * authentication"), after Kubernetes' "base64url.bearer.authorization.k8s.io.". */
+#define TOKEN_SUBPROTOCOL "base64url.bearer.mdcd."
+
+/* Decodes base64url without padding (RFC 4648 section 5); -1 on a character outside the
+ * alphabet, a '=' or an impossible length. */
+static long b64url_decode(const char *in, size_t n, char *out, size_t cap) {
+    unsigned acc = 0;
+    int bits = 0;
+    size_t o = 0;
+    if (n % 4 == 1) return -1;
+    for (size_t i = 0; i < n; i++) {
+        char c = in[i];
+        int v = c >= 'A' && c <= 'Z'   ? c - 'A'
+                : c >= 'a' && c <= 'z' ? c - 'a' + 26
+                : c >= '0' && c <= '9' ? c - '0' + 52
+                : c == '-'             ? 62
+                : c == '_'             ? 63
+                                       : -1;
+        if (v < 0) return -1;
+        acc = (acc << 6) | (unsigned) v;
+        bits += 6;
+        if (bits >= 8) {
+            bits -= 8;
+            if (o >= cap) return -1;
+            out[o++] = (char) ((acc >> bits) & 0xff);
+        }
+    }
+    return (long) o;
+}
+
+/* 1 when a Sec-WebSocket-Protocol value of the list carries the right token. Every value
+ * with the prefix is compared (in constant time, like the header), so a wrong one can never
+ * pass because a later one is right only by position. */
+static int subprotocol_token_ok(const srv_t *s, const char *list) {
+    const size_t pl = strlen(TOKEN_SUBPROTOCOL);
+    int ok = 0;
+    for (const char *p = list; *p;) {
+        while (*p == ' ' || *p == '\t' || *p == ',') p++;
+        const char *e = p;
+        while (*e && *e != ',' && *e != ' ' && *e != '\t') e++;
+        if ((size_t) (e - p) > pl && memcmp(p, TOKEN_SUBPROTOCOL, pl) == 0) {
+            char tok[1100];
+            long n = b64url_decode(p + pl, (size_t) (e - p) - pl, tok, sizeof tok);
+            if (n > 0 && token_equal(s->token, s->token_len, tok, (size_t) n)) ok = 1;
+            memset(tok, 0, sizeof tok);
+        }
+        p = e;
+    }
+    return ok;
+}
+
+/* The Sec-WebSocket-Protocol list with every token value replaced, for messages and logs. */
+static void redact_protocols(const char *list, char *out, size_t n) {
+    size_t o = 0;
+    const size_t pl = strlen(TOKEN_SUBPROTOCOL);
+    for (const char *p = list; *p && o + 1 < n;) {
+        if (strncmp(p, TOKEN_SUBPROTOCOL, pl) == 0) {
+            o += (size_t) snprintf(out + o, n - o, "%s<token>", TOKEN_SUBPROTOCOL);
+            if (o >= n) o = n - 1;
+            while (*p && *p != ',' && *p != ' ') p++;
+            continue;
+        }
+        out[o++] = *p++;
+    }
+    out[o < n ? o : n - 1] = 0;
 }
 
 /* 1 when no token is configured or the request carries `Authorization: Bearer <token>`. */
@@ -797,22 +877,30 @@ static int offers_subprotocol(const char *list) {
 
 static int confirm_upgrade(srv_t *s, struct lws *wsi) {
     /* Without this check libwebsockets drops a handshake whose subprotocol list lacks ours
-     * with no HTTP status at all; a client deserves a 400 that says what to offer. */
-    char pl[256] = "";
+     * with no HTTP status at all; a client deserves a 400 that says what to offer. The list
+     * may carry the token (browsers), so it is redacted before it reaches a message. */
+    char pl[2048] = "";
     int pn = lws_hdr_copy(wsi, pl, sizeof pl, WSI_TOKEN_PROTOCOL);
     if (pn <= 0 || !offers_subprotocol(pl)) {
-        char d[320];
+        char d[320], red[256];
+        redact_protocols(pn > 0 ? pl : "", red, sizeof red);
         if (pn <= 0)
-            snprintf(d, sizeof d, "no Sec-WebSocket-Protocol header; offer %s",
-                     MDC_PROTO_SUBPROTOCOL);
+            snprintf(d, sizeof d, "no Sec-WebSocket-Protocol header (or longer than %zu bytes); "
+                     "offer %s", sizeof pl - 1, MDC_PROTO_SUBPROTOCOL);
         else
             snprintf(d, sizeof d, "Sec-WebSocket-Protocol offers '%.200s'; this server speaks %s",
-                     pl, MDC_PROTO_SUBPROTOCOL);
+                     red, MDC_PROTO_SUBPROTOCOL);
+        memset(pl, 0, sizeof pl);
         return refuse_http(s, wsi, HTTP_STATUS_BAD_REQUEST, "subprotocol", d);
     }
-    if (!authorized(s, wsi))
+    /* the header, or (browsers) the token as a subprotocol value; /metrics takes the header
+     * only (on_http) */
+    int ok = authorized(s, wsi) || (s->token && subprotocol_token_ok(s, pl));
+    memset(pl, 0, sizeof pl);
+    if (!ok)
         return refuse_http(s, wsi, HTTP_STATUS_UNAUTHORIZED, "token",
-                           "missing or wrong Authorization: Bearer token");
+                           "missing or wrong token (Authorization: Bearer, or the "
+                           "base64url.bearer.mdcd. subprotocol value)");
     char origin[256];
     if (!origin_allowed(s, wsi, origin, sizeof origin))
         return refuse_http(s, wsi, HTTP_STATUS_FORBIDDEN, "origin", origin);
@@ -1049,6 +1137,8 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
         sess_drop_output(s, ss);
         free(ss->rx);
         free(ss->inf);
+        srv_rig_release(ss->rig);
+        ss->rig = NULL;
         table_del(s, ss);
         s->n_ws--;
         srv_metrics_gauge_set(SRV_G_OPEN_CONNS, s->n_ws);

@@ -109,6 +109,32 @@ srv_msg_t *srv_wire_frames(const srv_request_t *r, const mdc_motion_t *mo, int s
     return m;
 }
 
+srv_msg_t *srv_wire_frames_rows(const srv_request_t *r, const srv_wire_rows_t *rows, int sample,
+                                int first, int count, double rate) {
+    mdc_proto_frames_t f;
+    memset(&f, 0, sizeof f);
+    snprintf(f.id, sizeof f.id, "%s", r->id);
+    f.handle = r->handle;
+    f.sample = sample;
+    f.first = first;
+    f.count = count;
+    f.rate = rate;
+    f.data = rows->pos;
+    f.n_rig_joints = rows->n_rig;
+    f.rotations = rows->n_rig ? rows->rot : NULL;
+    f.root = rows->n_rig ? rows->root : NULL;
+    f.contacts = rows->contacts;
+    mdc_proto_buf_t b;
+    mdc_proto_buf_init(&b, LWS_PRE);
+    int bin = r->preq.encoding == MDC_PROTO_ENC_BINARY;
+    int rc = !bin             ? mdc_proto_encode_frames(&b, &f)
+             : rows->n_rig > 0 ? mdc_proto_encode_rigframes_bin(&b, &f)
+                               : mdc_proto_encode_frames_bin(&b, &f);
+    srv_msg_t *m = take(&b, rc, r, 0, SRV_KIND_FRAMES, bin ? SRV_MSG_BINARY : 0);
+    if (m) m->rows = count;
+    return m;
+}
+
 srv_msg_t *srv_wire_imu(const srv_request_t *r, int sample, int sensor, int first, int count,
                         int channels, double rate, const float *data) {
     mdc_proto_imu_chunk_t c;
@@ -161,6 +187,8 @@ srv_msg_t *srv_wire_done(const srv_request_t *r, const srv_done_info_t *d) {
                 o2->acc = st->acc_jump[k];
             }
     o.seams = seams;
+    o.rig_seams = d->rig_seams;
+    o.rig_p95 = d->rig_p95;
     o.steps = d->steps;
     o.frames_sent = d->frames_sent;
     o.imu_sent = d->imu_sent;

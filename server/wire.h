@@ -29,6 +29,20 @@ srv_msg_t *srv_wire_progress(const srv_request_t *r, int done, int total);
 srv_msg_t *srv_wire_frames(const srv_request_t *r, const mdc_motion_t *m, int sample, int first,
                            int count);
 
+/* The rows of one frames chunk (minor 3), each array starting at the chunk's first frame:
+ * positions (count, 17, 3) or NULL, rig rotations (count, n_rig, 4) and root (count, 3) when
+ * n_rig > 0, contact bytes (count) or NULL. JSON: one message with all of them. Binary:
+ * n_rig > 0 gives kind 3 (rotations and contacts), else kind 1 (positions and contacts); a
+ * caller with both sends the kind-3 message, then again with n_rig 0 for the kind-1 one. */
+typedef struct srv_wire_rows {
+    const float *pos;
+    int n_rig;
+    const float *rot, *root;
+    const unsigned char *contacts;
+} srv_wire_rows_t;
+srv_msg_t *srv_wire_frames_rows(const srv_request_t *r, const srv_wire_rows_t *rows, int sample,
+                                int first, int count, double rate);
+
 /* IMU samples [first, first + count) of sensor `sensor` for sample `sample`; data is
  * (count, channels) floats. */
 srv_msg_t *srv_wire_imu(const srv_request_t *r, int sample, int sensor, int first, int count,
@@ -46,6 +60,9 @@ typedef struct srv_done_info {
     int n_junctions, n_layout;
     const int *layout;
     const mdc_seam_stats_t *seams;
+    /* rig requests (minor 3), else NULL: (n_samples, 2) rotation seams, (n_samples) p95 */
+    const mdc_proto_rig_seam_t *rig_seams;
+    const mdc_proto_rig_p95_t *rig_p95;
 } srv_done_info_t;
 srv_msg_t *srv_wire_done(const srv_request_t *r, const srv_done_info_t *d);
 
