@@ -310,13 +310,19 @@ static void progress(const char *what, int done, int total, double t) {
 /* Motion matching: the training split's best segment for every window (one search over all
  * windows), placed and blended into the window's own frames. Returns 0, 1 when the database
  * has no segment for some window (err says why), or -1 with err. */
+typedef struct mm_cost {
+    double build, search; /* s */
+    long n_cand;
+} mm_cost_t;
+
 static int run_mmatch(eval_t *e, score_t *s, const mdc_motion_t *const *db, int n_db,
-                      const mdc_mmatch_params_t *mp, double *build_s, mdc_error_t *err) {
+                      const mdc_mmatch_params_t *mp, mm_cost_t *cost, mdc_error_t *err) {
     double t0 = mdc_cli_now();
     mdc_mmatch_t *mm = NULL;
     int rc = mdc_mmatch_new(db, n_db, e->gap, mp, &mm, err);
     if (rc < 0) return rc == MDC_ENOTFOUND ? 1 : -1;
-    *build_s = mdc_cli_now() - t0;
+    cost->build = mdc_cli_now() - t0;
+    cost->n_cand = mdc_mmatch_n_candidates(mm);
     const int D = mdc_mmatch_dim();
     float *q = malloc(sizeof(float) * D * (size_t) e->n_win);
     long *best = malloc(sizeof(long) * (size_t) e->n_win);
@@ -334,7 +340,10 @@ static int run_mmatch(eval_t *e, score_t *s, const mdc_motion_t *const *db, int 
         /* never the window's own frames (a clip of the training split is in the database) */
         ex[w] = (mdc_mmatch_exclude_t){win->clip, win->start, win->start + e->L};
     }
-    if ((rc = mdc_mmatch_search(mm, q, e->n_win, ex, best, NULL, err)) < 0) {
+    double ts = mdc_cli_now();
+    rc = mdc_mmatch_search(mm, q, e->n_win, ex, best, NULL, err);
+    cost->search = mdc_cli_now() - ts;
+    if (rc < 0) {
         if (rc == MDC_ENOTFOUND) rc = 1; /* the caller skips the method, saying why */
         goto done;
     }
@@ -953,8 +962,8 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
     if (!o->no_mmatch) {
         mdc_mmatch_params_t mp = mdc_mmatch_default_params();
         mp.stride = (int) o->mm_stride, mp.blend = (int) o->mm_blend;
-        double build = 0;
-        int mr = run_mmatch(&e, &e.sc[M_MMATCH], S->db, S->n_db, &mp, &build, &err);
+        mm_cost_t mc = {0, 0, 0};
+        int mr = run_mmatch(&e, &e.sc[M_MMATCH], S->db, S->n_db, &mp, &mc, &err);
         if (mr < 0) {
             fprintf(stderr, "mdc eval: gap %d: %s\n", e.gap, err.msg);
             goto fail;
@@ -966,9 +975,11 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
         e.sc[M_MMATCH].run = mr == 0;
         if (!quiet && mr == 0)
             fprintf(stderr,
-                    "mdc eval: motion matching: %d training clips, stride %d, blend %d frames: "
-                    "index built in %.2f s, %d windows searched and filled in %.2f s\n",
-                    S->n_db, mp.stride, mp.blend, build, e.n_win, e.sc[M_MMATCH].wall - build);
+                    "mdc eval: motion matching: %d training clips, %ld candidates (stride %d, "
+                    "%d features), blend %d frames: index %.2f s, search of %d windows %.3f s "
+                    "(%.2f ms each), placing and scoring %.2f s\n",
+                    S->n_db, mc.n_cand, mp.stride, mdc_mmatch_dim(), mp.blend, mc.build, e.n_win,
+                    mc.search, 1e3 * mc.search / e.n_win, e.sc[M_MMATCH].wall - mc.build - mc.search);
     }
     mdc_transition_params_t tp = mdc_transition_default_params();
     tp.gap = e.gap;

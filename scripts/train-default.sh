@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# The next bundled model: the default config trained in C on all of ../shared/data with the
+# stratified validation split (core/dataset.h), sized to finish within 150 minutes on the
+# 2-core development machine when nothing else runs (docs/RESULTS.md, "Next model").
+#   scripts/train-default.sh [RUN]            default runs/next; run it again to resume
+# Environment: MDC_TRAIN_STEPS (total steps), MDC_TRAIN_SEGMENT (steps between kept
+# snapshots), MDC_TRAIN_THREADS (2), MDC_BUILD_DIR, MDC_SHARED_DIR.
+#
+# The run is a chain of `mdc train` calls, each continuing the last with --resume up to the
+# next multiple of the segment; a resumed run restores the weights, Adam, the EMA and both
+# generators, so the chain is the one run its first command describes (models/MODEL_CARD.md).
+# After each segment the EMA weights are kept as RUN/snap/model-STEP.safetensors for
+# scripts/select-checkpoint.sh, which picks one on the validation split only. Within a
+# segment a checkpoint is written every 500 steps (about 2 minutes) and on SIGINT/SIGTERM, so
+# an interrupted run loses at most that; starting this script again resumes it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${MDC_BUILD_DIR:-build}
+mdc=$build/clients/mdc
+data=${MDC_SHARED_DIR:-../shared}/data
+run=${1:-runs/next}
+threads=${MDC_TRAIN_THREADS:-2}
+# Sizing (docs/RESULTS.md, "Next model"): 222 samples/s measured at batch 64 on 2 threads
+# with all of the data (a 100 s smoke run of this command on a machine that others were
+# using, load average 3-4); 150 minutes at 222 samples/s are 31,200 steps, and 26,000 leave
+# a 17% margin for the data load, the checkpoints and a slower machine. On an idle machine
+# the default config ran 250-350 samples/s (models/MODEL_CARD.md), i.e. 80-110 minutes.
+steps=${MDC_TRAIN_STEPS:-26000}
+segment=${MDC_TRAIN_SEGMENT:-2000}
+rate=222
+# An epoch is fixed at 1,000 steps so the milestones read as thousands of steps: the rate
+# halves at 62%, 78% and 89% of the run, the shape of the bundled model's schedule
+# (11, 14 and 16 of 17.7 epochs).
+m1=$((steps * 62 / 100000)) m2=$((steps * 78 / 100000)) m3=$((steps * 89 / 100000))
+args=(--data "$data/cmu/train" --data "$data/bandai" --batch 64 --threads "$threads"
+    --epoch-steps 1000 --milestones "$m1,$m2,$m3" --gamma 0.5 --ckpt-every 500
+    --log-every 50 --val-every 500 --split-scheme stratified)
+mkdir -p "$run/snap"
+now=$(date +%s)
+echo "train-default: $steps steps at batch 64 in $run, milestones $m1,$m2,$m3 (x1000 steps);" \
+    "at $rate samples/s it ends about $(date -u -d "@$((now + steps * 64 / rate + 60))" +%H:%M) UTC"
+for ((target = segment; ; target += segment)); do
+    ((target > steps)) && target=$steps
+    if [[ -f $run/snap/model-$target.safetensors ]]; then
+        ((target == steps)) && break
+        continue
+    fi
+    if [[ -f $run/ckpt.safetensors ]]; then
+        "$mdc" train --resume "$run" "${args[@]}" --steps "$target"
+    else
+        "$mdc" train --config default --out "$run" "${args[@]}" --steps "$target" --seed 0
+    fi
+    cp "$run/model.safetensors" "$run/snap/model-$target.safetensors"
+    echo "train-default: step $target of $steps at $(date -u +%H:%M) UTC; snapshot kept"
+    ((target == steps)) && break
+done
+echo "train-default: done; choose a snapshot with scripts/select-checkpoint.sh $run"
