@@ -28,16 +28,16 @@ threads=${MDC_TRAIN_THREADS:-2}
 steps=${MDC_TRAIN_STEPS:-26000}
 segment=${MDC_TRAIN_SEGMENT:-2000}
 rate=222
-# An epoch is fixed at 1,000 steps so the milestones read as thousands of steps: the rate
+# An epoch is fixed at 100 steps so the milestones read as hundreds of steps: the rate
 # halves at 62%, 78% and 89% of the run, the shape of the bundled model's schedule
 # (11, 14 and 16 of 17.7 epochs).
-m1=$((steps * 62 / 100000)) m2=$((steps * 78 / 100000)) m3=$((steps * 89 / 100000))
+m1=$((steps * 62 / 10000)) m2=$((steps * 78 / 10000)) m3=$((steps * 89 / 10000))
 args=(--data "$data/cmu/train" --data "$data/bandai" --batch 64 --threads "$threads"
-    --epoch-steps 1000 --milestones "$m1,$m2,$m3" --gamma 0.5 --ckpt-every 500
+    --epoch-steps 100 --milestones "$m1,$m2,$m3" --gamma 0.5 --ckpt-every 500
     --log-every 50 --val-every 500 --split-scheme stratified)
 mkdir -p "$run/snap"
 now=$(date +%s)
-echo "train-default: $steps steps at batch 64 in $run, milestones $m1,$m2,$m3 (x1000 steps);" \
+echo "train-default: $steps steps at batch 64 in $run, milestones $m1,$m2,$m3 (x100 steps);" \
     "at $rate samples/s it ends about $(date -u -d "@$((now + steps * 64 / rate + 60))" +%H:%M) UTC"
 for ((target = segment; ; target += segment)); do
     ((target > steps)) && target=$steps
