@@ -20,13 +20,13 @@
 struct mdc_compose {
     const mdc_engine_t *eng;
     mdc_compose_params_t p;
-    int n;                  /* clips */
-    mdc_motion_t **clips;   /* (n) trimmed, at the model rate, placed */
-    int *gaps;              /* (n - 1) */
-    mdc_transition_t **tr;  /* (n - 1) */
-    mdc_job_t **jobs;       /* gathered jobs of unfinished junctions */
+    int n;                 /* clips */
+    mdc_motion_t **clips;  /* (n) trimmed, at the model rate, placed */
+    int *gaps;             /* (n - 1) */
+    mdc_transition_t **tr; /* (n - 1) */
+    mdc_job_t **jobs;      /* gathered jobs of unfinished junctions */
     int jobs_cap;
-    unsigned char *done;    /* (n - 1) junction finished */
+    unsigned char *done; /* (n - 1) junction finished */
 };
 
 static const char *const k_place_names[] = {"none", "translate", "align"};
@@ -78,7 +78,9 @@ static void ground_velocity(const mdc_motion_t *m, int f0, int f1, double v[2]) 
 
 /* Rigid ground-plane motion of next so that it continues prev across a gap of `gap` frames:
  * p' = R(yaw) (p - c0) + target, heights untouched. */
-static void place_clip(const mdc_motion_t *prev, mdc_motion_t *next, int gap, int place) {
+static void place_clip(const mdc_motion_t *prev, mdc_motion_t *next, int gap, int place,
+                       mdc_placement_t *how) {
+    if (how) *how = (mdc_placement_t){0};
     if (place == MDC_PLACE_NONE) return;
     const double rate = next->rate;
     const int span = (int) lround(0.2 * rate) > 0 ? (int) lround(0.2 * rate) : 1;
@@ -106,6 +108,35 @@ static void place_clip(const mdc_motion_t *prev, mdc_motion_t *next, int gap, in
         q[0] = (float) (cy * x + sy * z + target[0]);
         q[2] = (float) (-sy * x + cy * z + target[1]);
     }
+    if (how) {
+        how->yaw = yaw;
+        how->dx = target[0] - (cy * c0[0] + sy * c0[1]);
+        how->dz = target[1] - (-sy * c0[0] + cy * c0[1]);
+    }
+}
+
+int mdc_compose_place(const mdc_motion_t *prev, mdc_motion_t *next, int gap, int place,
+                      mdc_placement_t *how, mdc_error_t *err) {
+    if (!prev || !next || prev->n_frames < 1 || next->n_frames < 1 ||
+        prev->n_joints != MDC_H36M_JOINTS || next->n_joints != MDC_H36M_JOINTS)
+        return mdc_error_set(err, MDC_EINVAL, "placement needs two 17-joint clips with frames");
+    if (place < MDC_PLACE_NONE || place > MDC_PLACE_ALIGN)
+        return mdc_error_set(err, MDC_EINVAL, "unknown placement %d", place);
+    if (gap < 0) return mdc_error_set(err, MDC_EINVAL, "gap %d < 0", gap);
+    place_clip(prev, next, gap, place, how);
+    return MDC_OK;
+}
+
+void mdc_compose_apart(const mdc_motion_t *a, const mdc_motion_t *b, double *dist,
+                       double *turn_deg) {
+    const float *last = mdc_motion_at(a, a->n_frames - 1, 0), *first = mdc_motion_at(b, 0, 0);
+    double dx = first[3 * MDC_J_PELVIS] - last[3 * MDC_J_PELVIS],
+           dz = first[3 * MDC_J_PELVIS + 2] - last[3 * MDC_J_PELVIS + 2];
+    *dist = sqrt(dx * dx + dz * dz);
+    double t = heading(first) - heading(last);
+    const double pi = 3.14159265358979323846;
+    t = remainder(t, 2 * pi);
+    *turn_deg = fabs(t) * 180 / pi;
 }
 
 void mdc_compose_free(mdc_compose_t *c) {
@@ -128,15 +159,14 @@ static int prepare_clip(const mdc_compose_clip_t *cl, int k, double rate, mdc_mo
     if (!m) return mdc_error_set(err, MDC_EINVAL, "clip %d is missing", k);
     if (m->n_joints != MDC_H36M_JOINTS)
         return mdc_error_set(err, MDC_ESHAPE,
-                             "clip %d has %d joints per frame, expected %d (Human3.6M layout)",
-                             k, m->n_joints, MDC_H36M_JOINTS);
+                             "clip %d has %d joints per frame, expected %d (Human3.6M layout)", k,
+                             m->n_joints, MDC_H36M_JOINTS);
     if (!(m->rate > 0) || !isfinite(m->rate))
         return mdc_error_set(err, MDC_EINVAL, "clip %d has an invalid frame rate %g", k, m->rate);
     int first = cl->first, count = cl->count ? cl->count : m->n_frames - cl->first;
     if (first < 0 || count < 1 || first > m->n_frames - count)
-        return mdc_error_set(err, MDC_ERANGE,
-                             "clip %d: trim [%d, %d) outside its %d frames", k, first,
-                             first + (count > 0 ? count : 0), m->n_frames);
+        return mdc_error_set(err, MDC_ERANGE, "clip %d: trim [%d, %d) outside its %d frames", k,
+                             first, first + (count > 0 ? count : 0), m->n_frames);
     mdc_motion_t *s = mdc_motion_slice(m, first, count);
     if (!s) return mdc_error_set(err, MDC_ENOMEM, "clip %d: out of memory", k);
     int rc = mdc_motion_check_finite(s, err);
@@ -187,7 +217,7 @@ int mdc_compose_new(const mdc_engine_t *eng, const mdc_compose_clip_t *clips, in
     memcpy(c->gaps, gaps, sizeof(int) * (size_t) (n_clips - 1));
     for (int k = 0; k < n_clips; k++) {
         if ((rc = prepare_clip(&clips[k], k, rate, &c->clips[k], err)) < 0) goto fail;
-        if (k > 0) place_clip(c->clips[k - 1], c->clips[k], gaps[k - 1], p->place);
+        if (k > 0) place_clip(c->clips[k - 1], c->clips[k], gaps[k - 1], p->place, NULL);
     }
     for (int k = 0; k < n_clips - 1; k++) {
         mdc_transition_params_t tp = p->tp;
@@ -213,8 +243,12 @@ fail:
     return rc;
 }
 
-int mdc_compose_n_clips(const mdc_compose_t *c) { return c->n; }
-int mdc_compose_n_samples(const mdc_compose_t *c) { return c->p.tp.n_samples; }
+int mdc_compose_n_clips(const mdc_compose_t *c) {
+    return c->n;
+}
+int mdc_compose_n_samples(const mdc_compose_t *c) {
+    return c->p.tp.n_samples;
+}
 double mdc_compose_rate(const mdc_compose_t *c) {
     return mdc_model_get_config(c->eng->model)->rate_hz;
 }
@@ -294,8 +328,7 @@ int mdc_compose_gap(const mdc_compose_t *c, int k, int sample, mdc_motion_t **ou
     return *out ? MDC_OK : mdc_error_set(err, MDC_ENOMEM, "out of memory");
 }
 
-int mdc_compose_result(const mdc_compose_t *c, int sample, mdc_motion_t **out,
-                       mdc_error_t *err) {
+int mdc_compose_result(const mdc_compose_t *c, int sample, mdc_motion_t **out, mdc_error_t *err) {
     *out = NULL;
     int total = mdc_compose_layout(c, NULL);
     mdc_motion_t *m = mdc_motion_new(total, MDC_H36M_JOINTS, mdc_compose_rate(c));
@@ -320,8 +353,8 @@ int mdc_compose_result(const mdc_compose_t *c, int sample, mdc_motion_t **out,
     return MDC_OK;
 }
 
-int mdc_compose_seams(const mdc_compose_t *c, const mdc_motion_t *result,
-                      mdc_seam_stats_t *seams, mdc_error_t *err) {
+int mdc_compose_seams(const mdc_compose_t *c, const mdc_motion_t *result, mdc_seam_stats_t *seams,
+                      mdc_error_t *err) {
     int total = mdc_compose_layout(c, NULL);
     if (!result || result->n_frames != total)
         return mdc_error_set(err, MDC_ESHAPE, "result has %d frames, the composition %d",

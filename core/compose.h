@@ -68,6 +68,23 @@ typedef enum mdc_place {
 int mdc_place_parse(const char *name);
 const char *mdc_place_name(int place);
 
+/* The rigid ground-plane motion a placement applied: p' = R(yaw) p + (dx, 0, dz), with
+ * x' = cos(yaw) x + sin(yaw) z, z' = -sin(yaw) x + cos(yaw) z (rig.h's convention); all 0
+ * for MDC_PLACE_NONE. */
+typedef struct mdc_placement {
+    double yaw, dx, dz;
+} mdc_placement_t;
+
+/* Places next after prev across a gap of `gap` frames (both at the same rate) as
+ * mdc_compose_new does, in place; how (may be NULL) gets the motion applied. For a caller
+ * with one junction (`mdc complete`). */
+int mdc_compose_place(const mdc_motion_t *prev, mdc_motion_t *next, int gap, int place,
+                      mdc_placement_t *how, mdc_error_t *err);
+/* How far apart two clips are at the junction: ground distance (m) from a's last pelvis to
+ * b's first, and the turn (degrees, 0..180) between their headings. */
+void mdc_compose_apart(const mdc_motion_t *a, const mdc_motion_t *b, double *dist,
+                       double *turn_deg);
+
 /* One input clip: frames [first, first + count) of m at m's own rate (count 0: to the end). */
 typedef struct mdc_compose_clip {
     const mdc_motion_t *m;
@@ -117,11 +134,10 @@ int mdc_compose_steps_done(const mdc_compose_t *c);
 int mdc_compose_gap(const mdc_compose_t *c, int k, int sample, mdc_motion_t **out,
                     mdc_error_t *err);
 /* The whole sequence of sample s (caller frees); every junction must be finished. */
-int mdc_compose_result(const mdc_compose_t *c, int sample, mdc_motion_t **out,
-                       mdc_error_t *err);
+int mdc_compose_result(const mdc_compose_t *c, int sample, mdc_motion_t **out, mdc_error_t *err);
 /* Seam figures of every junction of a result (seams has n_clips - 1 entries). */
-int mdc_compose_seams(const mdc_compose_t *c, const mdc_motion_t *result,
-                      mdc_seam_stats_t *seams, mdc_error_t *err);
+int mdc_compose_seams(const mdc_compose_t *c, const mdc_motion_t *result, mdc_seam_stats_t *seams,
+                      mdc_error_t *err);
 
 /* Offline: runs all junctions together on ctx, one batch per network call, stage by stage. */
 int mdc_compose_run(const mdc_engine_t *eng, mdc_ctx_t *ctx, mdc_compose_t *c,

@@ -30,8 +30,9 @@ mkdir -p "$out"
     "$d1/dataset-1_run_proud_001.bvh" \
     --sensor r_wrist:bmi160 --sensor l_ankle:bmi160 --plot "$out/show-imu.svg" --out "$out/show.bvh" | tee "$out/log.txt"
 
-layout=$(sed -n 's/^layout //p' "$out/log.txt")
-"$mdc" render "$out/show.bvh" --layout "$layout" --frames 24 --trail \
+# show.bvh is on the first clip's rig (mdc compose's default for BVH); the layout of its parts
+# is in show_layout.json beside it, which mdc render reads.
+"$mdc" render "$out/show.bvh" --frames 24 --trail \
     --title "mdc compose: walk, wave, bow, kick, run (orange: generated junctions)" \
     --out "$out/show-strip.svg"
 

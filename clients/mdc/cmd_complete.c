@@ -3,17 +3,23 @@
  *
  * Reads both clips (BVH through the skeleton mapping table, 17-joint JSON/CSV, or the video
  * pose formats of core/pose_input.h with the shared input flags), resamples
- * them to the model rate, runs the masked-completion sampler and writes A's tail, the
- * generated transition and B's head in the format of the output's extension. With several
+ * them to the model rate, places B after A (--place, as mdc compose does: clips from two
+ * recordings stand anywhere in their own worlds), runs the masked-completion sampler and
+ * writes A's tail (or all of A with --whole), the generated transition and B's head (or all
+ * of B) in the format of the output's extension, with the frame layout beside it
+ * (NAME_layout.json, layout.h) and, with --report, the report as JSON. With several
  * samples, sample k > 0 goes to NAME_sK.EXT beside OUT.
  */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
 #include "cmd.h"
+#include "compose.h"
 #include "diffusion.h"
+#include "layout.h"
 #include "motion.h"
 #include "readopts.h"
 #include "rigout.h"
@@ -21,22 +27,27 @@
 #include "transition.h"
 
 static void usage(FILE *f) {
-    fprintf(f,
-            "usage: mdc complete --model M --from A --to B --gap N --out OUT [options]\n"
-            "  --model FILE     model weights (.safetensors)\n"
-            "  --from FILE      clip A (.bvh, .json, .csv); its last frames lead in\n"
-            "  --to FILE        clip B; its first frames lead out\n"
-            "  --gap N          frames to generate at the model rate\n"
-            "  --out FILE       result: .bvh, .json or .csv (A tail + transition + B head)\n"
-            "options:\n"
-            "  --samples K      independent samples (default 1)\n"
-            MDC_CLI_TRANSITION_OPTS_USAGE
-            "                   (--his / --fut: also the frames of A / B in the output)\n"
-            MDC_CLI_RIG_USAGE
-            "                   (default: a when A and OUT are .bvh, else none)\n"
-            MDC_CLI_RIG_JOINTS_USAGE
-            "  --threads T      BLAS threads (default: all cores)\n"
-            "  --quiet          no progress line\n" MDC_CLI_READ_OPTS_USAGE);
+    fprintf(f, "usage: mdc complete --model M --from A --to B --gap N --out OUT [options]\n"
+               "  --model FILE     model weights (.safetensors)\n"
+               "  --from FILE      clip A (.bvh, .json, .csv); its last frames lead in\n"
+               "  --to FILE        clip B; its first frames lead out\n"
+               "  --gap N          frames to generate at the model rate\n"
+               "  --out FILE       result: .bvh, .json or .csv (A tail + transition + B head);\n"
+               "                   the frame layout goes beside it as NAME_layout.json\n"
+               "options:\n"
+               "  --place MODE     where clip B stands: align (default: moved on the ground and\n"
+               "                   turned so it continues A's last heading and motion, as mdc\n"
+               "                   compose does), translate (moved, not turned), none (where its\n"
+               "                   recording put it; a warning when that is far from A's end)\n"
+               "  --whole          write all of A and B around the transition, not only the\n"
+               "                   context frames\n"
+               "  --report F.json  also the report (placement, layout, seams) as JSON\n"
+               "  --samples K      independent samples (default 1)\n" MDC_CLI_TRANSITION_OPTS_USAGE
+               "                   (--his / --fut: also the frames of A / B in the "
+               "output)\n" MDC_CLI_RIG_USAGE "                   (default: a when A and OUT are "
+                                             ".bvh, else none)\n" MDC_CLI_RIG_JOINTS_USAGE
+               "  --threads T      BLAS threads (default: all cores)\n"
+               "  --quiet          no progress line\n" MDC_CLI_READ_OPTS_USAGE);
 }
 
 static int quiet;
@@ -64,9 +75,29 @@ static void sample_path(const char *out, int k, char *buf, size_t n) {
     snprintf(buf, n, "%.*s_s%d%s", (int) (dot - out), out, k, dot);
 }
 
+/* Apart beyond this at the junction, B is reported as far from A's end: farther than a run
+ * covers in the gap (with half a metre of slack), or turned more than a quarter turn. */
+#define APART_SPEED 3.0 /* m/s */
+#define APART_TURN  90  /* degrees */
+
+static void json_str(FILE *f, const char *s) {
+    fputc('"', f);
+    for (; *s; s++) {
+        unsigned char c = (unsigned char) *s;
+        if (c == '"' || c == '\\')
+            fprintf(f, "\\%c", c);
+        else if (c < 0x20)
+            fprintf(f, "\\u%04x", c);
+        else
+            fputc(c, f);
+    }
+    fputc('"', f);
+}
+
 static int run(int argc, char **argv) {
     const char *model = NULL, *from = NULL, *to = NULL, *out = NULL, *rig_spec = NULL,
-               *rig_joints = NULL;
+               *rig_joints = NULL, *report = NULL;
+    int place = MDC_PLACE_ALIGN, whole = 0;
     mdc_transition_params_t p = mdc_transition_default_params();
     long gap = -1, v;
     int threads = 0;
@@ -83,6 +114,10 @@ static int run(int argc, char **argv) {
         }
         if (!strcmp(a, "--quiet")) {
             quiet = 1;
+            continue;
+        }
+        if (!strcmp(a, "--whole")) {
+            whole = 1;
             continue;
         }
         if (i + 1 >= argc) {
@@ -102,7 +137,16 @@ static int run(int argc, char **argv) {
             rig_spec = val;
         else if (!strcmp(a, "--rig-joints"))
             rig_joints = val;
-        else if (!strcmp(a, "--gap")) {
+        else if (!strcmp(a, "--report"))
+            report = val;
+        else if (!strcmp(a, "--place")) {
+            place = mdc_place_parse(val);
+            if (place < 0) {
+                fprintf(stderr, "mdc complete: --place %s: expected align, translate or none\n",
+                        val);
+                return 2;
+            }
+        } else if (!strcmp(a, "--gap")) {
             if (mdc_cli_int("complete", a, val, 1, 100000, &gap)) return 2;
         } else if (!strcmp(a, "--threads")) {
             if (mdc_cli_int("complete", a, val, 1, 256, &v)) return 2;
@@ -119,6 +163,16 @@ static int run(int argc, char **argv) {
         return 2;
     }
     p.gap = (int) gap;
+    if (report && access(report, F_OK) != 0) {
+        /* the folder must exist: checked before sampling, so nothing is written on a typo */
+        FILE *probe = fopen(report, "w");
+        if (!probe) {
+            fprintf(stderr, "mdc complete: --report %s: cannot write there\n", report);
+            return 2;
+        }
+        fclose(probe);
+        remove(report);
+    }
     threads = mdc_cli_set_threads(threads);
 
     mdc_error_t err = {{0}};
@@ -142,14 +196,34 @@ static int run(int argc, char **argv) {
         if (rd == MDC_ENOTFOUND) status = 2; /* a skeleton nothing maps: input error */
         goto done;
     }
+    /* Placement of B after A (core/compose.h), and how far apart the clips are then. */
+    mdc_placement_t how = {0};
+    if (mdc_compose_place(a, b, p.gap, place, &how, &err) < 0) {
+        fprintf(stderr, "mdc complete: %s\n", err.msg);
+        goto done;
+    }
+    double apart = 0, turn = 0, gap_s = (p.gap + 1) / a->rate;
+    mdc_compose_apart(a, b, &apart, &turn);
+    char warning[512] = "";
+    if (apart > APART_SPEED * gap_s + 0.5 || turn > APART_TURN)
+        snprintf(warning, sizeof warning,
+                 "clip B starts %.2f m from where A ends and faces %.0f degrees away, for a "
+                 "transition of %.2f s%s",
+                 apart, turn, gap_s,
+                 place == MDC_PLACE_ALIGN ? ""
+                                          : "; --place align (the default) puts B where "
+                                            "A's motion carries it");
+    if (warning[0]) fprintf(stderr, "mdc complete: warning: %s\n", warning);
     if (mdc_transition_new(eng, a, b, &p, &tr, &err) < 0) {
         fprintf(stderr, "mdc complete: %s\n", err.msg);
         goto done;
     }
     /* The output rig, checked before sampling (docs/RIGS.md, "Output on a rig"). */
     if (rig_spec && strcmp(rig_spec, "none") && !mdc_cli_is_bvh(out)) {
-        fprintf(stderr, "mdc complete: --rig %s needs a .bvh --out (got %s); pass --rig none "
-                        "for JSON or CSV\n", rig_spec, out);
+        fprintf(stderr,
+                "mdc complete: --rig %s needs a .bvh --out (got %s); pass --rig none "
+                "for JSON or CSV\n",
+                rig_spec, out);
         status = 2;
         goto done;
     }
@@ -179,44 +253,130 @@ static int run(int argc, char **argv) {
     double t2 = mdc_cli_now();
     int his, g, fut;
     mdc_transition_layout(tr, &his, &g, &fut);
-    for (int k = 0; k < p.n_samples; k++) {
-        mdc_motion_t *res = NULL;
-        char path[4096];
-        sample_path(out, k, path, sizeof path);
-        if (mdc_transition_result(tr, k, &res, &err) < 0 ||
-            (!rig.rig && mdc_motion_write(res, path, &err) < 0)) {
-            fprintf(stderr, "mdc complete: %s: %s\n", path, err.msg);
-            mdc_motion_free(res);
+    FILE *rf = NULL;
+    if (report) {
+        rf = fopen(report, "w");
+        if (!rf) {
+            fprintf(stderr, "mdc complete: cannot write %s\n", report);
             goto done;
         }
+        fprintf(rf, "{\"command\": \"complete\", \"model\": ");
+        json_str(rf, model);
+        fprintf(rf, ", \"from\": ");
+        json_str(rf, from);
+        fprintf(rf, ", \"to\": ");
+        json_str(rf, to);
+        fprintf(rf,
+                ",\n \"gap\": %d, \"model_rate\": %g, \"steps\": %d, \"whole\": %s,\n"
+                " \"place\": \"%s\", \"placement\": {\"yaw_deg\": %.3f, \"dx_m\": %.4f, "
+                "\"dz_m\": %.4f},\n \"apart\": {\"distance_m\": %.4f, \"turn_deg\": %.2f}, "
+                "\"warning\": ",
+                g, a->rate, mdc_transition_steps_total(tr), whole ? "true" : "false",
+                mdc_place_name(place), how.yaw * 180 / 3.14159265358979323846, how.dx, how.dz,
+                apart, turn);
+        if (warning[0])
+            json_str(rf, warning);
+        else
+            fprintf(rf, "null");
+        fprintf(rf, ",\n \"samples\": [");
+    }
+    int ok = 1;
+    for (int k = 0; k < p.n_samples && ok; k++) {
+        mdc_motion_t *res = NULL, *full = NULL;
+        char path[4096];
+        sample_path(out, k, path, sizeof path);
+        ok = 0;
+        if (mdc_transition_result(tr, k, &res, &err) < 0) {
+            fprintf(stderr, "mdc complete: %s: %s\n", path, err.msg);
+            break;
+        }
+        /* The written sequence: A's tail (all of A with --whole), the gap, B's head (or all of
+         * B, placed). The transition's own A and B frames are the input frames bit for bit. */
+        int na = whole ? a->n_frames : his, nb = whole ? b->n_frames : fut;
+        const mdc_motion_t *seq = res;
+        if (whole) {
+            mdc_motion_t *pre = mdc_motion_slice(a, 0, a->n_frames - his),
+                         *post = mdc_motion_slice(b, fut, b->n_frames - fut), *tmp = NULL;
+            if (pre && post && (tmp = mdc_motion_concat(pre, res)))
+                full = mdc_motion_concat(tmp, post);
+            mdc_motion_free(pre), mdc_motion_free(post), mdc_motion_free(tmp);
+            if (!full) {
+                fprintf(stderr, "mdc complete: out of memory\n");
+                mdc_motion_free(res);
+                break;
+            }
+            seq = full;
+        }
+        int counts[3] = {na, g, nb};
+        const char *names[2] = {from, to};
+        mdc_cli_rig_report_t rrep = {0};
+        if (!rig.rig && (mdc_motion_write(seq, path, &err) < 0 ||
+                         mdc_cli_layout_write(path, seq->rate, counts, 3, names, &err) < 0)) {
+            fprintf(stderr, "mdc complete: %s: %s\n", path, err.msg);
+            mdc_motion_free(res), mdc_motion_free(full);
+            break;
+        }
         if (rig.rig) {
-            double mr = res->rate;
-            mdc_motion_t *pa = mdc_motion_slice(res, 0, his), *pg = mdc_motion_slice(res, his, g),
-                         *pb = mdc_motion_slice(res, his + g, fut);
+            double mr = seq->rate;
+            mdc_motion_t *pa = mdc_motion_slice(seq, 0, na), *pg = mdc_motion_slice(seq, na, g),
+                         *pb = mdc_motion_slice(seq, na + g, nb);
             mdc_rig_part_t parts[3] = {
-                {.pos = pa, .bvh = clip[0].bvh, .map = clip[0].map, .t0 = (a->n_frames - his) / mr},
+                {.pos = pa, .bvh = clip[0].bvh, .map = clip[0].map, .t0 = (a->n_frames - na) / mr},
                 {.pos = pg},
-                {.pos = pb, .bvh = clip[1].bvh, .map = clip[1].map},
+                {.pos = pb,
+                 .bvh = clip[1].bvh,
+                 .map = clip[1].map,
+                 .yaw = how.yaw,
+                 .dx = how.dx,
+                 .dz = how.dz},
             };
             int bad = !pa || !pg || !pb ||
                       mdc_cli_rig_write("complete", &rig, parts, 3, mr, path, k ? NULL : rig_joints,
-                                        clip, 2, !quiet);
+                                        clip, 2, !quiet, &rrep);
             mdc_motion_free(pa), mdc_motion_free(pg), mdc_motion_free(pb);
             if (bad) {
-                mdc_motion_free(res);
-                goto done;
+                mdc_motion_free(res), mdc_motion_free(full);
+                break;
             }
         }
         mdc_seam_stats_t seams;
         mdc_transition_seams(res, his, g, &seams);
         printf("%s %s: %d frames at %g Hz (A %d + generated %d + B %d); seam jumps "
                "pos %.3f/%.3f m, vel %.2f/%.2f m/s, acc %.1f/%.1f m/s^2\n",
-               rig.rig ? "17-joint motion of" : "wrote", path, res->n_frames, res->rate, his, g,
-               fut, seams.pos_jump[0],
-               seams.pos_jump[1], seams.vel_jump[0], seams.vel_jump[1], seams.acc_jump[0],
-               seams.acc_jump[1]);
-        mdc_motion_free(res);
+               rig.rig ? "17-joint motion of" : "wrote", path, seq->n_frames, seq->rate, na, g, nb,
+               seams.pos_jump[0], seams.pos_jump[1], seams.vel_jump[0], seams.vel_jump[1],
+               seams.acc_jump[0], seams.acc_jump[1]);
+        if (rf) {
+            fprintf(rf, "%s\n  {\"path\": ", k ? "," : "");
+            json_str(rf, path);
+            fprintf(rf,
+                    ", \"frames\": %d, \"rate\": %g, \"layout\": [%d, %d, %d],\n"
+                    "   \"seams\": {\"pos_m\": [%.5f, %.5f], \"vel_m_s\": [%.4f, %.4f], "
+                    "\"acc_m_s2\": [%.3f, %.3f]}",
+                    seq->n_frames, seq->rate, na, g, nb, seams.pos_jump[0], seams.pos_jump[1],
+                    seams.vel_jump[0], seams.vel_jump[1], seams.acc_jump[0], seams.acc_jump[1]);
+            if (rig.rig) {
+                fprintf(rf,
+                        ",\n   \"rig\": {\"frames\": %d, \"rate\": %g, \"seam_vel_deg_s\": "
+                        "%.2f, \"seam_acc_deg_s2\": %.1f, \"clip_vel_p95_deg_s\": %.2f, "
+                        "\"clip_acc_p95_deg_s2\": %.1f, \"worst_joint\": ",
+                        rrep.frames, rrep.rate, rrep.vel, rrep.acc, rrep.vel95, rrep.acc95);
+                json_str(rf, rrep.worst_joint);
+                fprintf(rf, ", \"worst_ratio\": %.3f}", rrep.worst_ratio);
+            }
+            fprintf(rf, "}");
+        }
+        mdc_motion_free(res), mdc_motion_free(full);
+        ok = 1;
     }
+    if (rf) {
+        fprintf(rf, "],\n \"sampling_s\": %.4f, \"load_s\": %.4f}\n", t2 - t1, t1 - t0);
+        if (fclose(rf) != 0) {
+            fprintf(stderr, "mdc complete: cannot write %s\n", report);
+            ok = 0;
+        }
+    }
+    if (!ok) goto done;
     printf("sampling: %d steps x %d sample(s) in %.3f s (%d BLAS threads); load %.3f s\n",
            mdc_transition_steps_total(tr), p.n_samples, t2 - t1, threads, t1 - t0);
     status = 0;

@@ -21,6 +21,7 @@
 #include "diffusion.h"
 #include "imu.h"
 #include "imu_plot.h"
+#include "layout.h"
 #include "metrics.h"
 #include "motion.h"
 #include "readopts.h"
@@ -44,8 +45,8 @@ static void usage(FILE *f) {
             "options:\n"
             "  --place MODE     align (default: turn and move each clip to continue the last)\n"
             "                   | translate (move only) | none (clips stay where they are)\n"
-            "  --samples K      independent samples (sample k > 0 goes to NAME_sK.EXT)\n"
-            MDC_CLI_TRANSITION_OPTS_USAGE
+            "  --samples K      independent samples (sample k > 0 goes to "
+            "NAME_sK.EXT)\n" MDC_CLI_TRANSITION_OPTS_USAGE
             "                   (junction k draws from a seed derived from --seed)\n"
             "  --sensor SPEC    virtual IMU over the whole sequence (repeatable; grammar of\n"
             "                   `mdc imu --help`), e.g. --sensor l_wrist:bmi160\n"
@@ -53,10 +54,8 @@ static void usage(FILE *f) {
             "  --imu-rate HZ    sensor rate (default 100)\n"
             "  --imu-cutoff HZ  IMU derivative estimator cut-off (default min(6, model rate/3))\n"
             "  --imu-raw        IMU from the motion as given, no estimator (docs/IMU.md)\n"
-            "  --plot FILE.svg  IMU plot with the generated junctions shaded\n"
-            MDC_CLI_RIG_USAGE
-            "                   (default none; a = clip 1, b = clip 2)\n"
-            MDC_CLI_RIG_JOINTS_USAGE
+            "  --plot FILE.svg  IMU plot with the generated junctions shaded\n" MDC_CLI_RIG_USAGE
+            "                   (default none; a = clip 1, b = clip 2)\n" MDC_CLI_RIG_JOINTS_USAGE
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --quiet          no progress line\n"
             "Input flags below apply to the clips listed after them (give them again to\n"
@@ -76,8 +75,7 @@ static void on_progress(void *user, int done, int total) {
     }
 }
 
-static void with_suffix(const char *out, const char *suffix, const char *ext, char *buf,
-                        size_t n) {
+static void with_suffix(const char *out, const char *suffix, const char *ext, char *buf, size_t n) {
     const char *dot = strrchr(out, '.');
     const char *slash = strrchr(out, '/');
     if (!dot || (slash && dot < slash)) dot = out + strlen(out);
@@ -86,8 +84,8 @@ static void with_suffix(const char *out, const char *suffix, const char *ext, ch
 
 typedef struct clip_arg {
     const char *path;
-    const char *trim; /* "A:B" or NULL */
-    long gap;         /* -1: the default */
+    const char *trim;   /* "A:B" or NULL */
+    long gap;           /* -1: the default */
     mdc_read_opts_t ro; /* the input flags in force where the clip was listed */
 } clip_arg_t;
 
@@ -190,10 +188,10 @@ static int run(int argc, char **argv) {
     int n_clips = 0;
     mdc_read_opts_t ro = mdc_read_opts_default();
     if (!ca) return 1;
-#define FAIL2()                                                                                \
-    do {                                                                                       \
-        free(ca);                                                                              \
-        return 2;                                                                              \
+#define FAIL2()                                                                                    \
+    do {                                                                                           \
+        free(ca);                                                                                  \
+        return 2;                                                                                  \
     } while (0)
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -252,8 +250,9 @@ static int run(int argc, char **argv) {
             ca[n_clips - 1].trim = val;
         } else if (!strcmp(a, "--place")) {
             if ((place = mdc_place_parse(val)) < 0) {
-                fprintf(stderr, "mdc compose: --place: expected align, translate or none, got "
-                                "'%s'\n",
+                fprintf(stderr,
+                        "mdc compose: --place: expected align, translate or none, got "
+                        "'%s'\n",
                         val);
                 FAIL2();
             }
@@ -341,8 +340,8 @@ static int run(int argc, char **argv) {
             goto done;
         }
         clips[k] = (mdc_compose_clip_t){m[k], 0, 0};
-        if (ca[k].trim && parse_trim(ca[k].trim, m[k], &clips[k].first, &clips[k].count,
-                                     ca[k].path) < 0) {
+        if (ca[k].trim &&
+            parse_trim(ca[k].trim, m[k], &clips[k].first, &clips[k].count, ca[k].path) < 0) {
             status = 2;
             goto done;
         }
@@ -358,7 +357,9 @@ static int run(int argc, char **argv) {
         fprintf(stderr, "mdc compose: %s\n", err.msg);
         goto done;
     }
-    /* The output rig, checked before sampling (docs/RIGS.md, "Output on a rig"). */
+    /* The output rig, checked before sampling (docs/RIGS.md, "Output on a rig"): the first
+     * clip's own by default when it and the output are BVH. */
+    if (!rig_spec && mdc_cli_is_bvh(out) && mdc_cli_is_bvh(ca[0].path)) rig_spec = "a";
     if (rig_spec && strcmp(rig_spec, "none")) {
         const char **paths = calloc((size_t) n_clips, sizeof *paths);
         bvhs = calloc((size_t) n_clips, sizeof *bvhs);
@@ -369,8 +370,10 @@ static int run(int argc, char **argv) {
         }
         int bad = 0;
         if (!mdc_cli_is_bvh(out)) {
-            fprintf(stderr, "mdc compose: --rig %s needs a .bvh --out (got %s); pass --rig none "
-                            "for JSON or CSV\n", rig_spec, out);
+            fprintf(stderr,
+                    "mdc compose: --rig %s needs a .bvh --out (got %s); pass --rig none "
+                    "for JSON or CSV\n",
+                    rig_spec, out);
             bad = 2;
         }
         for (int k = 0; k < n_clips && !bad; k++) {
@@ -380,8 +383,7 @@ static int run(int argc, char **argv) {
                 bad = 1;
             }
         }
-        if (!bad && mdc_cli_rig_open("compose", rig_spec, paths, bvhs, n_clips, &rig) != 0)
-            bad = 2;
+        if (!bad && mdc_cli_rig_open("compose", rig_spec, paths, bvhs, n_clips, &rig) != 0) bad = 2;
         free(paths);
         if (bad) {
             status = bad;
@@ -426,9 +428,14 @@ static int run(int argc, char **argv) {
         with_suffix(out, suffix, NULL, path, sizeof path);
         mdc_motion_t *res = NULL;
         mdc_seam_stats_t *seams = calloc((size_t) n_clips, sizeof *seams);
-        if (!seams || mdc_compose_result(c, s, &res, &err) < 0 ||
-            mdc_compose_seams(c, res, seams, &err) < 0 ||
-            (!rig.rig && mdc_motion_write(res, path, &err) < 0)) {
+        const char **names = calloc((size_t) n_clips, sizeof *names);
+        for (int k = 0; names && k < n_clips; k++) names[k] = ca[k].path;
+        int wrc = !names || !seams || mdc_compose_result(c, s, &res, &err) < 0 ||
+                  mdc_compose_seams(c, res, seams, &err) < 0 ||
+                  (!rig.rig && (mdc_motion_write(res, path, &err) < 0 ||
+                                mdc_cli_layout_write(path, rate, parts, n_parts, names, &err) < 0));
+        free(names);
+        if (wrc) {
             fprintf(stderr, "mdc compose: %s: %s\n", path, seams ? err.msg : "out of memory");
             free(seams);
             mdc_motion_free(res);
@@ -478,8 +485,8 @@ static int run(int argc, char **argv) {
                 if (rc == MDC_OK && plot && s == 0)
                     rc = write_plot(&o, parts, n_parts, rate, plot, &err);
                 if (rc == MDC_OK)
-                    printf("wrote %s: %d sensor(s) x %d samples at %g Hz%s%s\n", ipath,
-                           o.n_sensors, o.n_samples, o.rate, plot && s == 0 ? " + " : "",
+                    printf("wrote %s: %d sensor(s) x %d samples at %g Hz%s%s\n", ipath, o.n_sensors,
+                           o.n_samples, o.rate, plot && s == 0 ? " + " : "",
                            plot && s == 0 ? plot : "");
                 mdc_imu_output_close(&o);
             }

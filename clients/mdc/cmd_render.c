@@ -9,12 +9,14 @@
  * CLI's exit codes (2 for what the user asked that cannot be drawn, 1 for files) and prints
  * one summary line.
  */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
 #include "cmd.h"
+#include "layout.h"
 #include "motion.h"
 #include "readopts.h"
 #include "svg_skeleton.h"
@@ -39,7 +41,8 @@ static void usage(FILE *f) {
             "  --spread S       strip: each pose in its own cell (default); world: poses at\n"
             "                   their world positions, so the distance travelled shows\n"
             "  --layout A,B,..  frame counts clip,gap,clip,... as mdc compose reports them;\n"
-            "                   must sum to the motion's frames at --rate\n"
+            "                   must sum to the motion's frames at --rate (default: the\n"
+            "                   NAME_layout.json mdc complete / compose wrote beside it)\n"
             "  --trail          add the pelvis path seen from above\n"
             "  --width PX       picture width (default: 100 px per pose, 640..2400)\n"
             "  --height PX      picture height (default: from a 240 px pose row)\n"
@@ -192,6 +195,38 @@ static int run_render(int argc, char **argv) {
     p.last = (int) to;
     p.width = (int) width;
     p.height = (int) height;
+    /* Without --layout, the layout mdc complete / compose wrote beside the motion
+     * (NAME_layout.json, layout.h), its frame boundaries moved to the rate read at. */
+    char lpath[4096] = "";
+    if (!n_layout) {
+        double lrate = 0;
+        int n = mdc_cli_layout_read(in, layout, MDC_SVG_SKEL_MAX_PARTS, &lrate, &err);
+        if (n < 0) {
+            fprintf(stderr, "mdc render: %s (pass --layout A,B,... instead)\n", err.msg);
+            mdc_motion_free(m);
+            return 2;
+        }
+        if (n > 0 && lrate > 0) {
+            long at = 0, prev = 0, total = 0;
+            for (int i = 0; i < n; i++) total += layout[i];
+            for (int i = 0; i < n; i++) {
+                at += layout[i];
+                long b = i == n - 1 ? m->n_frames : lround(at * m->rate / lrate);
+                layout[i] = (int) (b - prev);
+                prev = b;
+            }
+            long want = lround((total - 1) * m->rate / lrate) + 1;
+            if (labs(want - m->n_frames) <= 1) {
+                n_layout = n;
+                mdc_cli_layout_path(in, lpath, sizeof lpath);
+            } else if (!quiet) {
+                fprintf(stderr,
+                        "mdc render: note: the layout beside %s counts %ld frames at %g Hz, "
+                        "the motion has %d at %g Hz; not used\n",
+                        in, total, lrate, m->n_frames, m->rate);
+            }
+        }
+    }
     p.layout = n_layout ? layout : NULL;
     p.n_layout = n_layout;
     int rc = mdc_svg_skel_write(m, &p, out, &err);
@@ -207,11 +242,11 @@ static int run_render(int argc, char **argv) {
         static const char *const views[3] = {"side", "front", "top"};
         struct stat st;
         long kb = stat(out, &st) == 0 ? (long) ((st.st_size + 1023) / 1024) : -1;
-        printf("mdc render: %d poses of %s (frames %d..%d of %d at %g Hz, %s view%s%s) -> %s "
+        printf("mdc render: %d poses of %s (frames %d..%d of %d at %g Hz, %s view%s%s%s%s) -> %s "
                "(%ld kB)\n",
                np, base, fr[0], fr[np - 1], m->n_frames, m->rate, views[p.view],
                p.spread == MDC_SVG_SPREAD_WORLD ? ", world spread" : "",
-               n_layout > 1 ? ", layout coloured" : "", out, kb);
+               n_layout > 1 ? ", layout coloured" : "", lpath[0] ? " from " : "", lpath, out, kb);
     }
     mdc_motion_free(m);
     return 0;

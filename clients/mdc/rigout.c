@@ -8,14 +8,14 @@
  */
 #include "rigout.h"
 
-#include <stdlib.h>
-
-#include "compose.h"
-
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+
+#include "compose.h"
+#include "layout.h"
 
 int mdc_cli_is_bvh(const char *path) {
     const char *dot = strrchr(path, '.'), *slash = strrchr(path, '/');
@@ -155,7 +155,8 @@ static int write_joints(const mdc_cli_rig_t *r, const mdc_rig_seq_t *seq, const 
 
 int mdc_cli_rig_write(const char *cmd, const mdc_cli_rig_t *r, const mdc_rig_part_t *parts,
                       int n_parts, double model_rate, const char *path, const char *joints_path,
-                      const mdc_cli_bvh_t *clips, int n_clips, int verbose) {
+                      const mdc_cli_bvh_t *clips, int n_clips, int verbose,
+                      mdc_cli_rig_report_t *rep) {
     mdc_error_t err = {{0}};
     mdc_rig_seq_t *seq = NULL;
     mdc_rig_params_t p = mdc_rig_default_params();
@@ -199,10 +200,29 @@ int mdc_cli_rig_write(const char *cmd, const mdc_cli_rig_t *r, const mdc_rig_par
         if (seq->copied[k])
             printf("%s clip %d = rows %d..%d of its file", k ? "," : ";", k / 2, seq->row0[k],
                    seq->row0[k] + seq->first[k + 1] - seq->first[k] - 1);
+    int *counts = malloc(sizeof(int) * (size_t) n_parts);
+    if (!counts) {
+        fprintf(stderr, "\nmdc %s: out of memory\n", cmd);
+        mdc_rig_rot_stats_free(&rs);
+        mdc_rig_seq_free(seq);
+        return 1;
+    }
     printf("\nrig layout ");
-    for (int k = 0; k < n_parts; k++)
-        printf("%s%d", k ? "," : "", seq->first[k + 1] - seq->first[k]);
-    printf(" (frames at %g Hz, for mdc render --layout)\n", mdc_rig_rate(r->rig));
+    for (int k = 0; k < n_parts; k++) {
+        counts[k] = seq->first[k + 1] - seq->first[k];
+        printf("%s%d", k ? "," : "", counts[k]);
+    }
+    char lpath[4096];
+    mdc_cli_layout_path(path, lpath, sizeof lpath);
+    printf(" (frames at %g Hz; in %s, which mdc render reads)\n", mdc_rig_rate(r->rig), lpath);
+    int lrc = mdc_cli_layout_write(path, mdc_rig_rate(r->rig), counts, n_parts, NULL, &err);
+    free(counts);
+    if (lrc < 0) {
+        fprintf(stderr, "mdc %s: %s\n", cmd, err.msg);
+        mdc_rig_rot_stats_free(&rs);
+        mdc_rig_seq_free(seq);
+        return 1;
+    }
     double wv = 0, wa = 0, wr = 0;
     int wj = -1;
     for (int s = 0; s < rs.n_seams; s++) {
@@ -214,6 +234,17 @@ int mdc_cli_rig_write(const char *cmd, const mdc_cli_rig_t *r, const mdc_rig_par
            "%.0f deg/s^2; the clips' own p95 %.0f deg/s, %.0f deg/s^2; worst joint relative to "
            "its own p95: %s (x%.2f)\n",
            wv, wa, v95, a95, wj >= 0 ? seq->bvh->joints[wj].name : "-", wr);
+    if (rep) {
+        *rep = (mdc_cli_rig_report_t){.frames = seq->bvh->n_frames,
+                                      .rate = mdc_rig_rate(r->rig),
+                                      .vel = wv,
+                                      .acc = wa,
+                                      .vel95 = v95,
+                                      .acc95 = a95,
+                                      .worst_ratio = wr};
+        snprintf(rep->worst_joint, sizeof rep->worst_joint, "%s",
+                 wj >= 0 ? seq->bvh->joints[wj].name : "-");
+    }
     if (verbose)
         for (int s = 0; s < rs.n_seams; s++)
             printf("  seam %d (%s of junction %d): vel %.0f deg/s, acc %.0f deg/s^2, worst "
@@ -281,8 +312,8 @@ int mdc_cli_rig_write_compose(const char *cmd, const mdc_cli_rig_t *r, const mdc
             parts[2 * k + 1].pos = gaps[k];
         }
     }
-    status =
-        mdc_cli_rig_write(cmd, r, parts, n_parts, rate, path, joints_path, bvhs, n_clips, verbose);
+    status = mdc_cli_rig_write(cmd, r, parts, n_parts, rate, path, joints_path, bvhs, n_clips,
+                               verbose, NULL);
 done:
     for (int k = 0; gaps && k < n_clips; k++) mdc_motion_free(gaps[k]);
     free(gaps);

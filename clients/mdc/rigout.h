@@ -47,9 +47,22 @@ void mdc_cli_rig_close(mdc_cli_rig_t *r);
  * the table maps, which frames were generated, and per frame the 17 points of the output and
  * the 17 targets the solve aimed at (metres, +Y up; null for copied frames). Returns 0, or
  * 1 after printing the error. */
+/* What mdc_cli_rig_write measured, for a command's JSON report. */
+typedef struct mdc_cli_rig_report {
+    int frames;          /* of the written file, at rate */
+    double rate;         /* the rig's frame rate (Hz) */
+    double vel, acc;     /* worst angular velocity (deg/s) and acceleration (deg/s^2) at a seam */
+    double vel95, acc95; /* the clips' own 95th percentiles */
+    char worst_joint[96];
+    double worst_ratio; /* that joint's acceleration against its own p95 */
+} mdc_cli_rig_report_t;
+
+/* As above; the frame layout at the rig's rate also goes beside path (layout.h), and rep (or
+ * NULL) gets the figures printed. */
 int mdc_cli_rig_write(const char *cmd, const mdc_cli_rig_t *r, const mdc_rig_part_t *parts,
                       int n_parts, double model_rate, const char *path, const char *joints_path,
-                      const mdc_cli_bvh_t *clips, int n_clips, int verbose);
+                      const mdc_cli_bvh_t *clips, int n_clips, int verbose,
+                      mdc_cli_rig_report_t *rep);
 
 /* mdc compose: sample s of a finished composition on the rig. clips are the inputs given to
  * mdc_compose_new (unplaced motions and trims at the model rate), bvhs their files. */

@@ -61,10 +61,16 @@ check "align + IMU exits 0" "[[ $rc == 0 ]]"
 check "BVH written" "grep -q '^MOTION' $tmp/a.bvh"
 check "IMU CSV written beside it" "[[ -s $tmp/a_imu.csv ]] && grep -q 'l_wrist_ax' $tmp/a_imu.csv"
 n_frames=$(grep -m1 '^Frames:' "$tmp/a.bvh" | awk '{print $2}')
+ftime=$(grep -m1 '^Frame Time:' "$tmp/a.bvh" | awk '{print $3}')
 n_imu=$(grep -v '^#' "$tmp/a_imu.csv" | tail -n +2 | wc -l)
-# 100 Hz over (frames - 1) / 50 s: 2 (frames - 1) + 1 samples
-check "IMU spans the whole sequence ($n_imu samples for $n_frames frames)" \
-    "[[ $n_imu == \$((2 * (n_frames - 1) + 1)) ]]"
+# The BVH is on the first clip's rig (its rate); the IMU is at 100 Hz over the model-rate
+# sequence, whose parts the rig output rounds to whole frames of its own rate: the two
+# durations agree to within two rig frames (at 30 Hz, 7 samples).
+want_imu=$(awk -v n="$n_frames" -v t="$ftime" 'BEGIN { printf "%d", (n - 1) * t * 100 + 0.5 + 1 }')
+check "BVH on the first clip's rig by default (Frame Time $ftime)" \
+    "grep -q 'on clip A.s skeleton' $tmp/alog && [[ \$(sed -n '1,/^MOTION/p' $tmp/a.bvh | grep -c JOINT) -gt 16 ]]"
+check "IMU spans the whole sequence ($n_imu samples for $n_frames frames, want ${want_imu})" \
+    "[[ \$(( n_imu - want_imu )) -ge -7 && \$(( n_imu - want_imu )) -le 7 ]]"
 check "plot shades both junctions" "[[ \$(grep -c 'f2e6c9' $tmp/imu.svg) == 8 ]]"
 
 # Outputs that are not regular files (a fifo here; /dev/null alike) are written in place, not

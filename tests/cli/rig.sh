@@ -52,11 +52,27 @@ def same(r, s): return len(r) == len(s) and all(abs(x - y) <= 1e-6 * max(1, abs(
 # A's part is a run of consecutive rows of A; find where it starts.
 start = next((k for k in range(len(A)) if same(T[0], A[k])), -1)
 okA = start >= 0 and all(same(T[i], A[start + i]) for i in range(na))
-okB = all(same(T[na + ng + i], B[i]) for i in range(nb))
+# B is placed after A (--place align, the default): its root's six channels move, the rest not
+okB = all(same(T[na + ng + i][6:], B[i][6:]) for i in range(nb))
 print("A rows %s (from row %d), B rows %s" % ("equal" if okA else "differ", start, "equal" if okB else "differ"))
 PY
 cat "$tmp/rows"
-check "clip frames are the files' own rows" "grep -q 'A rows equal .* B rows equal' $tmp/rows"
+check "clip frames are the files' own rows (B's root placed)" "grep -q 'A rows equal .* B rows equal' $tmp/rows"
+# --place none: B's rows as they are, its root too.
+run --place none --out "$tmp/tn.bvh" --quiet >"$tmp/nlog" 2>&1
+nlayout=$(sed -n 's/^rig layout \([0-9,]*\) .*/\1/p' "$tmp/nlog")
+python3 - "$b" "$tmp/tn.bvh" "$nlayout" >"$tmp/nrows" <<'PY'
+import sys
+def rows(p):
+    t = open(p).read().split("MOTION")[1].split("\n")
+    i = next(k for k, l in enumerate(t) if l.startswith("Frame Time"))
+    return [[float(x) for x in l.split()] for l in t[i + 1:] if l.strip()]
+B, T = rows(sys.argv[1]), rows(sys.argv[2])
+na, ng, nb = [int(x) for x in sys.argv[3].split(",")]
+same = lambda r, s: len(r) == len(s) and all(abs(x - y) <= 1e-6 * max(1, abs(y)) for x, y in zip(r, s))
+print("B rows %s" % ("equal" if all(same(T[na + ng + i], B[i]) for i in range(nb)) else "differ"))
+PY
+check "--place none: B's rows are its file's own, root included" "grep -q 'B rows equal' $tmp/nrows"
 start=$(sed -n 's/.*(from row \([0-9]*\)).*/\1/p' "$tmp/rows")
 check "the report names those rows (A from row ${start:-?})" \
     "grep -q 'clip 0 = rows $start\.\.' $tmp/log && grep -q 'clip 1 = rows 0\.\.' $tmp/log"

@@ -64,7 +64,7 @@ mdc-stream --server "$srv" --compose "$walk" "$bow" --gaps 40 --steps 4 --seed 3
     --binary --out "$tmp/n.bvh" --quiet 2>"$tmp/err"
 rc=$?
 mdc compose --model "$tmp/m.safetensors" "$walk" --gap 40 "$bow" --steps 4 --seed 3 --place none \
-    --out "$tmp/o.bvh" --quiet >/dev/null 2>&1
+    --rig none --out "$tmp/o.bvh" --quiet >/dev/null 2>&1
 check "--place none, binary encoding, BVH: identical to mdc compose --place none (rc $rc)" \
     "[[ $rc == 0 ]] && cmp -s $tmp/n.bvh $tmp/o.bvh"
 
