@@ -321,6 +321,7 @@ int mdc_proto_encode_done(mdc_proto_buf_t *b, const mdc_proto_done_t *m) {
     w_kdbl(b, "first_frame_ms", m->first_frame_ms);
     w_kdbl(b, "compute_ms", m->compute_ms);
     w_kdbl(b, "total_ms", m->total_ms);
+    if (m->rig_seams) w_kdbl(b, "rig_ms", isfinite(m->rig_ms) ? m->rig_ms : 0);
     W_LIT(b, "}");
     W_KEY(b, "quality");
     W_LIT(b, "{");

@@ -292,7 +292,8 @@ static int parse_done(mdc__pctx_t *c, const cJSON *o, mdc_proto_smsg_t *out) {
         if ((rc = get_d(c, t, "queue_ms", &d->queue_ms)) < 0 ||
             (rc = get_d(c, t, "first_frame_ms", &d->first_frame_ms)) < 0 ||
             (rc = get_d(c, t, "compute_ms", &d->compute_ms)) < 0 ||
-            (rc = get_d(c, t, "total_ms", &d->total_ms)) < 0)
+            (rc = get_d(c, t, "total_ms", &d->total_ms)) < 0 ||
+            (rc = get_d(c, t, "rig_ms", &d->rig_ms)) < 0)
             return rc;
         mdc__pop(c, old);
     }

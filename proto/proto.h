@@ -465,6 +465,7 @@ typedef struct mdc_proto_done {
     /* rig requests (minor 3); NULL otherwise: rig_seams (samples, n_seams), rig_p95 (samples) */
     const mdc_proto_rig_seam_t *rig_seams;
     const mdc_proto_rig_p95_t *rig_p95;
+    double rig_ms; /* rig requests: time spent on the rig (clips in, solve out), in compute_ms */
 } mdc_proto_done_t;
 
 /* One of the 17 joints' mapping onto a rig, in the rig reply. */

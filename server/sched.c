@@ -436,7 +436,10 @@ static int start_request(worker_t *w, srv_request_t *r) {
         return -1;
     }
     mdc_error_t err = {{0}};
-    if (r->rig && srv_rigconn_prepare(r, &err) < 0) {
+    double t_rig = srv_now();
+    int prep = r->rig ? srv_rigconn_prepare(r, &err) : 0;
+    r->rig_s += srv_now() - t_rig;
+    if (prep < 0) {
         pthread_mutex_lock(&s->lock);
         active_unlink(s, r);
         pthread_mutex_unlock(&s->lock);
@@ -579,7 +582,9 @@ static void finish_request(worker_t *w, srv_request_t *r) {
         if (rc == 0 && r->preq.contacts)
             rc = contacts ? mdc_rig_wire_contacts(m, his, gap, contacts, &err)
                           : mdc_error_set(&err, MDC_ENOMEM, "out of memory");
+        double t_rig = srv_now();
         if (rc == 0 && on_rig) rc = srv_rigconn_solve(r, m, his, gap, &rs, &err);
+        if (on_rig) r->rig_s += srv_now() - t_rig;
         if (rc < 0) {
             mdc_motion_free(m);
             free(contacts);
@@ -653,6 +658,7 @@ static void finish_request(worker_t *w, srv_request_t *r) {
     d.total_ms = (now - r->t_recv) * 1e3;
     d.first_frame_ms = r->t_first_frame ? (r->t_first_frame - r->t_recv) * 1e3 : 0;
     d.steps = (long long) mdc_transition_steps_total(r->tr) * d.n_samples;
+    d.rig_ms = r->rig_s * 1e3;
     d.mean_batch = r->n_batches ? (double) r->rows_sum / (double) r->n_batches : 0;
     srv_msg_t *msg = srv_wire_done(r, &d);
     free(seams), free(rseams), free(rp95);

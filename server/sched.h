@@ -82,6 +82,7 @@ typedef struct srv_request {
     struct srv_compose *cs;           /* compose: built at admission (scompose.c) */
     mdc_bvh_t **rig_clips;            /* (n_rig_clips) rotation clips on the rig (rigconn.c) */
     int n_rig_clips;
+    double rig_s;                     /* seconds spent on the rig (done.timings.rig_ms) */
     int steps_since_progress;
     long long rows_sum, n_batches; /* batch sizes this request saw */
 } srv_request_t;

@@ -63,6 +63,7 @@ typedef struct srv_done_info {
     /* rig requests (minor 3), else NULL: (n_samples, 2) rotation seams, (n_samples) p95 */
     const mdc_proto_rig_seam_t *rig_seams;
     const mdc_proto_rig_p95_t *rig_p95;
+    double rig_ms;
 } srv_done_info_t;
 srv_msg_t *srv_wire_done(const srv_request_t *r, const srv_done_info_t *d);
 
