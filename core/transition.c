@@ -556,7 +556,7 @@ static void fix_bones(const mdc_transition_t *tr, float *gen, int first, int n) 
         /* Pelvis layout: the pelvis point, both hips and (nearly) the spine's base are one rigid
          * bone in a body, but the network places the pelvis point against the hips freely,
          * and mid-gap it drifts towards the layout of the other dataset's skeletons (4 cm
-         * below the hip line where the clips have it 2.5 cm above, on CMU). The pelvis point
+         * above the hip line where the clips have it 2.6 cm below, on CMU). The pelvis point
          * is put where the clips have it in the frame of the generated hips and spine
          * (interpolated from A's last to B's first frame); the hips, legs and spine keep the
          * network's positions, so only the root moves. */

@@ -46,8 +46,8 @@
  * and B's first frame (the directions stay the network's). First, the pelvis point is put
  * where the clips have it relative to the hips: in a body the pelvis point and both hips are
  * one rigid bone, but the network places them freely, and mid-gap it drifts towards the
- * layout of another dataset's skeletons (on CMU clips, 4 cm below the hip line where the
- * clips have it 2.5 cm above), which no rig can play. Its offset in the frame of the hip line
+ * layout of another dataset's skeletons (on CMU clips, 4 cm above the hip line where the
+ * clips have it 2.6 cm below), which no rig can play. Its offset in the frame of the hip line
  * and the spine point is interpolated from A's last to B's first frame; the hips, legs and
  * spine keep their places. This runs after seam blending; next to a seam the blended frames
  * already have the known frames' lengths and layout, so it moves them little there.
