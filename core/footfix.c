@@ -32,7 +32,8 @@
  *    with no step in position. Right next to a seam the ankle may stay up to 1 cm under it
  *    (fading to 0 over ramp_frames), so a dip at the seam does not become a step.
  * 5. Legs. Every moved leg is re-solved by two-bone IK from its hip (mdc_footfix_leg_ik):
- *    lengths kept, the knee turned about its old hinge axis and on its old side, the interior
+ *    lengths kept, the knee turned about its old hinge axis and on its old side (over a
+ *    pinned contact, about the contact's mean hinge axis: hold_hinges), the interior
  *    knee angle at most knee_max_deg (a target out of reach is pulled towards the hip along a
  *    soft saturation, so the foot then slips or lifts a little instead of the leg
  *    stretching). A near-straight leg turns a millimetre of ankle into centimetres of knee, so
@@ -92,8 +93,18 @@ static double dot3(const double *a, const double *b) {
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
+/* mdc_footfix_leg_ik with the old bend plane's normal given (hold != NULL) instead of taken
+ * from the old knee: the knee then turns about that axis, on the side the old knee was. */
+static int leg_ik(const float *hip, float *knee, float *ankle, const double *target,
+                  double knee_max_deg, const double *hold);
+
 int mdc_footfix_leg_ik(const float *hip, float *knee, float *ankle, const double *target,
                        double knee_max_deg) {
+    return leg_ik(hip, knee, ankle, target, knee_max_deg, NULL);
+}
+
+static int leg_ik(const float *hip, float *knee, float *ankle, const double *target,
+                  double knee_max_deg, const double *hold) {
     double k0[3], s0[3], t[3];
     for (int a = 0; a < 3; a++) {
         k0[a] = (double) knee[a] - hip[a];
@@ -127,6 +138,11 @@ int mdc_footfix_leg_ik(const float *hip, float *knee, float *ankle, const double
      * n = (knee - hip) x (ankle - hip), on the side the old knee was (the hinge axis is kept) */
     double nn[3] = {k0[1] * a0[2] - k0[2] * a0[1], k0[2] * a0[0] - k0[0] * a0[2],
                     k0[0] * a0[1] - k0[1] * a0[0]};
+    if (hold) {
+        double sc = sqrt(dot3(nn, nn)), sg = dot3(nn, hold) < 0 ? -1.0 : 1.0;
+        if (sc < 1e-9) sc = L1 * L1;
+        for (int a = 0; a < 3; a++) nn[a] = sg * sc * hold[a];
+    }
     double v[3] = {u[1] * nn[2] - u[2] * nn[1], u[2] * nn[0] - u[0] * nn[2],
                    u[0] * nn[1] - u[1] * nn[0]};
     double nv = sqrt(dot3(v, v));
@@ -280,6 +296,65 @@ static double pin_offset(const pin_ctx_t *c, int g) {
     return hypot(q[0] - p[0], q[2] - p[2]);
 }
 
+/* Frames over which a held bend plane fades in and out at a contact's edges. */
+#define HOLD_RAMP 4
+
+/* The bend-plane normal each pinned frame's leg solve keeps (HN, (n, 3); zero where the
+ * network's own is kept). A planted foot holds the shank's twist (the tibia cannot turn about
+ * its axis against the floor), but the network's knee wanders sideways during a contact, which
+ * turns the leg's plane about the hip-ankle line and with it the shank: over the validation
+ * windows that was most of the generated ankles' angular rate (docs/RESULTS.md, "Virtual
+ * IMU"). So over each contact (a run of known frames) the plane's normal is held at the
+ * contact's mean (the network's normals weighted by the bend's sine), faded in and out over
+ * HOLD_RAMP frames; the IK turns the knee about the held axis. */
+static void hold_hinges(const float *pose, int n, int hj, int kj, int aj,
+                        const unsigned char *known, double *HN) {
+    const int J3 = 3 * MDC_H36M_JOINTS;
+    memset(HN, 0, sizeof(double) * 3 * (size_t) n);
+    for (int g = 0; g < n;) {
+        if (!known[g]) {
+            g++;
+            continue;
+        }
+        int r0 = g, r1 = g;
+        while (r1 + 1 < n && known[r1 + 1]) r1++;
+        g = r1 + 1;
+        double m[3] = {0, 0, 0};
+        for (int i = r0; i <= r1; i++) {
+            const float *P = pose + (size_t) i * J3;
+            double u[3], a[3], c[3];
+            for (int k = 0; k < 3; k++)
+                u[k] = (double) P[3 * kj + k] - P[3 * hj + k],
+                a[k] = (double) P[3 * aj + k] - P[3 * hj + k];
+            c[0] = u[1] * a[2] - u[2] * a[1], c[1] = u[2] * a[0] - u[0] * a[2],
+            c[2] = u[0] * a[1] - u[1] * a[0];
+            double lu = sqrt(dot3(u, u)), la = sqrt(dot3(a, a));
+            if (lu < 1e-9 || la < 1e-9) continue;
+            for (int k = 0; k < 3; k++) m[k] += c[k] / (lu * la); /* |c| / (lu la): the sine */
+        }
+        double mn = sqrt(dot3(m, m));
+        if (mn < 1e-3 * (r1 - r0 + 1)) continue; /* straight throughout: no plane to hold */
+        for (int i = r0; i <= r1; i++) {
+            const float *P = pose + (size_t) i * J3;
+            double u[3], a[3], c[3];
+            for (int k = 0; k < 3; k++)
+                u[k] = (double) P[3 * kj + k] - P[3 * hj + k],
+                a[k] = (double) P[3 * aj + k] - P[3 * hj + k];
+            c[0] = u[1] * a[2] - u[2] * a[1], c[1] = u[2] * a[0] - u[0] * a[2],
+            c[2] = u[0] * a[1] - u[1] * a[0];
+            double cn = sqrt(dot3(c, c));
+            double w = smooth5((double) (i - r0 + 1) / (HOLD_RAMP + 1)) *
+                       smooth5((double) (r1 - i + 1) / (HOLD_RAMP + 1));
+            double sg = dot3(c, m) < 0 ? -1.0 : 1.0, h[3], hn;
+            for (int k = 0; k < 3; k++)
+                h[k] = w * m[k] / mn + (1 - w) * (cn > 1e-12 ? sg * c[k] / cn : m[k] / mn);
+            hn = sqrt(dot3(h, h));
+            if (hn < 1e-9) continue;
+            for (int k = 0; k < 3; k++) HN[3 * (size_t) i + k] = h[k] / hn;
+        }
+    }
+}
+
 int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b,
                       const mdc_footfix_params_t *p, mdc_footfix_stats_t *stats, mdc_error_t *err) {
     if (stats) memset(stats, 0, sizeof *stats);
@@ -335,7 +410,10 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
     static const int knees[2] = {MDC_J_R_KNEE, MDC_J_L_KNEE};
     static const int hips[2] = {MDC_J_R_HIP, MDC_J_L_HIP};
     float *out = malloc(sizeof(float) * (size_t) n * J3);
-    if (!out) {
+    double *HN = malloc(sizeof(double) * 3 * (size_t) n); /* (n, 3) held bend-plane normals */
+    if (!out || !HN) {
+        free(out);
+        free(HN);
         free(blk);
         return mdc_error_set(err, MDC_ENOMEM, "foot solve: out of memory for %d frames", n);
     }
@@ -450,6 +528,7 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
         /* legs: IK, then the knee's change smoothed in time (a near-straight leg turns a
          * millimetre of ankle into centimetres of knee), the shin re-aimed at the target */
         const int hj = hips[f], kj = knees[f];
+        hold_hinges(out, n, hj, kj, j, known, HN);
         int any = 0;
         for (int g = 0; g < n; g++) {
             float *pose = out + (size_t) g * J3;
@@ -457,10 +536,12 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
             double dd = 0;
             for (int k = 0; k < 3; k++) dd = fmax(dd, fabs(na3[3 * g + k] - old[k]));
             for (int k = 0; k < 3; k++) D[3 * g + k] = 0;
-            if (dd < 1e-7) continue;
+            const double *hg = HN + 3 * (size_t) g;
+            if (dd < 1e-7 && !(dot3(hg, hg) > 0)) continue; /* a held plane re-solves anyway */
             float kn[3] = {pose[3 * kj], pose[3 * kj + 1], pose[3 * kj + 2]};
             float an[3] = {pose[3 * j], pose[3 * j + 1], pose[3 * j + 2]};
-            st.clamped += mdc_footfix_leg_ik(pose + 3 * hj, kn, an, na3 + 3 * g, p->knee_max_deg);
+            st.clamped += leg_ik(pose + 3 * hj, kn, an, na3 + 3 * g, p->knee_max_deg,
+                                 dot3(hg, hg) > 0 ? hg : NULL);
             for (int k = 0; k < 3; k++) D[3 * g + k] = (double) kn[k] - pose[3 * kj + k];
             any = 1;
         }
@@ -505,7 +586,8 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
                 g < n - RS) {
                 /* the smoothed knee would leave the ankle under the floor: away from the
                  * seams (where the knee's change fades out) this frame takes the exact solve */
-                mdc_footfix_leg_ik(hip, kn, an, na3 + 3 * g, p->knee_max_deg);
+                const double *hg = HN + 3 * (size_t) g;
+                leg_ik(hip, kn, an, na3 + 3 * g, p->knee_max_deg, dot3(hg, hg) > 0 ? hg : NULL);
                 continue;
             }
             for (int k = 0; k < 3; k++) {
@@ -516,6 +598,7 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
     }
     memcpy(gen, out, sizeof(float) * (size_t) n * J3);
     free(out);
+    free(HN);
     free(blk);
     if (stats) *stats = st;
     return MDC_OK;

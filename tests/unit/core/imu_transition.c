@@ -5,8 +5,10 @@
  * sampler), IMU with the default estimator at 100 Hz over the whole sequence.
  *
  * Checked: pelvis |a| 99th percentile under 3 g over the whole sequence and in the generated
- * part; pelvis |a| median within 10 % of g in each clip part; the composition's first and last
- * 100 ms against its interior 99th percentile (|a| of pelvis and head, 1.2x). Printed, not
+ * part; pelvis |a| median within 10 % of g in each CMU clip part (a Bandai walk reads 1.05-1.25 g
+ * on its own, imu_physics.c); the composition's first and last
+ * 100 ms against its interior 99th percentile (|a| and |w| of pelvis and head, 1.2x). Pairs:
+ * CMU -> CMU, CMU -> Bandai and Bandai -> Bandai walks. Printed, not
  * checked: the generated part's median against g (the bundled model's generated pelvis runs
  * 1.1-1.45 g: docs/RESULTS.md "Virtual IMU" traces it to the network's gait, not the IMU).
  * Skips (77) without the data or the model.
@@ -42,6 +44,8 @@ static const char *pairs[][2] = {
     {"data/cmu/train/08/08_02.bvh", "data/cmu/train/07/07_03.bvh"},
     {"data/cmu/train/07/07_01.bvh",
      "data/bandai/Bandai-Namco-Research-Motiondataset-1/data/dataset-1_walk_normal_001.bvh"},
+    {"data/bandai/Bandai-Namco-Research-Motiondataset-1/data/dataset-1_walk_normal_001.bvh",
+     "data/bandai/Bandai-Namco-Research-Motiondataset-1/data/dataset-1_walk_normal_002.bvh"},
 };
 
 static mdc_engine_t *eng;
@@ -71,10 +75,12 @@ static void one(const char *pa, const char *pb) {
         T_CHECK(mdc_imu_synth(res, s, 2, 100.0, &ip, &o, &err) == 0, "%s", err.msg);
         int n = o.n_samples;
         double *am = malloc(sizeof(double) * (size_t) n * 2);
+        double *wm = malloc(sizeof(double) * (size_t) n * 2);
         for (int i = 0; i < 2; i++)
             for (int k = 0; k < n; k++) {
                 const float *v = mdc_imu_at(&o, i, k);
                 am[i * n + k] = sqrt((double) v[0] * v[0] + (double) v[1] * v[1] + v[2] * v[2]);
+                wm[i * n + k] = sqrt((double) v[3] * v[3] + (double) v[4] * v[4] + v[5] * v[5]);
             }
         double rate = mdc_compose_rate(c);
         int b0 = (int) ceil(parts[0] / rate * 100),
@@ -93,22 +99,35 @@ static void one(const char *pa, const char *pb) {
                na, nb, med[0], p99[0], med[1], p99[1], med[2], p99[2], all99);
         T_CHECK(all99 < 3 * MDC_IMU_GRAVITY && p99[1] < 3 * MDC_IMU_GRAVITY, "p99 %g %g", all99,
                 p99[1]);
+        /* CMU clip parts only: the Bandai walks read 1.05-1.25 g alone (imu_physics.c) */
         for (int q = 0; q < 3; q += 2)
-            T_CHECK(fabs(med[q] - MDC_IMU_GRAVITY) <= 0.1 * MDC_IMU_GRAVITY,
-                    "%s -> %s: clip part %d median %.2f", na, nb, q / 2, med[q]);
+            if (strstr(q ? pb : pa, "/cmu/"))
+                T_CHECK(fabs(med[q] - MDC_IMU_GRAVITY) <= 0.1 * MDC_IMU_GRAVITY,
+                        "%s -> %s: clip part %d median %.2f", na, nb, q / 2, med[q]);
         if (fabs(med[1] - MDC_IMU_GRAVITY) > 0.1 * MDC_IMU_GRAVITY)
             printf("    NOT MET: generated pelvis median %.2f m/s^2 is not within 10 %% of g\n",
                    med[1]);
-        for (int i = 0; i < 2; i++) {
-            const double *v = am + i * n;
-            double emax = 0;
-            for (int k = 0; k < 10; k++) emax = fmax(emax, fmax(v[k], v[n - 1 - k]));
-            double ip99 = quantile(v + 10, n - 20, 0.99);
-            printf("    %s ends: max %.2f, interior p99 %.2f\n", i ? "head" : "pelvis", emax, ip99);
-            T_CHECK(emax <= 1.2 * ip99, "%s -> %s: ends %.2f vs interior p99 %.2f", na, nb, emax,
-                    ip99);
+        for (int i = 0; i < 2; i++)
+            for (int g = 0; g < 2; g++) {
+                const double *v = (g ? wm : am) + i * n;
+                double emax = 0;
+                for (int k = 0; k < 10; k++) emax = fmax(emax, fmax(v[k], v[n - 1 - k]));
+                double ip99 = quantile(v + 10, n - 20, 0.99);
+                printf("    %s %s ends: max %.3f, interior p99 %.3f (%.2fx)\n",
+                       i ? "head" : "pelvis", g ? "|w|" : "|a|", emax, ip99, emax / ip99);
+                T_CHECK(emax <= 1.2 * ip99, "%s -> %s: %s %s ends %.3f vs interior p99 %.3f", na,
+                        nb, i ? "head" : "pelvis", g ? "|w|" : "|a|", emax, ip99);
+            }
+        double wmed[3], w99[3];
+        for (int q = 0; q < 3; q++) {
+            wmed[q] = quantile(wm + k0[q], k1[q] - k0[q], 0.5);
+            w99[q] = quantile(wm + k0[q], k1[q] - k0[q], 0.99);
         }
+        printf("    pelvis |w| median / p99: clip A %.2f / %.2f, generated %.2f / %.2f, clip B "
+               "%.2f / %.2f rad/s\n",
+               wmed[0], w99[0], wmed[1], w99[1], wmed[2], w99[2]);
         free(am);
+        free(wm);
         mdc_imu_output_close(&o);
     }
     mdc_motion_free(res);
