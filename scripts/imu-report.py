@@ -23,7 +23,9 @@ With --generated: on the validation clips of `mdc eval --list` (5 s or longer at
 rate), the middle `gap` frames of each clip are generated (`mdc compose CLIP --trim :S --gap N
 CLIP --trim S+N: --place none`), and the IMU of the generated frames is compared with the IMU
 of the real frames at the same instants (the clip at the model rate, same estimator): pooled
-median / p90 / p99 of |a| and |w| per sensor, and the acceleration power above 2 Hz.
+median / p90 / p99 of |a| and |w| per sensor, and the acceleration power above 2 Hz; then
+|w| split into the rate about the segment's y axis (twist, for a limb decided by its hinge)
+and across it (swing of the bone).
 
 Plain Python (no numpy): percentiles by sorting, the spectrum by averaged DFT periodograms
 (Hann windows of 256 samples, half overlap) of the three accelerometer axes summed.
@@ -209,9 +211,11 @@ def generated_report(a):
     tmp = tempfile.mkdtemp()
     lst = subprocess.run([a.mdc, "eval", "--model", a.model, "--data", a.data, "--list"],
                          check=True, capture_output=True, text=True).stdout.split("\n")
-    clips = [(l.split("\t")[1], int(l.split("\t")[2])) for l in lst if l.startswith("val\t")]
+    # columns: split, clip, frames (older mdc) or split, stratum, clip, key, frames, gaps
+    rows = [l.split("\t") for l in lst if l.startswith("val\t")]
+    clips = [(f[2], int(f[4])) if len(f) >= 6 else (f[1], int(f[2])) for f in rows]
     clips = [c for c in clips if c[1] >= 250][: a.max_clips]
-    pool = {k: {s: ([], [], []) for s in GEN_SENSORS} for k in ("real", "gen")}
+    pool = {k: {s: ([], [], [], [], []) for s in GEN_SENSORS} for k in ("real", "gen")}
     used = 0
     for key, n in clips:
         path = find_clip(a.data, key)
@@ -247,6 +251,9 @@ def generated_report(a):
                 pool[name][s][0].extend(mag(acc))
                 pool[name][s][1].extend(mag(gyr))
                 pool[name][s][2].append(sum(p * 100.0 / 64 for f, p in psd(acc, 100.0, 64) if f >= 2.0))
+                # the rate about the segment's own y axis (the bone: twist) and across it (swing)
+                pool[name][s][3].extend(abs(r[1]) for r in gyr)
+                pool[name][s][4].extend(math.hypot(r[0], r[2]) for r in gyr)
         used += 1
     print("%d validation clips (>= 5 s), middle %d frames generated (%s), IMU with the default "
           "estimator at 100 Hz" % (used, a.gap, "no seam blend" if a.no_blend else "seam blend on") + (", no foot solve" if a.no_foot_fix else ""))
@@ -263,6 +270,19 @@ def generated_report(a):
         for name in ("real", "gen"):
             v = pool[name][s][2]
             cells.append("%.2f" % (sorted(v)[len(v) // 2]))
+        print("| %s | %s |" % (s, " | ".join(cells)))
+    print()
+    print("|w| split: about the segment's y axis (the bone; for a limb, the twist that the hinge "
+          "decides) and across it (the bone's own swing), median / p90 / p99, rad/s")
+    print()
+    print("| sensor | twist real | twist generated | swing real | swing generated |")
+    print("|---|---|---|---|---|")
+    for s in GEN_SENSORS:
+        cells = []
+        for g in (3, 4):
+            for name in ("real", "gen"):
+                v = pool[name][s][g]
+                cells.append("%.2f / %.2f / %.2f" % (pct(v, 0.5), pct(v, 0.9), pct(v, 0.99)))
         print("| %s | %s |" % (s, " | ".join(cells)))
     return 0
 
