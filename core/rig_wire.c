@@ -426,6 +426,32 @@ int mdc_rig_wire_clip(const mdc_rig_wire_t *w, const float *q, const float *root
     return MDC_OK;
 }
 
+/* When the root joint is below the hierarchy's ROOT, the wire carries no translation for the
+ * joints above it (they hold their offsets), yet a BVH row may move them (rig.c places a clip
+ * by the ROOT's channels). The root joint's local position then absorbs that motion: with the
+ * rotations unchanged, its world position is linear in its local one through its parent's
+ * world rotation R, so p_local += R^T (actual - as the wire would place it). */
+static void absorb_ancestors(const mdc_rig_wire_t *w, const mdc_bvh_t *b, const double *row,
+                             double p[3]) {
+    int rj = w->bvh_index[w->root_joint], par = b->joints[rj].parent;
+    if (par < 0) return;
+    int nj = b->n_joints, tr = w->map->translation;
+    double *wp = malloc(sizeof(double) * (size_t) nj * 3 * 2 + sizeof(double) * (size_t) nj * 9 +
+                        sizeof(double) * (size_t) (b->n_channels ? b->n_channels : 1));
+    if (!wp) return;
+    double *wp2 = wp + (size_t) nj * 3, *wr = wp2 + (size_t) nj * 3, *row2 = wr + (size_t) nj * 9;
+    memcpy(row2, row, sizeof(double) * (size_t) b->n_channels);
+    for (int a = par; a >= 0; a = b->joints[a].parent)
+        pos_to_row(&b->joints[a], tr, b->joints[a].offset, row2);
+    mdc_bvh_fk_frame(b, row, tr, wp, wr);
+    mdc_bvh_fk_frame(b, row2, tr, wp2, NULL);
+    const double *R = wr + (size_t) par * 9;
+    double d[3] = {wp[3 * rj] - wp2[3 * rj], wp[3 * rj + 1] - wp2[3 * rj + 1],
+                   wp[3 * rj + 2] - wp2[3 * rj + 2]};
+    for (int a = 0; a < 3; a++) p[a] += R[a] * d[0] + R[3 + a] * d[1] + R[6 + a] * d[2];
+    free(wp);
+}
+
 void mdc_rig_wire_frame(const mdc_rig_wire_t *w, const mdc_bvh_t *b, int f, float *q,
                         float *root) {
     const double *row = b->values + (size_t) f * b->n_channels;
@@ -439,6 +465,7 @@ void mdc_rig_wire_frame(const mdc_rig_wire_t *w, const mdc_bvh_t *b, int f, floa
         if (k == w->root_joint) {
             double p[3];
             row_to_pos(j, w->map->translation, row, p);
+            absorb_ancestors(w, b, row, p);
             for (int a = 0; a < 3; a++) root[a] = (float) p[a];
         }
     }

@@ -236,13 +236,6 @@ int srv_rigconn_check(const srv_rig_t *g, const mdc_proto_request_t *q, const ch
                                           path, id, err);
         if (rc < 0) return rc;
     }
-    if (compose && q->output != MDC_PROTO_OUT_POSITIONS) {
-        mdc_proto_err_set(err, MDC_PROTO_EUNSUPPORTED, id,
-                          "compose.output: rotation output of a compose is not served by this "
-                          "server yet; ask for \"positions\" (rotation clips are accepted)");
-        snprintf(err->path, sizeof err->path, "compose.output");
-        return MDC_PROTO_EUNSUPPORTED;
-    }
     return 0;
 }
 
@@ -352,6 +345,73 @@ int srv_rigconn_solve(const srv_request_t *r, const mdc_motion_t *m, int his, in
     mdc_motion_free(pa), mdc_motion_free(pg), mdc_motion_free(pb);
     if (rc < 0) srv_rig_sample_close(out);
     return rc;
+}
+
+int srv_rigconn_solve_parts(const srv_request_t *r, const mdc_rig_part_t *parts, int n_parts,
+                            double rate, float *rot, float *root, mdc_proto_rig_seam_t *seams,
+                            mdc_error_t *err) {
+    const mdc_rig_wire_t *w = r->rig->w;
+    int total = 0;
+    for (int k = 0; k < n_parts; k++) total += parts[k].pos->n_frames;
+    mdc_rig_t *rig = NULL;
+    mdc_rig_seq_t *seq = NULL;
+    int rc = fabs(rate - 50.0) > 1e-9 ? mdc_rig_wire_rig(w, rate, &rig, err) : MDC_OK;
+    mdc_rig_params_t p = mdc_rig_default_params();
+    if (rc == MDC_OK) rc = mdc_rig_sequence(rig ? rig : w->rig50, parts, n_parts, rate, &p, &seq, err);
+    if (rc == MDC_OK && seq->bvh->n_frames != total)
+        rc = mdc_error_set(err, MDC_ESHAPE, "the rig sequence has %d frames, the parts %d",
+                           seq->bvh->n_frames, total);
+    for (int f = 0; rc == MDC_OK && f < total; f++)
+        mdc_rig_wire_frame(w, seq->bvh, f, rot + (size_t) f * w->n_joints * 4, root + 3 * f);
+    mdc_rig_rot_stats_t rs;
+    memset(&rs, 0, sizeof rs);
+    if (rc == MDC_OK && seams) rc = mdc_rig_seams(seq, &rs, err);
+    for (int s = 0; rc == MDC_OK && seams && s < rs.n_seams && s < n_parts - 1; s++) {
+        mdc_proto_rig_seam_t *x = &seams[s];
+        x->vel = rs.seam[s].vel;
+        x->acc = rs.seam[s].acc;
+        x->ratio = isfinite(rs.seam[s].worst_ratio) ? rs.seam[s].worst_ratio : 0;
+        int j = rs.seam[s].worst_joint;
+        snprintf(x->joint, sizeof x->joint, "%.63s", j >= 0 ? seq->bvh->joints[j].name : "");
+    }
+    mdc_rig_rot_stats_free(&rs);
+    mdc_rig_seq_free(seq);
+    mdc_rig_free(rig);
+    return rc;
+}
+
+void srv_rigconn_placement(const mdc_motion_t *a, int f, const mdc_motion_t *b, int g, double *yaw,
+                           double *dx, double *dz) {
+    double ca[2] = {0, 0}, cb[2] = {0, 0};
+    int n = a->n_joints;
+    for (int j = 0; j < n; j++) {
+        const float *p = mdc_motion_at(a, f, j), *q = mdc_motion_at(b, g, j);
+        ca[0] += p[0] / n, ca[1] += p[2] / n, cb[0] += q[0] / n, cb[1] += q[2] / n;
+    }
+    double sc = 0, ss = 0;
+    for (int j = 0; j < n; j++) {
+        const float *p = mdc_motion_at(a, f, j), *q = mdc_motion_at(b, g, j);
+        double px = p[0] - ca[0], pz = p[2] - ca[1], qx = q[0] - cb[0], qz = q[2] - cb[1];
+        sc += qx * px + qz * pz, ss += qx * pz - qz * px;
+    }
+    /* x' = c x + s z, z' = -s x + c z (rig.h's yaw) */
+    double th = atan2(ss, sc), c = cos(th), sn = sin(th);
+    *yaw = th;
+    *dx = cb[0] - (c * ca[0] + sn * ca[1]);
+    *dz = cb[1] - (-sn * ca[0] + c * ca[1]);
+    if (fabs(*yaw) < 1e-9 && fabs(*dx) < 1e-9 && fabs(*dz) < 1e-9) *yaw = *dx = *dz = 0;
+}
+
+mdc_proto_rig_p95_t srv_rigconn_p95(const srv_request_t *r) {
+    mdc_proto_rig_p95_t p = {0, 0};
+    for (int k = 0; k < r->n_rig_clips; k++) {
+        double v = 0, a = 0;
+        if (mdc_rig_clip_p95(r->rig_clips[k], 0, &v, &a) == MDC_OK) {
+            p.vel = fmax(p.vel, isfinite(v) ? v : 0);
+            p.acc = fmax(p.acc, isfinite(a) ? a : 0);
+        }
+    }
+    return p;
 }
 
 void srv_rigconn_request_free(srv_request_t *r) {

@@ -77,6 +77,20 @@ int srv_rigconn_solve(const srv_request_t *r, const mdc_motion_t *m, int his, in
                       srv_rig_sample_t *out, mdc_error_t *err);
 void srv_rig_sample_close(srv_rig_sample_t *s);
 
+/* Solves parts (clip, gap, clip, ... as mdc_rig_sequence takes them, on the request's rig, at
+ * the model rate `rate`) and writes every frame's rotations and root into rot (frames, J, 4)
+ * and root (frames, 3), frames being the sum of the parts' pos frames; seams (2 per gap, may be
+ * NULL) get the rotation-space seam figures. Used per junction of a compose. */
+int srv_rigconn_solve_parts(const srv_request_t *r, const mdc_rig_part_t *parts, int n_parts,
+                            double rate, float *rot, float *root, mdc_proto_rig_seam_t *seams,
+                            mdc_error_t *err);
+/* The ground-plane rigid motion (yaw about +Y, then dx, dz: rig.h's placement) that takes
+ * frame f of a to frame g of b (2-D Procrustes over the 17 joints). */
+void srv_rigconn_placement(const mdc_motion_t *a, int f, const mdc_motion_t *b, int g, double *yaw,
+                           double *dx, double *dz);
+/* The clips' own 95th percentiles of angular speed and acceleration (the done yardstick). */
+mdc_proto_rig_p95_t srv_rigconn_p95(const srv_request_t *r);
+
 /* Frees what srv_rigconn_prepare added to a request and its rig reference. */
 void srv_rigconn_request_free(srv_request_t *r);
 

@@ -20,6 +20,7 @@
 
 #include "log.h"
 #include "metrics.h"
+#include "rigconn.h"
 #include "skeleton.h"
 #include "spline.h"
 
@@ -37,6 +38,13 @@ struct srv_compose {
     mdc_motion_t **seq;    /* (samples) the whole sequence, filled up to `known` */
     int *imu_sent;         /* (samples, n_imu) IMU samples streamed */
     long long frames_sent, imu_rows;
+    /* on a rig (output rotations or both, rigconn.h): the sequence's rig frames per sample,
+     * solved junction by junction as the parts become final */
+    int on_rig, J;
+    float **rot, **root;          /* (samples) (total, J, 4) and (total, 3) */
+    mdc_proto_rig_seam_t *rseams; /* (samples, 2 (n - 1)) */
+    mdc_proto_rig_p95_t *p95;     /* (samples) */
+    double *yaw, *dx, *dz;        /* (n) how core/compose.c placed each clip */
 };
 
 /* ------------------------------------------------------------------ IMU set-up */
@@ -89,7 +97,81 @@ void srv_compose_free(srv_compose_t *cs) {
     free(cs->parts);
     free(cs->jdone);
     free(cs->imu_sent);
+    for (int s = 0; cs->rot && s < cs->samples; s++) free(cs->rot[s]);
+    for (int s = 0; cs->root && s < cs->samples; s++) free(cs->root[s]);
+    free(cs->rot), free(cs->root), free(cs->rseams), free(cs->p95);
+    free(cs->yaw), free(cs->dx), free(cs->dz);
     free(cs);
+}
+
+/* The rig part of clip k (placed, at the model rate; its rows from the rig clip). */
+static mdc_rig_part_t clip_part(const srv_request_t *r, int k) {
+    const srv_compose_t *cs = r->cs;
+    mdc_rig_part_t p = {.pos = mdc_compose_clip(cs->c, k), .bvh = r->rig_clips[k],
+                        .map = r->rig->w->map, .t0 = 0, .yaw = cs->yaw[k], .dx = cs->dx[k],
+                        .dz = cs->dz[k]};
+    return p;
+}
+
+/* Solves the rig frames of part `part` (clip 0, or gap k with clip k + 1) of sample s, which
+ * start at frame `at` of the sequence. */
+static int rig_part(srv_request_t *r, int s, int part, int at, mdc_error_t *err) {
+    srv_compose_t *cs = r->cs;
+    const int J = cs->J, k = part / 2;
+    double t0 = srv_now(), rate = mdc_compose_rate(cs->c);
+    int rc;
+    if (part == 0) {
+        mdc_rig_part_t p = clip_part(r, 0);
+        rc = srv_rigconn_solve_parts(r, &p, 1, rate, cs->rot[s], cs->root[s], NULL, err);
+    } else {
+        /* clip k, gap k, clip k + 1: the gap and clip k + 1 are new; clip k's frames (the
+         * same rows again) are dropped */
+        int nk = cs->parts[part - 1], ng = cs->parts[part], nk1 = cs->parts[part + 1];
+        mdc_motion_t gap = {ng, MDC_H36M_JOINTS, rate, cs->seq[s]->pos + (size_t) at * 51};
+        mdc_rig_part_t p[3] = {clip_part(r, k), {.pos = &gap}, clip_part(r, k + 1)};
+        int n = nk + ng + nk1;
+        float *q = malloc(sizeof(float) * 4 * (size_t) J * (size_t) n);
+        float *t = malloc(sizeof(float) * 3 * (size_t) n);
+        rc = q && t ? srv_rigconn_solve_parts(r, p, 3, rate, q, t,
+                                              cs->rseams + (size_t) s * 2 * (cs->n - 1) + 2 * k, err)
+                    : mdc_error_set(err, MDC_ENOMEM, "out of memory");
+        if (rc == MDC_OK) {
+            memcpy(cs->rot[s] + (size_t) at * J * 4, q + (size_t) nk * J * 4,
+                   sizeof(float) * 4 * (size_t) J * (size_t) (ng + nk1));
+            memcpy(cs->root[s] + (size_t) at * 3, t + (size_t) nk * 3,
+                   sizeof(float) * 3 * (size_t) (ng + nk1));
+        }
+        free(q), free(t);
+    }
+    r->rig_s += srv_now() - t0;
+    return rc < 0 ? mdc_error_prefix(err, rc, "junction %d on the rig", k) : MDC_OK;
+}
+
+/* The rig buffers of a compose with rotation output, the clips' placement. */
+static int rig_start(srv_request_t *r, srv_compose_t *cs, mdc_error_t *err) {
+    cs->on_rig = 1;
+    cs->J = r->rig->w->n_joints;
+    cs->rot = calloc((size_t) cs->samples, sizeof *cs->rot);
+    cs->root = calloc((size_t) cs->samples, sizeof *cs->root);
+    cs->rseams = calloc((size_t) cs->samples * 2 * (size_t) cs->n, sizeof *cs->rseams);
+    cs->p95 = calloc((size_t) cs->samples, sizeof *cs->p95);
+    cs->yaw = calloc((size_t) cs->n, sizeof(double));
+    cs->dx = calloc((size_t) cs->n, sizeof(double));
+    cs->dz = calloc((size_t) cs->n, sizeof(double));
+    if (!cs->rot || !cs->root || !cs->rseams || !cs->p95 || !cs->yaw || !cs->dx || !cs->dz)
+        return mdc_error_set(err, MDC_ENOMEM, "out of memory");
+    for (int s = 0; s < cs->samples; s++) {
+        cs->rot[s] = malloc(sizeof(float) * 4 * (size_t) cs->J * (size_t) cs->total);
+        cs->root[s] = malloc(sizeof(float) * 3 * (size_t) cs->total);
+        if (!cs->rot[s] || !cs->root[s]) return mdc_error_set(err, MDC_ENOMEM, "out of memory");
+    }
+    /* the placed clip's frame 0 is the input's frame 0 (rigconn.c reset the trims) */
+    for (int k = 0; k < cs->n; k++)
+        srv_rigconn_placement(cs->inputs[k], 0, mdc_compose_clip(cs->c, k), 0, &cs->yaw[k],
+                              &cs->dx[k], &cs->dz[k]);
+    mdc_proto_rig_p95_t p = srv_rigconn_p95(r);
+    for (int s = 0; s < cs->samples; s++) cs->p95[s] = p;
+    return MDC_OK;
 }
 
 /* Frames a clip of `count` frames at `rate` has at the model rate (mdc_motion_resample's
@@ -196,6 +278,11 @@ int srv_compose_start(srv_request_t *r, srv_outq_t *out, int chunk, int *proto_c
     }
     free(clips);
     r->cs = cs;
+    if (r->rig && q->output != MDC_PROTO_OUT_POSITIONS && (rc = rig_start(r, cs, err)) < 0) {
+        r->cs = NULL;
+        srv_compose_free(cs);
+        return rc;
+    }
     rc = stream(r, out, chunk, err);
     if (rc < 0) {
         r->cs = NULL;
@@ -243,9 +330,26 @@ static int emit(srv_outq_t *out, srv_msg_t *m, mdc_error_t *err) {
 static int send_frames(srv_request_t *r, srv_outq_t *out, int chunk, int smp, int first,
                        int count, mdc_error_t *err) {
     const mdc_motion_t *m = r->cs->seq[smp];
+    const srv_compose_t *cs = r->cs;
     for (int f = first; f < first + count && !atomic_load(&r->stop); f += chunk) {
         int nf = first + count - f < chunk ? first + count - f : chunk;
-        int rc = emit(out, srv_wire_frames(r, m, smp, f, nf), err);
+        int rc;
+        if (!cs->on_rig) {
+            rc = emit(out, srv_wire_frames(r, m, smp, f, nf), err);
+        } else {
+            srv_wire_rows_t rows = {
+                .pos = r->preq.output == MDC_PROTO_OUT_BOTH ? m->pos + (size_t) f * 51 : NULL,
+                .n_rig = cs->J,
+                .rot = cs->rot[smp] + (size_t) f * cs->J * 4,
+                .root = cs->root[smp] + (size_t) f * 3,
+            };
+            rc = emit(out, srv_wire_frames_rows(r, &rows, smp, f, nf, m->rate), err);
+            /* binary with both: the kind-1 positions message follows the kind-3 one */
+            if (rc == MDC_OK && rows.pos && r->preq.encoding == MDC_PROTO_ENC_BINARY) {
+                rows.n_rig = 0;
+                rc = emit(out, srv_wire_frames_rows(r, &rows, smp, f, nf, m->rate), err);
+            }
+        }
         if (rc < 0) return rc;
         if (r->t_first_frame == 0) {
             r->t_first_frame = srv_now();
@@ -328,6 +432,11 @@ static int stream(srv_request_t *r, srv_outq_t *out, int chunk, mdc_error_t *err
                 mdc_motion_free(g);
             }
         }
+        if (cs->on_rig && (part == 0 || part % 2 == 1))
+            for (int s = 0; s < cs->samples; s++) {
+                int rc = rig_part(r, s, part, at, err);
+                if (rc < 0) return rc;
+            }
         at += cs->parts[part];
         part++;
     }
@@ -392,5 +501,10 @@ int srv_compose_done_info(const srv_request_t *r, srv_done_info_t *d, mdc_seam_s
     d->steps = (long long) mdc_compose_steps_total(cs->c) * cs->samples;
     d->frames_sent = cs->frames_sent;
     d->imu_sent = cs->imu_rows;
+    if (cs->on_rig) {
+        d->rig_seams = cs->rseams;
+        d->rig_p95 = cs->p95;
+        d->rig_ms = r->rig_s * 1e3;
+    }
     return MDC_OK;
 }

@@ -114,8 +114,9 @@ typedef struct got {
     int *have_rot, *have_pos, *have_ct;
     int done, error_code;
     char error[512];
-    mdc_proto_rig_seam_t seams[2];
+    mdc_proto_rig_seam_t seams[8];
     mdc_proto_rig_p95_t p95;
+    int n_layout, layout[16];
     int n_rig_seams;
     int kind3, kind1; /* binary messages of each kind */
     double total_ms;
@@ -185,9 +186,11 @@ static int collect(wsc_t *c, const char *id, int n_joints, got_t *g, int timeout
             g->his = s.done.n_layout == 3 ? s.done.layout[0] : 0;
             g->gap = s.done.n_layout == 3 ? s.done.layout[1] : 0;
             g->total_ms = s.done.total_ms;
-            if (s.done.rig_seams && s.done.n_seams == 2) {
-                g->n_rig_seams = 2;
-                memcpy(g->seams, s.done.rig_seams, sizeof g->seams);
+            g->n_layout = s.done.n_layout < 16 ? s.done.n_layout : 16;
+            memcpy(g->layout, s.done.layout, sizeof(int) * (size_t) g->n_layout);
+            if (s.done.rig_seams && s.done.n_seams >= 2 && s.done.n_seams <= 8) {
+                g->n_rig_seams = s.done.n_seams;
+                memcpy(g->seams, s.done.rig_seams, sizeof g->seams[0] * (size_t) s.done.n_seams);
                 g->p95 = s.done.rig_p95[0];
             }
         } else if (s.type == MDC_PROTO_T_ERROR && s.error.has_id && !strcmp(s.error.id, id)) {
@@ -368,6 +371,70 @@ static void test_bandai(void) {
     run_pair("bandai", BANDAI_A, BANDAI_B, "Hips", 40, 10);
 }
 
+/* compose on a rig: three Bandai clips, rotations and positions out, streamed part by part */
+static void test_compose(void) {
+    file_t A, B;
+    int ra = file_open(BANDAI_A, "Hips", &A), rb = ra == 0 ? file_open(BANDAI_B, "Hips", &B) : -1;
+    if (ra == -1 || rb == -1) {
+        if (ra == 0) file_close(&A);
+        T_SKIP_CASE("Bandai files not found (../shared/data)");
+    }
+    if (ra || rb) return;
+    wsc_t c;
+    T_CHECK(wsc_connect(&c, g_d.port, MDC_PROTO_SUBPROTOCOL, 5000) == 0, "connect");
+    if (declare(&c, &A, "Hips", "compose") < 0) {
+        wsc_close(&c);
+        file_close(&A), file_close(&B);
+        return;
+    }
+    int n = 36;
+    mdc_proto_clip_t cl[3] = {rot_clip(A.w, A.bvh, 10, n), rot_clip(A.w, B.bvh, 20, n),
+                              rot_clip(A.w, A.bvh, 80, n)};
+    mdc_proto_request_t r = mdc_proto_request_defaults(NULL);
+    int gaps[2] = {20, 25};
+    r.n_clips = 3, r.clips = cl, r.n_gaps = 2, r.gaps = gaps;
+    r.steps = 8, r.has_seed = 1, r.seed = 3, r.output = MDC_PROTO_OUT_BOTH, r.chunk = 16;
+    mdc_proto_buf_t bb;
+    mdc_proto_buf_init(&bb, 0);
+    T_CHECK(mdc_proto_encode_request(&bb, MDC_PROTO_T_COMPOSE, "rig-compose", &r) == 0, "encode");
+    wsc_send_text(&c, bb.data, -1);
+    mdc_proto_buf_free(&bb);
+    got_t g;
+    collect(&c, "rig-compose", A.w->n_joints, &g, 60000);
+    int complete = g.done && g.n_frames > 0;
+    for (int f = 0; complete && f < g.n_frames; f++)
+        complete = g.have_rot[f] == 1 && g.have_pos[f] == 1;
+    T_CHECK(complete && g.n_layout == 5 && g.n_rig_seams == 4, "compose: done %d (%s), layout %d, "
+            "rig seams %d", g.done, g.error, g.n_layout, g.n_rig_seams);
+    if (complete) {
+        mdc_error_t err = {{0}};
+        mdc_bvh_t *clip = NULL;
+        mdc_motion_t *m = NULL;
+        T_CHECK(mdc_rig_wire_clip(A.w, g.rot, g.root, g.n_frames, 50, &clip, &err) == 0 &&
+                    mdc_bvh_to_motion(clip, A.w->map, 0, &m, &err) == 0,
+                "%s", err.msg);
+        double worst = 0, sum = 0;
+        for (size_t i = 0; m && i < (size_t) g.n_frames * 17; i++) {
+            const float *a = m->pos + 3 * i, *b = g.pos + 3 * i;
+            double d = sqrt(pow(a[0] - b[0], 2) + pow(a[1] - b[1], 2) + pow(a[2] - b[2], 2));
+            worst = fmax(worst, d), sum += d;
+        }
+
+        printf("  compose on the rig: %d frames, layout %d,%d,%d,%d,%d; positions from the "
+               "returned rotations vs the streamed positions: mean %.4f m, worst %.4f m (tol "
+               "0.05, clips placed by align); rig seams of junction 1: vel %.0f/%.0f deg/s\n",
+               g.n_frames, g.layout[0], g.layout[1], g.layout[2], g.layout[3], g.layout[4],
+               sum / (g.n_frames * 17.0), worst, g.seams[2].vel, g.seams[3].vel);
+        T_CHECK(m && worst < 0.05, "compose: worst %.4f m", worst);
+        mdc_bvh_free(clip);
+        mdc_motion_free(m);
+    }
+    got_free(&g);
+    for (int k = 0; k < 3; k++) free(cl[k].rotations), free(cl[k].root);
+    wsc_close(&c);
+    file_close(&A), file_close(&B);
+}
+
 static void test_cmu(void) {
     run_pair("cmu", CMU_A, CMU_B, NULL, 200, 100);
 }
@@ -513,6 +580,7 @@ int main(void) {
     T_RUN(test_bad_input);
     T_RUN(test_bandai);
     T_RUN(test_cmu);
+    T_RUN(test_compose);
     int code = 0;
     mdcd_stop(&g_d, SIGTERM, 20000, &code);
     T_CHECK(code == 0, "mdcd exit %d", code);
