@@ -20,14 +20,16 @@ mdc=$build/clients/mdc
 data=${MDC_SHARED_DIR:-../shared}/data
 run=${1:-runs/next}
 threads=${MDC_TRAIN_THREADS:-2}
-# Sizing (docs/RESULTS.md, "Next model"): 222 samples/s measured at batch 64 on 2 threads
-# with all of the data (a 100 s smoke run of this command on a machine that others were
-# using, load average 3-4); 150 minutes at 222 samples/s are 31,200 steps, and 26,000 leave
-# a 17% margin for the data load, the checkpoints and a slower machine. On an idle machine
-# the default config ran 250-350 samples/s (models/MODEL_CARD.md), i.e. 80-110 minutes.
+# Sizing (docs/RESULTS.md, "Next model"): the default config trained at 250-350 samples/s at
+# batch 64 on 2 threads of this machine when it was otherwise idle (models/MODEL_CARD.md);
+# 26,000 steps are 111 minutes at 250 samples/s and still 150 at 185, a 26% margin for the
+# data load (10 s), a validation pass every 500 steps and a checkpoint every 500. Before it
+# starts, the script times 10 training steps (`mdc train --bench`, about 10 s) and prints the
+# end time that rate gives: if the machine is busy, wait or lower MDC_TRAIN_STEPS.
 steps=${MDC_TRAIN_STEPS:-26000}
 segment=${MDC_TRAIN_SEGMENT:-2000}
-rate=222
+rate=$("$mdc" train --bench --config default --batch 64 --threads "$threads" --steps 10 |
+    awk '/^samples_per_s/ {printf "%d", $2}')
 # An epoch is fixed at 100 steps so the milestones read as hundreds of steps: the rate
 # halves at 62%, 78% and 89% of the run, the shape of the bundled model's schedule
 # (11, 14 and 16 of 17.7 epochs).
@@ -37,8 +39,16 @@ args=(--data "$data/cmu/train" --data "$data/bandai" --batch 64 --threads "$thre
     --log-every 50 --val-every 500 --split-scheme stratified)
 mkdir -p "$run/snap"
 now=$(date +%s)
-echo "train-default: $steps steps at batch 64 in $run, milestones $m1,$m2,$m3 (x100 steps);" \
-    "at $rate samples/s it ends about $(date -u -d "@$((now + steps * 64 / rate + 60))" +%H:%M) UTC"
+done_steps=0
+if [[ -f $run/log.csv ]]; then
+    done_steps=$(tail -1 "$run/log.csv" | cut -d, -f1)
+    [[ $done_steps =~ ^[0-9]+$ ]] || done_steps=0
+fi
+left=$(((steps - done_steps) * 64 / (rate > 0 ? rate : 1) + 60))
+echo "train-default: $steps steps at batch 64 in $run (from step $done_steps), milestones" \
+    "$m1,$m2,$m3 (x100 steps); $rate samples/s now: $((left / 60)) min, ends about" \
+    "$(date -u -d "@$((now + left))" +%H:%M) UTC"
+((left > 150 * 60)) && echo "train-default: that is over 150 minutes: the machine is busy" >&2
 for ((target = segment; ; target += segment)); do
     ((target > steps)) && target=$steps
     if [[ -f $run/snap/model-$target.safetensors ]]; then
