@@ -564,6 +564,31 @@ static void test_bad_input(void) {
         "\"clip_a\":{\"rotations\":[[[0.9,0,0,0]]],\"root\":[[0,0,0]]},"
         "\"clip_b\":{\"rotations\":[[[1,0,0,0]]],\"root\":[[0,0,0]]}}";
     expect(&c, "a quaternion of norm 0.9", not_unit, "out_of_range", "tolerance 0.001");
+    /* contacts on a position request (no rig needed) */
+    itest_opt_t o = itest_default_opt();
+    o.frames_a = o.frames_b = 30;
+    char *pj = itest_request_json("pos-ct", &o);
+    char *q = strstr(pj, "\"encoding\":\"json\"");
+    T_CHECK(q != NULL, "request has an encoding field");
+    if (q) {
+        char *j2 = malloc(strlen(pj) + 32);
+        memcpy(j2, pj, (size_t) (q - pj));
+        strcpy(j2 + (q - pj), "\"contacts\":true,");
+        strcat(j2, q);
+        wsc_send_text(&c, j2, -1);
+        free(j2);
+        got_t g;
+        collect(&c, "pos-ct", 1, &g, 30000);
+        int all = g.done && g.n_frames > 0, rot = 0;
+        for (int f = 0; all && f < g.n_frames; f++) all = g.have_ct[f] == 1 && g.have_pos[f] == 1;
+        for (int f = 0; f < g.n_frames; f++) rot += g.have_rot[f];
+        printf("  %-34s -> done %d, contacts on all %d frames: %s, no rotations: %s\n",
+               "contacts on a position request", g.done, g.n_frames, all ? "yes" : "no",
+               rot ? "no" : "yes");
+        T_CHECK(all && !rot, "contacts on a position request");
+        got_free(&g);
+    }
+    free(pj);
     wsc_close(&c);
 }
 
