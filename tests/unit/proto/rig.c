@@ -47,6 +47,7 @@ static void test_rig_parse(void) {
     m2.rig.joints[2].offset[1] = 51;
     T_CHECK(!mdc_proto_rig_same(&m.rig, &m2.rig), "a changed offset is another rig");
     mdc_proto_msg_free(&m2);
+    mdc_proto_buf_free(&b);
     mdc_proto_msg_free(&m);
     /* the bvh form keeps the text */
     const char *bv = "{\"type\":\"rig\",\"bvh\":\"\\n HIERARCHY\\nROOT Hips\\n{\\n}\\n\"}";
