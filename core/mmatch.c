@@ -23,7 +23,7 @@
 #define J MDC_H36M_JOINTS
 /* pose_s (48), vel_s (48), pose_e (48), vel_e (48), pelvis velocity at s and e (3 + 3), the
  * pelvis at e (3) */
-#define MM_DIM (4 * 48 + 9)
+#define MM_DIM  (4 * 48 + 9)
 #define Q_BLOCK 256
 #define C_BLOCK 4096
 
@@ -32,11 +32,11 @@ struct mdc_mmatch {
     int gap;
     const mdc_motion_t *const *clips;
     int n_clips;
-    long n;         /* candidates */
-    int *clip_of;   /* (n) */
-    int *start_of;  /* (n) */
-    float *feat;    /* (n, MM_DIM) */
-    float *norm2;   /* (n) |f|^2 */
+    long n;        /* candidates */
+    int *clip_of;  /* (n) */
+    int *start_of; /* (n) */
+    float *feat;   /* (n, MM_DIM) */
+    float *norm2;  /* (n) |f|^2 */
 };
 
 mdc_mmatch_params_t mdc_mmatch_default_params(void) {
@@ -129,8 +129,7 @@ static void features(const mdc_motion_t *m, int a, int b, double wv, double wt, 
 int mdc_mmatch_new(const mdc_motion_t *const *clips, int n, int gap, const mdc_mmatch_params_t *p,
                    mdc_mmatch_t **out, mdc_error_t *err) {
     *out = NULL;
-    if (gap < 1 || p->stride < 1 || p->blend < 0 || !(p->vel_weight >= 0) ||
-        !(p->traj_weight >= 0))
+    if (gap < 1 || p->stride < 1 || p->blend < 0 || !(p->vel_weight >= 0) || !(p->traj_weight >= 0))
         return mdc_error_set(err, MDC_EINVAL,
                              "motion matching: gap %d, stride %d, blend %d (need gap >= 1, "
                              "stride >= 1, blend >= 0, weights >= 0)",
@@ -235,7 +234,8 @@ int mdc_mmatch_search(const mdc_mmatch_t *mm, const float *q, int n,
                 const float *f = mm->feat + (size_t) best[q0 + i] * MM_DIM;
                 const float *qq = q + (size_t) (q0 + i) * MM_DIM;
                 double s = 0;
-                for (int d = 0; d < MM_DIM; d++) s += ((double) f[d] - qq[d]) * ((double) f[d] - qq[d]);
+                for (int d = 0; d < MM_DIM; d++)
+                    s += ((double) f[d] - qq[d]) * ((double) f[d] - qq[d]);
                 cost[q0 + i] = s;
             }
         }

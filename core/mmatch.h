@@ -42,10 +42,10 @@ extern "C" {
 #endif
 
 typedef struct mdc_mmatch_params {
-    int stride;          /* frames between candidate starts (2) */
-    double vel_weight;   /* velocities (m/s) are scaled by this before the distance (0.1) */
-    double traj_weight;  /* the end pelvis position (m) by this (1.0) */
-    int blend;           /* frames of the pose crossfade at each seam (10: 0.2 s at 50 Hz) */
+    int stride;         /* frames between candidate starts (2) */
+    double vel_weight;  /* velocities (m/s) are scaled by this before the distance (0.1) */
+    double traj_weight; /* the end pelvis position (m) by this (1.0) */
+    int blend;          /* frames of the pose crossfade at each seam (10: 0.2 s at 50 Hz) */
 } mdc_mmatch_params_t;
 
 mdc_mmatch_params_t mdc_mmatch_default_params(void);

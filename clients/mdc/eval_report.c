@@ -24,8 +24,10 @@ int mdc_cli_eval_csv_check(const char *prefix) {
     snprintf(dir, sizeof dir, "%s", prefix);
     char *slash = strrchr(dir, '/');
     if (slash) {
-        if (slash == dir) slash[1] = 0;
-        else *slash = 0;
+        if (slash == dir)
+            slash[1] = 0;
+        else
+            *slash = 0;
         struct stat st;
         if (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode)) {
             fprintf(stderr,
@@ -37,8 +39,10 @@ int mdc_cli_eval_csv_check(const char *prefix) {
         }
     }
     if (!*prefix || prefix[strlen(prefix) - 1] == '/') {
-        fprintf(stderr, "mdc eval: --csv %s: expected a file prefix such as out/run1, not a "
-                        "folder\n", prefix);
+        fprintf(stderr,
+                "mdc eval: --csv %s: expected a file prefix such as out/run1, not a "
+                "folder\n",
+                prefix);
         return -2;
     }
     return 0;

@@ -31,9 +31,9 @@ typedef struct eval_wres {
 
 typedef struct eval_report {
     int gap, his, fut, n_win, n_methods;
-    const char *const *method; /* (n_methods) names; NULL for a method not run */
-    const int *win_clip;       /* (n_win) clip number of each window */
-    const int *win_start;      /* (n_win) first frame of the window in its clip */
+    const char *const *method;     /* (n_methods) names; NULL for a method not run */
+    const int *win_clip;           /* (n_win) clip number of each window */
+    const int *win_start;          /* (n_win) first frame of the window in its clip */
     const char *const *clip_name;  /* (n_clips) */
     const char *const *clip_group; /* (n_clips) the per-action table's group ("bandai2:walk") */
     int n_clips;

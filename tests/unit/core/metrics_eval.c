@@ -17,11 +17,11 @@
 /* A standing pose facing +Z (left on +X), hips 0.9 m up, legs straight, arms hanging. */
 static void stand(float *p) {
     static const float pose[J][3] = {
-        {0, 0.9f, 0},      {-0.1f, 0.9f, 0}, {-0.1f, 0.5f, 0}, {-0.1f, 0.1f, 0}, /* R leg */
-        {0.1f, 0.9f, 0},   {0.1f, 0.5f, 0},  {0.1f, 0.1f, 0},                     /* L leg */
-        {0, 1.15f, 0},     {0, 1.4f, 0},     {0, 1.5f, 0},     {0, 1.65f, 0},     /* trunk */
-        {0.2f, 1.4f, 0},   {0.2f, 1.1f, 0},  {0.2f, 0.8f, 0},                     /* L arm */
-        {-0.2f, 1.4f, 0},  {-0.2f, 1.1f, 0}, {-0.2f, 0.8f, 0}};                   /* R arm */
+        {0, 0.9f, 0},     {-0.1f, 0.9f, 0}, {-0.1f, 0.5f, 0}, {-0.1f, 0.1f, 0}, /* R leg */
+        {0.1f, 0.9f, 0},  {0.1f, 0.5f, 0},  {0.1f, 0.1f, 0},                    /* L leg */
+        {0, 1.15f, 0},    {0, 1.4f, 0},     {0, 1.5f, 0},     {0, 1.65f, 0},    /* trunk */
+        {0.2f, 1.4f, 0},  {0.2f, 1.1f, 0},  {0.2f, 0.8f, 0},                    /* L arm */
+        {-0.2f, 1.4f, 0}, {-0.2f, 1.1f, 0}, {-0.2f, 0.8f, 0}};                  /* R arm */
     memcpy(p, pose, sizeof pose);
 }
 
@@ -47,7 +47,8 @@ static void test_float(void) {
     for (int f = 0; f < 4; f++) stand(m->pos + (size_t) f * J * 3);
     /* frames 2, 3: both ankles 8 and 12 cm up */
     for (int f = 2; f < 4; f++)
-        mdc_motion_at(m, f, MDC_J_L_ANKLE)[1] += 0.08f, mdc_motion_at(m, f, MDC_J_R_ANKLE)[1] += 0.12f;
+        mdc_motion_at(m, f, MDC_J_L_ANKLE)[1] += 0.08f,
+            mdc_motion_at(m, f, MDC_J_R_ANKLE)[1] += 0.12f;
     double lift, fl = mdc_metric_float(m, 0, 4, 0.1, 0.05, &lift);
     printf("  float: %.3f of frames, lift %.4f m (want 0.5 and 0.04)\n", fl, lift);
     T_CLOSE(fl, 0.5, 1e-12);
@@ -115,7 +116,8 @@ static void test_speed(void) {
     T_CLOSE(top[0], 0, 1e-12);
     double ref[J];
     for (int j = 0; j < J; j++) ref[j] = 0.5; /* top speed 0.5 m/s everywhere */
-    double r_in = mdc_metric_speed_ratio(m, 2, 3, ref), r_jump = mdc_metric_speed_ratio(m, 6, 2, ref);
+    double r_in = mdc_metric_speed_ratio(m, 2, 3, ref),
+           r_jump = mdc_metric_speed_ratio(m, 6, 2, ref);
     printf("  speed ratio: frames 2..4 %.4f (want 1), 6..7 %.4f (want 3)\n", r_in, r_jump);
     T_CLOSE(r_in, 1, 1e-5);
     T_CLOSE(r_jump, 3, 1e-5);

@@ -111,8 +111,8 @@ static void test_finds_and_places(void) {
     long b2 = -1;
     T_CHECK(mdc_mmatch_search(mm, qf, 1, &ex, &b2, NULL, &err) == 0, "%s", err.msg);
     mdc_mmatch_candidate(mm, b2, &start);
-    T_CHECK(b2 != best && !(mdc_mmatch_candidate(mm, b2, NULL) == db[2] && start - 1 < a + GAP + 40 &&
-                            a - 40 < start + GAP + 3),
+    T_CHECK(b2 != best && !(mdc_mmatch_candidate(mm, b2, NULL) == db[2] &&
+                            start - 1 < a + GAP + 40 && a - 40 < start + GAP + 3),
             "an excluded segment answered");
     mdc_mmatch_apply(mm, b2, out, 21, GAP);
     /* the blend: the first gap frame moves from A's last like the window does, the last one
@@ -120,7 +120,8 @@ static void test_finds_and_places(void) {
     double ea = max_diff(out, 21, win, 21, 1), eb = max_diff(out, 20 + GAP, win, 20 + GAP, 1);
     double step = max_diff(win, 20, win, 21, 1);
     printf("  another segment, blended: seam frames off by %.3f | %.3f m (one frame of motion "
-           "%.3f m)\n", ea, eb, step);
+           "%.3f m)\n",
+           ea, eb, step);
     T_CHECK(ea < 3 * step + 0.02 && eb < 3 * step + 0.02, "seams off by %g | %g", ea, eb);
     free(qf);
     mdc_motion_free(out), mdc_motion_free(win), mdc_motion_free(q);
@@ -156,7 +157,9 @@ static void test_search_matches_brute_force(void) {
             const mdc_motion_t *src = mdc_mmatch_candidate(mm, c, &s);
             mdc_mmatch_query(mm, src, s, f);
             double d2 = 0;
-            for (int k = 0; k < D; k++) d2 += ((double) f[k] - q[(size_t) i * D + k]) * ((double) f[k] - q[(size_t) i * D + k]);
+            for (int k = 0; k < D; k++)
+                d2 += ((double) f[k] - q[(size_t) i * D + k]) *
+                      ((double) f[k] - q[(size_t) i * D + k]);
             if (d2 < bc) bc = d2;
         }
         /* float GEMM costs may pick a candidate within rounding of the best */
@@ -164,7 +167,8 @@ static void test_search_matches_brute_force(void) {
         worst_gap = fmax(worst_gap, cost[i] - bc);
     }
     printf("  %d queries x %ld candidates: %d worse than the brute-force best (largest excess "
-           "%.2e)\n", NQ, mdc_mmatch_n_candidates(mm), worse, worst_gap);
+           "%.2e)\n",
+           NQ, mdc_mmatch_n_candidates(mm), worse, worst_gap);
     T_CHECK(worse == 0, "%d queries got a worse candidate", worse);
     free(q), free(f);
     mdc_motion_free(other);
