@@ -212,13 +212,6 @@ static void clip_path(const char *what, int compose, int k, char *out, size_t n)
 int srv_rigconn_check(const srv_rig_t *g, const mdc_proto_request_t *q, const char *what,
                       const mdc_proto_limits_t *lim, const char *id, mdc_proto_err_t *err) {
     int compose = strcmp(what, "compose") == 0;
-    if (compose && q->contacts) {
-        mdc_proto_err_set(err, MDC_PROTO_EUNSUPPORTED, id,
-                          "compose.contacts: foot contacts are served for complete only (this "
-                          "server); leave the field out");
-        snprintf(err->path, sizeof err->path, "compose.contacts");
-        return MDC_PROTO_EUNSUPPORTED;
-    }
     if (q->n_clips < 1 || !q->clips[0].n_rig_joints) return 0;
     char path[64];
     if (!g) {

@@ -20,6 +20,7 @@
 
 #include "log.h"
 #include "metrics.h"
+#include "footfix.h"
 #include "rigconn.h"
 #include "skeleton.h"
 #include "spline.h"
@@ -45,6 +46,10 @@ struct srv_compose {
     mdc_proto_rig_seam_t *rseams; /* (samples, 2 (n - 1)) */
     mdc_proto_rig_p95_t *p95;     /* (samples) */
     double *yaw, *dx, *dz;        /* (n) how core/compose.c placed each clip */
+    /* foot contacts (request "contacts"): per sample, filled with the known prefix */
+    unsigned char **ct;           /* (samples) (total) bit 0 left, bit 1 right */
+    int *ct_in;                   /* (samples, 2) hysteresis state after the known prefix */
+    double *floor_;               /* (n) lowest ankle of each placed clip */
 };
 
 /* ------------------------------------------------------------------ IMU set-up */
@@ -101,7 +106,59 @@ void srv_compose_free(srv_compose_t *cs) {
     for (int s = 0; cs->root && s < cs->samples; s++) free(cs->root[s]);
     free(cs->rot), free(cs->root), free(cs->rseams), free(cs->p95);
     free(cs->yaw), free(cs->dx), free(cs->dz);
+    for (int s = 0; cs->ct && s < cs->samples; s++) free(cs->ct[s]);
+    free(cs->ct), free(cs->ct_in), free(cs->floor_);
     free(cs);
+}
+
+/* Foot contacts of frames [first, at) of sample s, as rig_wire.h's mdc_rig_wire_contacts
+ * finds them for a complete (footfix.h thresholds, backward speed), with each clip's own floor
+ * and the floor interpolated across each gap; the hysteresis state carries over from the
+ * frames streamed before, so the result does not depend on how the parts arrive. */
+static void contacts(srv_compose_t *cs, int s, int first, int at) {
+    static const int ank[2] = {MDC_J_L_ANKLE, MDC_J_R_ANKLE};
+    mdc_footfix_params_t p = mdc_footfix_default_params();
+    const mdc_motion_t *m = cs->seq[s];
+    for (int f = first; f < at; f++) {
+        /* the part of frame f and its floor */
+        int part = 0, start = 0;
+        while (part < 2 * cs->n - 2 && f >= start + cs->parts[part]) start += cs->parts[part++];
+        double fl = cs->floor_[part / 2];
+        if (part % 2 == 1) {
+            double u = (f - start + 1.0) / (cs->parts[part] + 1.0);
+            fl = cs->floor_[part / 2] + u * (cs->floor_[part / 2 + 1] - cs->floor_[part / 2]);
+        }
+        unsigned char c = 0;
+        for (int k = 0; k < 2; k++) {
+            const float *a = mdc_motion_at(m, f, ank[k]);
+            const float *b = mdc_motion_at(m, f > 0 ? f - 1 : (at > 1 ? 1 : 0), ank[k]);
+            double dx = (double) a[0] - b[0], dz = (double) a[2] - b[2];
+            double v = cs->total > 1 ? sqrt(dx * dx + dz * dz) * m->rate : 0, h = a[1] - fl;
+            int *in = &cs->ct_in[2 * s + k];
+            *in = !*in ? h < p.on_height && v < p.on_speed : !(h > p.off_height || v > p.off_speed);
+            c |= (unsigned char) (*in << k);
+        }
+        cs->ct[s][f] = c;
+    }
+}
+
+static int contacts_start(srv_compose_t *cs, mdc_error_t *err) {
+    cs->ct = calloc((size_t) cs->samples, sizeof *cs->ct);
+    cs->ct_in = calloc((size_t) cs->samples * 2, sizeof *cs->ct_in);
+    cs->floor_ = calloc((size_t) cs->n, sizeof *cs->floor_);
+    if (!cs->ct || !cs->ct_in || !cs->floor_) return mdc_error_set(err, MDC_ENOMEM, "out of memory");
+    for (int s = 0; s < cs->samples; s++)
+        if (!(cs->ct[s] = calloc((size_t) cs->total, 1)))
+            return mdc_error_set(err, MDC_ENOMEM, "out of memory");
+    for (int k = 0; k < cs->n; k++) {
+        const mdc_motion_t *c = mdc_compose_clip(cs->c, k);
+        double fl = INFINITY;
+        for (int f = 0; f < c->n_frames; f++)
+            fl = fmin(fl, fmin(mdc_motion_at(c, f, MDC_J_L_ANKLE)[1],
+                               mdc_motion_at(c, f, MDC_J_R_ANKLE)[1]));
+        cs->floor_[k] = isfinite(fl) ? fl : 0;
+    }
+    return MDC_OK;
 }
 
 /* The rig part of clip k (placed, at the model rate; its rows from the rig clip). */
@@ -278,7 +335,8 @@ int srv_compose_start(srv_request_t *r, srv_outq_t *out, int chunk, int *proto_c
     }
     free(clips);
     r->cs = cs;
-    if (r->rig && q->output != MDC_PROTO_OUT_POSITIONS && (rc = rig_start(r, cs, err)) < 0) {
+    if ((r->rig && q->output != MDC_PROTO_OUT_POSITIONS && (rc = rig_start(r, cs, err)) < 0) ||
+        (q->contacts && (rc = contacts_start(cs, err)) < 0)) {
         r->cs = NULL;
         srv_compose_free(cs);
         return rc;
@@ -334,18 +392,19 @@ static int send_frames(srv_request_t *r, srv_outq_t *out, int chunk, int smp, in
     for (int f = first; f < first + count && !atomic_load(&r->stop); f += chunk) {
         int nf = first + count - f < chunk ? first + count - f : chunk;
         int rc;
-        if (!cs->on_rig) {
+        if (!cs->on_rig && !cs->ct) {
             rc = emit(out, srv_wire_frames(r, m, smp, f, nf), err);
         } else {
             srv_wire_rows_t rows = {
-                .pos = r->preq.output == MDC_PROTO_OUT_BOTH ? m->pos + (size_t) f * 51 : NULL,
-                .n_rig = cs->J,
-                .rot = cs->rot[smp] + (size_t) f * cs->J * 4,
-                .root = cs->root[smp] + (size_t) f * 3,
+                .pos = r->preq.output != MDC_PROTO_OUT_ROTATIONS ? m->pos + (size_t) f * 51 : NULL,
+                .n_rig = cs->on_rig ? cs->J : 0,
+                .rot = cs->on_rig ? cs->rot[smp] + (size_t) f * cs->J * 4 : NULL,
+                .root = cs->on_rig ? cs->root[smp] + (size_t) f * 3 : NULL,
+                .contacts = cs->ct ? cs->ct[smp] + f : NULL,
             };
             rc = emit(out, srv_wire_frames_rows(r, &rows, smp, f, nf, m->rate), err);
             /* binary with both: the kind-1 positions message follows the kind-3 one */
-            if (rc == MDC_OK && rows.pos && r->preq.encoding == MDC_PROTO_ENC_BINARY) {
+            if (rc == MDC_OK && cs->on_rig && rows.pos && r->preq.encoding == MDC_PROTO_ENC_BINARY) {
                 rows.n_rig = 0;
                 rc = emit(out, srv_wire_frames_rows(r, &rows, smp, f, nf, m->rate), err);
             }
@@ -443,6 +502,7 @@ static int stream(srv_request_t *r, srv_outq_t *out, int chunk, mdc_error_t *err
     if (at == first) return MDC_OK;
     cs->known = at;
     cs->next_part = part;
+    for (int s = 0; cs->ct && s < cs->samples; s++) contacts(cs, s, first, at);
     for (int s = 0; s < cs->samples && !atomic_load(&r->stop); s++) {
         int rc = send_frames(r, out, chunk, s, first, at - first, err);
         if (rc == MDC_OK && cs->n_imu > 0) rc = send_imu(r, out, chunk, s, err);

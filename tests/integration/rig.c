@@ -394,6 +394,7 @@ static void test_compose(void) {
     int gaps[2] = {20, 25};
     r.n_clips = 3, r.clips = cl, r.n_gaps = 2, r.gaps = gaps;
     r.steps = 8, r.has_seed = 1, r.seed = 3, r.output = MDC_PROTO_OUT_BOTH, r.chunk = 16;
+    r.contacts = 1;
     mdc_proto_buf_t bb;
     mdc_proto_buf_init(&bb, 0);
     T_CHECK(mdc_proto_encode_request(&bb, MDC_PROTO_T_COMPOSE, "rig-compose", &r) == 0, "encode");
@@ -402,8 +403,10 @@ static void test_compose(void) {
     got_t g;
     collect(&c, "rig-compose", A.w->n_joints, &g, 60000);
     int complete = g.done && g.n_frames > 0;
+    int planted = 0;
     for (int f = 0; complete && f < g.n_frames; f++)
-        complete = g.have_rot[f] == 1 && g.have_pos[f] == 1;
+        complete = g.have_rot[f] == 1 && g.have_pos[f] == 1 && g.have_ct[f] == 1,
+        planted += g.contacts[f] != 0;
     T_CHECK(complete && g.n_layout == 5 && g.n_rig_seams == 4, "compose: done %d (%s), layout %d, "
             "rig seams %d", g.done, g.error, g.n_layout, g.n_rig_seams);
     if (complete) {
@@ -422,9 +425,11 @@ static void test_compose(void) {
 
         printf("  compose on the rig: %d frames, layout %d,%d,%d,%d,%d; positions from the "
                "returned rotations vs the streamed positions: mean %.4f m, worst %.4f m (tol "
-               "0.05, clips placed by align); rig seams of junction 1: vel %.0f/%.0f deg/s\n",
+               "0.05, clips placed by align); rig seams of junction 1: vel %.0f/%.0f deg/s; "
+               "contacts on every frame, %d with a foot planted\n",
                g.n_frames, g.layout[0], g.layout[1], g.layout[2], g.layout[3], g.layout[4],
-               sum / (g.n_frames * 17.0), worst, g.seams[2].vel, g.seams[3].vel);
+               sum / (g.n_frames * 17.0), worst, g.seams[2].vel, g.seams[3].vel, planted);
+        T_CHECK(planted > 0, "compose: no contact at all");
         T_CHECK(m && worst < 0.05, "compose: worst %.4f m", worst);
         mdc_bvh_free(clip);
         mdc_motion_free(m);
