@@ -3,7 +3,7 @@
 // clip A plays, the transition to clip B is asked for as rotations on that rig
 // (PROTOCOL.md "Rigs and rotations", minor 3) and plays on the skinned mesh, then clip B.
 //
-// The rig: 22 joints with common (Mixamo-style) names, metres, +Y up, facing +Z, rest pose a
+// The rig: 23 joints with common (Mixamo-style) names, metres, +Y up, facing +Z, rest pose a
 // T-pose, so the server's mapper finds legs, arms and head by name. The mesh: one capsule per
 // bone, its vertices skinned to the bone, blended into the child bone over the last quarter of
 // the capsule (and the parent over the first), so joints bend without gaps.
@@ -279,6 +279,7 @@ function seamFigures() {
   const [la, lg, lb] = S.out.layout;
   const a0 = S.clipA.n - la, per = [];
   for (let f = 1; f < S.clipA.n; f++) per.push(jump(A, f - 1, A, f, st));
+  for (let f = 1; f < S.clipB.n; f++) per.push(jump(B, f - 1, B, f, st));
   per.sort((x, y) => x - y);
   const p95 = per[Math.floor(0.95 * (per.length - 1))];
   const deg = (r) => (r * 180) / Math.PI;
@@ -287,9 +288,10 @@ function seamFigures() {
     entry: deg(jump(O, la - 1, O, la, st)),        // A's tail -> first generated frame
     exit: deg(jump(O, la + lg - 1, O, la + lg, st)),
     outputToClip: deg(jump(O, la + lg + lb - 1, B, lb, st)),
-    clipP95: deg(p95),
+    clipP95: deg(p95), // of both clips' own frame-to-frame changes
   };
-  s.worst = Math.max(s.clipToOutput, s.entry, s.exit, s.outputToClip);
+  s.handover = Math.max(s.clipToOutput, s.outputToClip); // where the page switches arrays
+  s.worst = Math.max(s.handover, s.entry, s.exit);
   return s;
 }
 
@@ -370,7 +372,7 @@ async function start() {
     S.playlist = buildPlaylist();
     setState('playing');
     status(`transition ready: ${r.frames} frames (${r.layout.join(' + ')}), first rotation frame after ${s.timing.firstRotationMs.toFixed(0)} ms; ` +
-      `seam jumps ${S.seams.worst.toFixed(1)}° (clip A's own frame-to-frame 95th percentile ${S.seams.clipP95.toFixed(1)}°)`);
+      `hand-over jumps ${S.seams.handover.toFixed(1)}°, generated seams ${S.seams.entry.toFixed(1)}° / ${S.seams.exit.toFixed(1)}° (the clips' own frame-to-frame 95th percentile ${S.seams.clipP95.toFixed(1)}°)`);
   } catch (e) {
     // the stale character pose stays clip A's; the error names the field as labelled here
     S.playlist = [[S.clipA.data, 0, S.clipA.n, 'clip A (preview)']];
@@ -425,7 +427,8 @@ function frame(ts) {
       m.visible = !!on;
     });
     $('phase').textContent = `${at.name} · frame ${at.f + 1}`;
-    camTarget.lerp(new THREE.Vector3(hips.position.x, 0.95, hips.position.z), S.draws ? 0.1 : 1);
+    // follow the hips with a 0.12 s time constant, whatever the frame rate
+    camTarget.lerp(new THREE.Vector3(hips.position.x, 0.95, hips.position.z), S.draws ? 1 - Math.exp(-dt / 0.12) : 1);
     S.draws++;
   }
   const az = 0.75, el = 0.18, dist = 4.2;

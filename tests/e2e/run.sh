@@ -27,6 +27,7 @@ tmp=$(mktemp -d)
 pid=
 cleanup() {
     [[ -n $pid ]] && kill -TERM "$pid" 2>/dev/null && wait "$pid" 2>/dev/null
+    [[ -n ${apid:-} ]] && kill -TERM "$apid" 2>/dev/null && wait "$apid" 2>/dev/null
     rm -rf "$tmp"
 }
 trap cleanup EXIT
@@ -49,7 +50,30 @@ echo "mdcd on 127.0.0.1:$port serving $root/clients/web"
 MDC_VIEWER_URL="http://127.0.0.1:$port/" MDC_CHROMIUM=$chromium timeout 240 node "$here/viewer.test.mjs"
 rc=$?
 echo "--- the live avatar (clients/web/avatar.html)"
-MDC_VIEWER_URL="http://127.0.0.1:$port/" MDC_CHROMIUM=$chromium timeout 240 node "$here/avatar.test.mjs" || rc=1
+# with the bundled model when present (its motion stays on screen and its seams mean something)
+aport=$port
+apid=
+if [[ -f $root/models/default.safetensors ]]; then
+    "$mdcd" --listen 127.0.0.1 --port 0 --model "$root/models/default.safetensors" --web_root "$root/clients/web" \
+        --workers 1 >"$tmp/mdcd-avatar.log" 2>&1 &
+    apid=$!
+    aport=
+    for _ in $(seq 1 400); do
+        if grep -q 'msg="model loaded"' "$tmp/mdcd-avatar.log" 2>/dev/null; then
+            aport=$(grep -o 'msg="listening".* port=[0-9]*' "$tmp/mdcd-avatar.log" | grep -o 'port=[0-9]*' | cut -d= -f2)
+            [[ -n $aport ]] && break
+        fi
+        sleep 0.05
+    done
+    [[ -n $aport ]] || { echo "mdcd (bundled model) did not start:"; cat "$tmp/mdcd-avatar.log"; rc=1; aport=$port; }
+    export MDC_AVATAR_TRAINED=1
+fi
+MDC_VIEWER_URL="http://127.0.0.1:$aport/" MDC_CHROMIUM=$chromium timeout 240 node "$here/avatar.test.mjs" || rc=1
+if [[ -n $apid ]]; then
+    kill -TERM "$apid"
+    wait "$apid" || { echo "not ok  mdcd (bundled model) exited with $? after the avatar test"; rc=1; }
+    apid=
+fi
 kill -TERM "$pid"
 wait "$pid"
 code=$?

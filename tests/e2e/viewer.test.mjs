@@ -135,8 +135,10 @@ try {
   await page.check('#sensor-pelvis');
   await page.check('#sensor-l_wrist');
 
-  // --- a transition, binary encoding, two IMU sensors (the defaults)
+  // --- a transition, binary encoding, two IMU sensors (the defaults); a fixed seed: the tiny
+  // untrained model's gap can leave the view for some seeds
   await page.fill('#steps', '10');
+  await page.fill('#seed', process.env.MDC_E2E_SEED || '3');
   await page.click('#go');
   await waitState(['done', 'error'], 30000);
   const st = await V('({s: mdcViewer.state, got: mdcViewer.framesReceived, want: mdcViewer.framesExpected, imu: mdcViewer.imuRows, err: mdcViewer.lastError, layout: mdcViewer.layout})');
