@@ -56,16 +56,6 @@ if (url) {
   const hello = await c.connect();
   const his = hello.model.his, fut = hello.model.fut, n = Math.max(his, fut) + 4;
   const median = (v) => { const s = [...v].sort((a, b) => a - b); return s[Math.floor(s.length / 2)]; };
-  const run = async (client, req, key) => {
-    const v = [], srv = [];
-    for (let r = 0; r < reps; r++) {
-      const s = client.complete({ ...req, seed: r + 1 });
-      const done = await s.done;
-      v.push(s.timing[key]);
-      srv.push(done.timings.first_frame_ms);
-    }
-    return { ms: median(v), server: median(srv), all: v.map((x) => +x.toFixed(1)) };
-  };
   let rig = null, rc = null, clipsRot = null, clipsPos = null;
   if ((hello.minor ?? 0) >= 3) {
     const bvh = fs.readFileSync(opt('--bvh', path.join(here, '../../tests/data/rigs/mixamo.bvh')), 'utf8');
@@ -84,15 +74,28 @@ if (url) {
     const walk = (z0) => ({ frames: Array.from({ length: n }, (_, i) => Array.from({ length: 17 }, (_, j) => [0.1 * (j % 3), 0.1 * j, z0 + i * 0.02])), rate: hello.rate });
     clipsPos = { clip_a: walk(0), clip_b: walk(1) };
   }
+  // positions and rotations interleaved request by request, so load drifting on a shared
+  // machine hits both alike; medians and minima over the repetitions
   for (const steps of [20, 100]) {
     const base = { gap, steps, encoding: 'binary' };
-    const pr = await run(rc ?? c, { ...clipsPos, ...base }, 'firstPositionMs');
-    out('first_frame', { path: 'positions', steps, gap, reps, median_ms: +pr.ms.toFixed(1), server_first_frame_ms: +pr.server.toFixed(1), all_ms: pr.all, model: hello.model.name },
-      `first position frame, ${steps} steps, gap ${gap}: median ${pr.ms.toFixed(1)} ms over ${reps} (server's first_frame_ms ${pr.server.toFixed(1)}); ${pr.all.join(' ')}`);
+    const pv = [], rv = [], ps = [], rs = [];
+    for (let r = 0; r < reps; r++) {
+      const sp = (rc ?? c).complete({ ...clipsPos, ...base, seed: r + 1 });
+      ps.push((await sp.done).timings.first_frame_ms);
+      pv.push(sp.timing.firstPositionMs);
+      if (rig) {
+        const sr = rc.complete({ ...clipsRot, ...base, seed: r + 1 });
+        rs.push((await sr.done).timings.first_frame_ms);
+        rv.push(sr.timing.firstRotationMs);
+      }
+    }
+    const pm = median(pv), pmin = Math.min(...pv);
+    out('first_frame', { path: 'positions', steps, gap, reps, median_ms: +pm.toFixed(1), min_ms: +pmin.toFixed(1), server_median_ms: +median(ps).toFixed(1), all_ms: pv.map((x) => +x.toFixed(1)), model: hello.model.name },
+      `first position frame, ${steps} steps, gap ${gap}: median ${pm.toFixed(1)} ms, min ${pmin.toFixed(1)} over ${reps} (server's first_frame_ms median ${median(ps).toFixed(1)}); ${pv.map((x) => x.toFixed(0)).join(' ')}`);
     if (rig) {
-      const rr = await run(rc, { ...clipsRot, ...base, contacts: true }, 'firstRotationMs');
-      out('first_frame', { path: 'rotations', steps, gap, reps, median_ms: +rr.ms.toFixed(1), server_first_frame_ms: +rr.server.toFixed(1), all_ms: rr.all, over_positions: +(rr.ms / pr.ms).toFixed(3), rig_joints: rig.joints.length },
-        `first rotation frame, ${steps} steps, gap ${gap}, ${rig.joints.length}-joint rig: median ${rr.ms.toFixed(1)} ms (server ${rr.server.toFixed(1)}); ${(100 * (rr.ms / pr.ms - 1)).toFixed(1)}% over positions; ${rr.all.join(' ')}`);
+      const rm = median(rv), rmin = Math.min(...rv);
+      out('first_frame', { path: 'rotations', steps, gap, reps, median_ms: +rm.toFixed(1), min_ms: +rmin.toFixed(1), server_median_ms: +median(rs).toFixed(1), all_ms: rv.map((x) => +x.toFixed(1)), over_positions_median: +(rm / pm).toFixed(3), over_positions_min: +(rmin / pmin).toFixed(3), rig_joints: rig.joints.length },
+        `first rotation frame, ${steps} steps, gap ${gap}, ${rig.joints.length}-joint rig: median ${rm.toFixed(1)} ms, min ${rmin.toFixed(1)} (server median ${median(rs).toFixed(1)}); over positions: median ${(100 * (rm / pm - 1)).toFixed(1)}%, min ${(100 * (rmin / pmin - 1)).toFixed(1)}%; ${rv.map((x) => x.toFixed(0)).join(' ')}`);
     } else {
       out('first_frame', { path: 'rotations', skipped: `server minor ${hello.minor}` }, `first rotation frame: skipped (the server speaks minor ${hello.minor}; rotations need minor 3)`);
     }
