@@ -61,3 +61,39 @@ test('RigDriver: record, apply, blend, in the rig reply order', { skip: have ? f
   assert.throws(() => drv.apply(data, 15, 2), (e) => /frame 2/.test(e.message));
   assert.throws(() => new RigDriver(sk, { joints: ['Hips', 'Tail'] }), (e) => /Tail/.test(e.message));
 });
+
+// docs/INTEGRATION.md section 2, end to end in Node: a three.js skeleton declared as the rig,
+// clips recorded from it, the transition applied back to its bones.
+import WebSocket from 'ws';
+import { MdcClient } from '../src/index.js';
+const url = process.env.MDC_URL;
+let minor = -1;
+if (url && have) { try { const c = new MdcClient(url, { WebSocket, retries: 0 }); minor = (await c.connect()).minor; c.close(); } catch { /* below */ } }
+test('INTEGRATION.md: skeleton -> declareRig -> record -> complete -> apply', { skip: !have ? 'three.js is not vendored' : !url ? 'MDC_URL is not set' : minor < 3 ? `server minor ${minor}; rigs need minor 3` : false, timeout: 60000 }, async () => {
+  const J = [['Hips', -1, [0, 0.95, 0]], ['LeftUpLeg', 0, [0.09, 0, 0]], ['LeftLeg', 1, [0, -0.42, 0]], ['LeftFoot', 2, [0, -0.4, 0]], ['LeftToeBase', 3, [0, -0.05, 0.12]],
+    ['RightUpLeg', 0, [-0.09, 0, 0]], ['RightLeg', 5, [0, -0.42, 0]], ['RightFoot', 6, [0, -0.4, 0]], ['RightToeBase', 7, [0, -0.05, 0.12]],
+    ['Spine', 0, [0, 0.1, 0]], ['Spine1', 9, [0, 0.12, 0]], ['Spine2', 10, [0, 0.12, 0]], ['Neck', 11, [0, 0.14, 0]], ['Head', 12, [0, 0.1, 0]],
+    ['LeftShoulder', 11, [0.05, 0.1, 0]], ['LeftArm', 14, [0.12, 0, 0]], ['LeftForeArm', 15, [0.27, 0, 0]], ['LeftHand', 16, [0.25, 0, 0]],
+    ['RightShoulder', 11, [-0.05, 0.1, 0]], ['RightArm', 18, [-0.12, 0, 0]], ['RightForeArm', 19, [-0.27, 0, 0]], ['RightHand', 20, [-0.25, 0, 0]]];
+  const bones = J.map(([n, , o]) => { const b = new T.Bone(); b.name = n; b.position.set(...o); return b; });
+  J.forEach(([, p], i) => { if (p >= 0) bones[p].add(bones[i]); });
+  const skeleton = new T.Skeleton(bones);
+  const client = new MdcClient(url, { WebSocket });
+  const { rate, model } = await client.connect();
+  const rig = await client.declareRig(rigFromSkeleton(skeleton, { units: 'm' }));
+  const drv = new RigDriver(skeleton, rig);
+  const swing = (t, amp) => { bones[1].quaternion.setFromAxisAngle(new T.Vector3(1, 0, 0), amp * Math.sin(6 * t)); bones[5].quaternion.setFromAxisAngle(new T.Vector3(1, 0, 0), -amp * Math.sin(6 * t)); bones[0].position.z = 1.2 * t; };
+  const clip_a = drv.record(model.his + 2, (i) => swing(i / rate, 0.4), rate);
+  const clip_b = drv.record(model.fut + 2, (i) => { swing(2 + i / rate, 0.7); bones[0].position.z += 1; }, rate);
+  const out = await client.complete({ clip_a, clip_b, gap: 20, steps: 4, encoding: 'binary' }).collect();
+  assert.equal(out.rotations[0].length, out.frames * drv.stride);
+  // the first output frame is clip A's row layout[0] frames before its end, applied to the bones
+  drv.apply(out.rotations[0], out.stride, 0);
+  const a0 = clip_a.rotations[clip_a.rotations.length - out.layout[0]][1];
+  const q = bones[1].quaternion;
+  const dot = Math.abs(q.w * a0[0] + q.x * a0[1] + q.y * a0[2] + q.z * a0[3]);
+  assert.ok(dot > 0.99999, `LeftUpLeg at output frame 0 is clip A's rotation (|dot| ${dot})`);
+  drv.apply(out.rotations[0], out.stride, out.layout[0] + 10);
+  assert.ok(bones[0].position.z > 0, 'the root moved on');
+  client.close();
+});
