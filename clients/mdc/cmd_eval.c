@@ -12,7 +12,8 @@
  * dropped. Each window is completed on the same frames by: linear interpolation of every
  * joint between the last known and the first known frame; motion matching (core/mmatch.h:
  * the training-split segment whose ends best match the frames around the gap, placed and
- * blended in); the network with its weights replaced by a freshly
+ * blended in, then the same foot solve as the model's frames, core/footfix.h, unless
+ * --no-foot-fix); the network with its weights replaced by a freshly
  * initialised model of the same configuration (its zero-initialised output layer gives
  * eps = 0, so this row shows what the sampler and the masking alone produce); and the
  * model under test. The networks get the clip around the gap as `mdc complete` would (at
@@ -46,6 +47,7 @@
 #include "diffusion.h"
 #include "eval_report.h"
 #include "eval_rig.h"
+#include "footfix.h"
 #include "metrics.h"
 #include "mmatch.h"
 #include "model.h"
@@ -88,7 +90,8 @@ static void usage(FILE *f) {
             "  --no-zero        skip the zero-model baseline (halves the network time)\n"
             "  --no-mmatch      skip the motion-matching baseline\n"
             "  --mm-stride N    frames between motion-matching candidates (default 2)\n"
-            "  --mm-blend N     motion-matching crossfade frames at each seam (default 10)\n"
+            "  --mm-blend N     motion-matching crossfade frames at each seam (default 10);\n"
+            "                   its frames get the model's foot solve unless --no-foot-fix\n"
             "  --batch B        jobs per network evaluation (default 64)\n"
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --json           one JSON object per method instead of the tables\n"
@@ -316,7 +319,8 @@ typedef struct mm_cost {
 } mm_cost_t;
 
 static int run_mmatch(eval_t *e, score_t *s, const mdc_motion_t *const *db, int n_db,
-                      const mdc_mmatch_params_t *mp, mm_cost_t *cost, mdc_error_t *err) {
+                      const mdc_mmatch_params_t *mp, int foot_fix, int ctx, mm_cost_t *cost,
+                      mdc_error_t *err) {
     double t0 = mdc_cli_now();
     mdc_mmatch_t *mm = NULL;
     int rc = mdc_mmatch_new(db, n_db, e->gap, mp, &mm, err);
@@ -354,6 +358,26 @@ static int run_mmatch(eval_t *e, score_t *s, const mdc_motion_t *const *db, int 
             goto done;
         }
         mdc_mmatch_apply(mm, best[w], m, e->his, e->gap);
+        if (foot_fix) {
+            /* the model's foot solve (core/footfix.h) on the placed frames, with the context
+             * the transition engine gives it: up to ctx frames of the clip on each side */
+            const window_t *win = &e->win[w];
+            const int gs = win->start + e->his, ge = gs + e->gap;
+            const int a0 = gs - ctx > 0 ? gs - ctx : 0;
+            const int bn = win->clip->n_frames - ge < ctx ? win->clip->n_frames - ge : ctx;
+            mdc_motion_t *ca = mdc_motion_slice(win->clip, a0, gs - a0);
+            mdc_motion_t *cb = mdc_motion_slice(win->clip, ge, bn);
+            mdc_footfix_params_t fp = mdc_footfix_default_params();
+            rc = !ca || !cb ? mdc_error_set(err, MDC_ENOMEM, "out of memory")
+                            : mdc_footfix_apply(mdc_motion_at(m, e->his, 0), e->gap, ca, cb, &fp,
+                                                NULL, err);
+            mdc_motion_free(ca);
+            mdc_motion_free(cb);
+            if (rc < 0) {
+                mdc_motion_free(m);
+                goto done;
+            }
+        }
         score_window(e, s, w, &m, 1);
         mdc_motion_free(m);
         if ((w + 1) % 64 == 0 || w + 1 == e->n_win)
@@ -963,7 +987,8 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
         mdc_mmatch_params_t mp = mdc_mmatch_default_params();
         mp.stride = (int) o->mm_stride, mp.blend = (int) o->mm_blend;
         mm_cost_t mc = {0, 0, 0};
-        int mr = run_mmatch(&e, &e.sc[M_MMATCH], S->db, S->n_db, &mp, &mc, &err);
+        int mr = run_mmatch(&e, &e.sc[M_MMATCH], S->db, S->n_db, &mp, !o->no_foot_fix,
+                            S->cfg->window, &mc, &err);
         if (mr < 0) {
             fprintf(stderr, "mdc eval: gap %d: %s\n", e.gap, err.msg);
             goto fail;
@@ -976,9 +1001,10 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
         if (!quiet && mr == 0)
             fprintf(stderr,
                     "mdc eval: motion matching: %d training clips, %ld candidates (stride %d, "
-                    "%d features), blend %d frames: index %.2f s, search of %d windows %.3f s "
-                    "(%.2f ms each), placing and scoring %.2f s\n",
-                    S->n_db, mc.n_cand, mp.stride, mdc_mmatch_dim(), mp.blend, mc.build, e.n_win,
+                    "%d features), blend %d frames, foot solve %s: index %.2f s, search of %d "
+                    "windows %.3f s (%.2f ms each), placing and scoring %.2f s\n",
+                    S->n_db, mc.n_cand, mp.stride, mdc_mmatch_dim(), mp.blend,
+                    o->no_foot_fix ? "off" : "on", mc.build, e.n_win,
                     mc.search, 1e3 * mc.search / e.n_win, e.sc[M_MMATCH].wall - mc.build - mc.search);
     }
     mdc_transition_params_t tp = mdc_transition_default_params();

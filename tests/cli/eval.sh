@@ -262,6 +262,16 @@ mdc eval --model "$tmp/tiny.safetensors" --data "$a" --data "$b" --data "$c" --s
 check "--by-action: a block per action" "[[ \$(grep -c '^bandai1:' $tmp/ba) == 15 ]] && \
     grep -q '^per action' $tmp/ba"
 
+# Motion matching's frames get the model's foot solve unless --no-foot-fix: the row changes.
+for ff in on off; do
+    mdc eval --model "$tmp/tiny.safetensors" --data "$a" --data "$b" --data "$c" --split all \
+        --gap 9 --samples 1 --steps 2 --windows 6 --no-zero --json --quiet \
+        $([[ $ff == off ]] && echo --no-foot-fix) 2>/dev/null | grep '"motion matching"' \
+        >"$tmp/mm_$ff"
+done
+check "motion matching takes the foot solve (--no-foot-fix changes its row)" \
+    "[[ -s $tmp/mm_on && -s $tmp/mm_off ]] && ! cmp -s $tmp/mm_on $tmp/mm_off"
+
 # --list: split, stratum, name, key, frames, the gaps each clip fits; a count per stratum.
 mdc eval --model "$tmp/tiny.safetensors" --data "$a" --data "$b" --data "$c" --list \
     --split all --gaps 9,3000 --split-scheme stratified >"$tmp/l" 2>"$tmp/le"
