@@ -62,6 +62,10 @@
 #define LINK_MAX_DEG 20.0 /* largest swing of a link joint per solve (see the links) */
 #define CLIP_PASSES  4    /* sweeps of a retargeted clip's first frame, x params.passes */
 #define TORSO_SWEEPS 3    /* sweeps of the torso's position refinement (refine_torso) */
+/* Weight (on the vectors, so x^2 on the squared error) of the spine point in that fit: it sits
+ * closest to the pivots, so unweighted it loses every trade against the far points (the Bandai
+ * spine point 10.4 mm off at worst with 1, 6.6 mm with 3, the others then within 4 mm). */
+#define SPINE_W 3.0
 
 typedef struct rule {
     int kind, n;
@@ -739,8 +743,10 @@ static void refine_torso(const mdc_rig_t *rig, const double *Tf, scratch_t *s) {
             int n = 0;
             for (int h = 0; h < MDC_H36M_JOINTS; h++) {
                 if (!torso_point(h) || !point_moves_with(rig, dv->joint, h)) continue;
+                double wk = h == MDC_J_SPINE ? SPINE_W : 1.0;
                 for (int a = 0; a < 3; a++)
-                    v[n][a] = X[3 * h + a] - pivot[a], u[n][a] = Tf[3 * h + a] - pivot[a];
+                    v[n][a] = wk * (X[3 * h + a] - pivot[a]),
+                    u[n][a] = wk * (Tf[3 * h + a] - pivot[a]);
                 wsum += mdc__dot3(v[n], v[n]);
                 n++;
             }

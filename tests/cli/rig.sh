@@ -141,8 +141,8 @@ check "compose --rig a: A's rig, layout ${layout:-?} sums to the frames" \
 # for (--rig-joints), A and B on one rig, at the default 100 steps. The pelvis layout (the
 # transition's bone fix) and the torso's position refinement (core/rig.c) keep the hips and
 # legs within 1 cm on both rigs (the CMU pair had 6 cm before: the network's pelvis point
-# drifts against the hips mid-gap) and, on the Bandai rig, every point but the spine's
-# midpoint rule within 1 cm.
+# drifts against the hips mid-gap), every Bandai point within 1 cm, and on CMU every point but
+# the neck and head (whose meaning the network blends from the other dataset's table).
 points() { # name A B
     mdc complete --model "$model" --from "$2" --to "$3" --gap 60 --seed 1 --out "$tmp/$1.bvh" \
         --rig-joints "$tmp/$1.json" --quiet >/dev/null 2>&1 || return 1
@@ -164,14 +164,16 @@ echo "bandai walk -> bow, worst per point (mm): $pb"
 worst_of() { echo "$1" | tr ' ' '\n' | awk -F= -v keep="$2" '$1 ~ keep { if ($2 > w) w = $2 } END { print w + 0 }'; }
 check "Bandai rig: hips and legs within 1 cm ($(worst_of "$pb" 'hip|knee|ankle') mm)" \
     "[[ -n '$pb' ]] && awk 'BEGIN { exit !($(worst_of "$pb" 'hip|knee|ankle') < 10) }'"
-check "Bandai rig: every point but the spine within 1 cm ($(worst_of "$pb" '^(pelvis|r_|l_|thorax|neck|head)') mm)" \
-    "[[ -n '$pb' ]] && awk 'BEGIN { exit !($(worst_of "$pb" '^(pelvis|r_|l_|thorax|neck|head)') < 10) }'"
+check "Bandai rig: every point within 1 cm ($(worst_of "$pb" '.') mm)" \
+    "[[ -n '$pb' ]] && awk 'BEGIN { exit !($(worst_of "$pb" '.') < 10) }'"
 cmu2=$data/cmu/train/13/13_10.bvh
 if [[ -f $cmu2 ]]; then
     pc=$(points cmu "$cmu" "$cmu2")
     echo "CMU 03_01 -> 13_10, worst per point (mm): $pc"
     check "CMU rig: hips and legs within 1 cm ($(worst_of "$pc" 'hip|knee|ankle') mm)" \
         "[[ -n '$pc' ]] && awk 'BEGIN { exit !($(worst_of "$pc" 'hip|knee|ankle') < 10) }'"
+    check "CMU rig: every point but neck and head within 1 cm ($(worst_of "$pc" '^(pelvis|r_|l_|spine|thorax)') mm)" \
+        "[[ -n '$pc' ]] && awk 'BEGIN { exit !($(worst_of "$pc" '^(pelvis|r_|l_|spine|thorax)') < 10) }'"
 fi
 echo "$fail failed"
 [[ $fail == 0 ]]
