@@ -90,6 +90,9 @@ function userError(e) {
     if (l && msg.startsWith(`${path}:`)) msg = `${l}:${msg.slice(path.length + 1)}`;
     else if (l) msg = `${l}: ${msg}`;
   }
+  // the rig declared from clip A's BVH (both clips share it)
+  if (/^rig[.:]/.test(msg)) msg = `clip A's BVH rig${msg.slice(3)}`;
+  msg = msg.replace(/^(?:complete|compose)\.clip_([ab])\.(rotations|root)(\[(\d+)\])?/, (m, c, k, _, f) => `clip ${c.toUpperCase()}${f !== undefined ? `, frame ${+f + 1}` : ''} (${k === 'root' ? 'root position' : 'joint rotations'})`);
   // engine messages name the clips and context by their wire names
   msg = msg.replace(/\bclip_a\b/g, 'clip A').replace(/\bclip_b\b/g, 'clip B')
     .replace(/\(context_a\)/g, "(clip A's context)").replace(/\(context_b\)/g, "(clip B's context)");
