@@ -446,6 +446,11 @@ async function main() {
   S.stride = S.drv.stride;
   makeClips();
   $('go').addEventListener('click', start);
+  $('sidebar-toggle').addEventListener('click', () => {
+    const open = document.body.classList.toggle('sidebar-open');
+    $('sidebar-toggle').setAttribute('aria-expanded', String(open));
+    resize();
+  });
   ['clip-a', 'clip-b', 'gap'].forEach((id) => $(id).addEventListener('change', () => { if (S.drv && S.state !== 'generating') { makeClips(); if (S.rig) setState('ready'); } }));
   requestAnimationFrame(frame);
   await connect();

@@ -127,6 +127,14 @@ try {
     await page.waitForFunction(() => ['playing', 'error'].includes(window.mdcAvatar.state), null, { timeout: 60000 });
     check('the page works again after the error', (await A('mdcAvatar.state')) === 'playing');
   }
+  // narrow window: the settings fold behind a button, as in the viewer
+  await page.setViewportSize({ width: 800, height: 900 });
+  await page.waitForTimeout(300);
+  const folded = !(await page.isVisible('#sidebar')) && await page.isVisible('#sidebar-toggle');
+  await page.click('#sidebar-toggle');
+  const opened = await page.isVisible('#gap');
+  await page.screenshot({ path: path.join(art, 'avatar-800-open.png') });
+  check('at 800 px the settings fold behind a button and open on click', folded && opened);
   check('no JavaScript errors in the console', consoleErrors.length === 0, consoleErrors.slice(0, 3).join(' | '));
 } catch (e) {
   failed++;
