@@ -14,6 +14,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "skelmap.h"
+
 int mdcc_parse_int(const char *prog, const char *flag, const char *s, long lo, long hi, int *out) {
     char *end;
     errno = 0;
@@ -78,6 +80,15 @@ int mdcc_parse_server(const char *prog, const char *s, char *host, size_t host_c
 bad:
     fprintf(stderr, "%s: --server: expected HOST:PORT or ws://HOST:PORT/, got '%s'\n", prog, given);
     return -1;
+}
+
+int mdcc_opt_skeleton(const char *value, void *prog) {
+    mdc_error_t err = {{0}};
+    if (mdc_skelmap_set_preferred(value, &err) < 0) {
+        fprintf(stderr, "%s: --skeleton: %s\n", (const char *) prog, err.msg);
+        return -1;
+    }
+    return 0;
 }
 
 /* "a, b or c" */

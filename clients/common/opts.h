@@ -109,4 +109,8 @@ int mdcc_parse_u64(const char *prog, const char *flag, const char *s, uint64_t *
  * "PROG: --server: expected HOST:PORT or ws://HOST:PORT/, got 'S'" printed. */
 int mdcc_parse_server(const char *prog, const char *s, char *host, size_t host_cap, int *port);
 
+/* An FN row for --skeleton MAP (user: the program's name): the table every BVH this process
+ * reads goes through (core/skelmap.h); 0, or -1 with "PROG: --skeleton: why" printed. */
+int mdcc_opt_skeleton(const char *value, void *prog);
+
 #endif

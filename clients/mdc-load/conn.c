@@ -1,4 +1,5 @@
-/* clients/mdc-load/conn.c - receiving and checking replies, connections, the lws callback (load.h). */
+/* clients/mdc-load/conn.c - receiving and checking replies, connections, the lws callback
+ * (load.h). */
 #include "load.h"
 
 /* ------------------------------------------------------------------ receiving */
@@ -319,33 +320,24 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
     case LWS_CALLBACK_CLIENT_ESTABLISHED: {
         c->up = 1;
         g.n_up++;
-        mdc_proto_hello_t h = {CLIENT_NAME, MDC_PROTO_VERSION, MDC_PROTO_MINOR};
         mdc_proto_buf_t b;
         mdc_proto_buf_init(&b, 0);
-        if (mdc_proto_encode_hello_c(&b, &h) == 0) conn_queue(c, b.data, b.len);
+        if (mdcc_hello(&b, CLIENT_NAME) == 0) conn_queue(c, b.data, b.len);
         mdc_proto_buf_free(&b);
         return 0;
     }
     case LWS_CALLBACK_CLIENT_RECEIVE: {
         g.st.bytes_rx += (long long) len;
-        if (c->rx_len + len + 1 > c->rx_cap) {
-            size_t cap = (c->rx_len + len + 1) * 2;
-            char *p = realloc(c->rx, cap);
-            if (!p) return -1;
-            c->rx = p;
-            c->rx_cap = cap;
-        }
-        memcpy(c->rx + c->rx_len, in, len);
-        c->rx_len += len;
-        c->rx[c->rx_len] = 0;
-        if (lws_is_final_fragment(wsi) && lws_remaining_packet_payload(wsi) == 0) {
+        int whole = mdcc_rx_take(&c->rx, wsi, in, len);
+        if (whole < 0) return -1;
+        if (whole) {
             g.st.msgs_rx++;
             int was_hello = c->got_hello;
             if (lws_frame_is_binary(wsi))
-                on_binary(c, c->rx, c->rx_len);
+                on_binary(c, c->rx.buf, c->rx.len);
             else
-                on_text(c, c->rx, c->rx_len);
-            c->rx_len = 0;
+                on_text(c, c->rx.buf, c->rx.len);
+            c->rx.len = 0;
             if (!was_hello && c->got_hello && !g.started) start_run();
         }
         return 0;

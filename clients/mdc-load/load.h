@@ -97,8 +97,7 @@ typedef struct conn {
     struct lws *wsi;
     int up, failed, got_hello, closed;
     txbuf_t *tx_head, *tx_tail;
-    char *rx;
-    size_t rx_len, rx_cap;
+    mdcc_rx_t rx;
     req_t *reqs; /* (depth) slots */
     int n_inflight;
     int seq;
@@ -121,7 +120,7 @@ typedef struct app {
     uv_loop_t loop;
     uv_timer_t tick, arrival, stop, lagt;
     uv_signal_t sigint;
-    struct lws_context *ctx;
+    mdcc_ws_t ws;
     conn_t *conns;
     int n_up, n_failed, n_hello;
     int started, stopping_send, finished, exit_code;

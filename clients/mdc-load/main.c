@@ -35,11 +35,7 @@
 app_t g;
 
 
-double now_s(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double) ts.tv_sec + (double) ts.tv_nsec * 1e-9;
-}
+double now_s(void) { return mdcc_now(); }
 
 static uint64_t rng_next(void) {
     uint64_t z = (g.rng += 0x9e3779b97f4a7c15ull);
@@ -90,8 +86,7 @@ int main(int argc, char **argv) {
                           : rl.rlim_max;
         setrlimit(RLIMIT_NOFILE, &rl);
     }
-    lws_set_log_level(getenv("MDC_LOAD_LWS_DEBUG") ? LLL_ERR | LLL_WARN | LLL_NOTICE : LLL_ERR,
-                      NULL);
+    mdcc_ws_log_level("MDC_LOAD_LWS_DEBUG");
     signal(SIGPIPE, SIG_IGN);
     uv_loop_init(&g.loop);
     uv_timer_init(&g.loop, &g.tick);
@@ -101,54 +96,28 @@ int main(int argc, char **argv) {
     uv_signal_init(&g.loop, &g.sigint);
     uv_signal_start(&g.sigint, on_sigint, SIGINT);
 
-    struct lws_context_creation_info info;
-    memset(&info, 0, sizeof info);
-    void *foreign[1] = {&g.loop};
-    info.port = CONTEXT_PORT_NO_LISTEN;
-    info.protocols = load_protocols;
-    info.options = LWS_SERVER_OPTION_LIBUV;
-    info.foreign_loops = foreign;
-    info.count_threads = 1;
-    info.timeout_secs = 10;
-    info.fd_limit_per_thread = (unsigned int) g.o.connections + 64;
-    g.ctx = lws_create_context(&info);
-    if (!g.ctx) {
-        fprintf(stderr, "mdc-load: cannot create the libwebsockets context (is "
-                        "libwebsockets-evlib-uv installed?)\n");
+    if (mdcc_ws_init(&g.ws, &g.loop, load_protocols, (unsigned) g.o.connections + 64,
+                     "mdc-load") < 0)
         return EX_FAIL;
-    }
-    char hosthdr[300];
-    snprintf(hosthdr, sizeof hosthdr, "%s:%d", g.o.host, g.o.port);
     g.t0 = now_s();
     for (int i = 0; i < g.o.connections; i++) {
         conn_t *c = &g.conns[i];
         c->idx = i;
         c->reqs = calloc((size_t) (g.o.depth > 0 ? g.o.depth : 4096), sizeof *c->reqs);
         if (!c->reqs) return EX_FAIL;
-        struct lws_client_connect_info ci;
-        memset(&ci, 0, sizeof ci);
-        ci.context = g.ctx;
-        ci.address = g.o.host;
-        ci.port = g.o.port;
-        ci.path = "/";
-        ci.host = hosthdr;
-        ci.origin = hosthdr;
-        ci.protocol = MDC_PROTO_SUBPROTOCOL;
-        ci.userdata = c;
-        ci.pwsi = &c->wsi;
-        if (!lws_client_connect_via_info(&ci) && !c->closed) conn_lost(c, "connect failed");
+        if (mdcc_ws_connect(&g.ws, g.o.host, g.o.port, c, &c->wsi) < 0 && !c->closed)
+            conn_lost(c, "connect failed");
     }
     g.lag_expect = now_s() + 0.05;
     uv_timer_start(&g.lagt, on_lag, 50, 50);
     uv_timer_start(&g.tick, on_tick, 1000, 1000);
     if (g.n_failed == g.o.connections) start_run();
     uv_run(&g.loop, UV_RUN_DEFAULT);
-    lws_context_destroy(g.ctx); /* second half of the teardown (docs/ARCHITECTURE.md) */
-    uv_run(&g.loop, UV_RUN_DEFAULT);
-    uv_loop_close(&g.loop);
+    uv_handle_t *left[1] = {(uv_handle_t *) &g.stop};
+    mdcc_ws_finish(&g.ws, left, 1); /* second half of the teardown (docs/ARCHITECTURE.md) */
     for (int i = 0; i < g.o.connections; i++) {
         free(g.conns[i].reqs);
-        free(g.conns[i].rx);
+        mdcc_rx_free(&g.conns[i].rx);
         for (txbuf_t *t = g.conns[i].tx_head, *n; t; t = n) {
             n = t->next;
             free(t);

@@ -1,5 +1,9 @@
-/* clients/mdc-load/options.c - usage, the option table, --mix (load.h). */
+/* clients/mdc-load/options.c - usage, the option table (clients/common/opts.h), --mix
+ * (load.h). */
 #include "load.h"
+#include "opts.h"
+
+static void print_options(FILE *f); /* the option rows, from the table below */
 
 /* ------------------------------------------------------------------ usage */
 
@@ -10,57 +14,10 @@ static void usage(FILE *f) {
            "Load generator for mdcd. Opens N WebSocket connections (subprotocol mdc.v1), sends\n"
            "`complete` requests, checks every reply, and reports throughput, latency percentiles\n"
            "and errors. It stops by itself after --requests or --duration.\n"
-           "\n"
-           "target:\n"
-           "  --server HOST:PORT   mdcd address (default $MDC_SERVER or 127.0.0.1:8700)\n"
-           "  --connections N      WebSocket connections (default 1)\n"
-           "load shape:\n"
-           "  (default)            closed loop: each connection keeps --depth requests in flight\n"
-           "                       and sends the next one when one ends\n"
-           "  --open               open loop: Poisson arrivals at --rate, spread round-robin over\n"
-           "                       the connections; latency counts from the scheduled arrival\n"
-           "  --rate R             arrivals per second for --open (required there)\n"
-           "  --depth D            requests in flight per connection (default 1; open loop: the\n"
-           "                       server's max_in_flight); arrivals beyond it wait client-side\n"
-           "  --requests N         stop after N requests (default 100 unless --duration)\n"
-           "  --duration S         stop sending after S seconds\n"
-           "  --warmup N           first N completed requests are not in the latency histograms\n"
-           "  --timeout S          a request silent for S seconds is cancelled and counted as a\n"
-           "                       client timeout (default 60)\n"
-           "  --seed S             seed of the arrival process and the mix choice (default 1)\n"
-           "request mix (flags set one entry; --mix FILE gives several with weights):\n"
-           "  --gap N              generated frames (default 30, clamped to what the model fits)\n"
-           "  --steps S            sampler steps (default 10)\n"
-           "  --samples K          samples per request (default 1)\n"
-           "  --sensor JOINT       a virtual IMU on JOINT (repeatable, up to 8)\n"
-           "  --preset NAME        IMU hardware preset (default ideal)\n"
-           "  --imu-rate HZ        IMU rate (default: the frame rate)\n"
-           "  --binary             binary frames/IMU replies instead of JSON\n"
-           "  --chunk N            frames per reply message (default: the server's)\n"
-           "  --mix FILE           JSON: {\"requests\":[{\"weight\":3,\"gap\":60,\"steps\":20,\n"
-           "                       \"samples\":1,\"sensors\":[\"l_wrist\"],\"preset\":\"bmi160\",\n"
-           "                       \"imu_rate\":100,\"encoding\":\"binary\",\"chunk\":0}, ...]}\n"
-           "                       (every field optional; weights are relative)\n"
-           "motions:\n"
-           "  --from A --to B      clips (.bvh/.json/.csv), read at the model rate; A's tail and\n"
-           "                       B's head are the context of every request\n"
-           "  --skeleton MAP       BVH mapping table: built-in name, table file or 'auto'\n"
-           "                       (default: the built-in that fits, else automatic)\n"
-           "  --motion synthetic   (default) a synthetic walk generated here (17 joints, 1.2 m/s,\n"
-           "                       0.9 Hz gait), so no files are needed\n"
-           "  --motion model       first asks the server for a motion of the model's own (a\n"
-           "                       transition between two standing poses over the whole window)\n"
-           "                       and takes both contexts from its generated frames\n"
-           "output:\n"
-           "  --json FILE          also write the report as JSON (\"-\" for stdout)\n"
-           "  --progress           a progress line every second on stderr\n"
-           "  --quiet              only the report\n"
-           "  --max-error-rate F   exit 1 when more than this fraction of requests end in an\n"
-           "                       error (default 0: any error fails the run; use 1 when\n"
-           "                       overload errors such as busy are expected)\n"
-           "  --self-test          check the latency histogram against exact percentiles and the\n"
-           "                       response checker against broken reply streams, then exit\n"
-           "\n"
+           "\n");
+    print_options(f);
+    fprintf(
+        f, "\n"
            "What is checked per request: `accepted` before data; frames of each sample in index\n"
            "order with no gaps or overlaps; the frame count promised by accepted and done; finite\n"
            "values (proto's decoders refuse others); IMU rows per sensor equal across samples;\n"
@@ -80,55 +37,8 @@ static void usage(FILE *f) {
 
 /* ------------------------------------------------------------------ command line */
 
-static int parse_int(const char *flag, const char *s, long lo, long hi, int *out) {
-    char *end;
-    errno = 0;
-    long v = strtol(s, &end, 10);
-    if (end == s || *end || errno || v < lo || v > hi) {
-        fprintf(stderr, "mdc-load: %s: expected an integer in [%ld, %ld], got '%s'\n", flag, lo, hi,
-                s);
-        return -1;
-    }
-    *out = (int) v;
-    return 0;
-}
-
-static int parse_double(const char *flag, const char *s, double lo, double hi, double *out) {
-    char *end;
-    errno = 0;
-    double v = strtod(s, &end);
-    if (end == s || *end || errno || !isfinite(v) || v < lo || v > hi) {
-        fprintf(stderr, "mdc-load: %s: expected a number in [%g, %g], got '%s'\n", flag, lo, hi, s);
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
 static int parse_server(const char *s, opts_t *o) {
-    if (strncmp(s, "ws://", 5) == 0) s += 5;
-    const char *colon = strrchr(s, ':');
-    size_t hl = colon ? (size_t) (colon - s) : strlen(s);
-    if (hl == 0 || hl >= sizeof o->host) {
-        fprintf(stderr, "mdc-load: --server: expected HOST:PORT, got '%s'\n", s);
-        return -1;
-    }
-    memcpy(o->host, s, hl);
-    o->host[hl] = 0;
-    o->port = 8700;
-    if (colon) {
-        char port[16];
-        const char *slash = strchr(colon, '/');
-        size_t pl = slash ? (size_t) (slash - colon - 1) : strlen(colon + 1);
-        if (pl == 0 || pl >= sizeof port) {
-            fprintf(stderr, "mdc-load: --server: expected HOST:PORT, got '%s'\n", s);
-            return -1;
-        }
-        memcpy(port, colon + 1, pl);
-        port[pl] = 0;
-        return parse_int("--server", port, 1, 65535, &o->port);
-    }
-    return 0;
+    return mdcc_parse_server("mdc-load", s, o->host, sizeof o->host, &o->port);
 }
 
 static int add_sensor(mix_entry_t *e, const char *joint, const char *where) {
@@ -223,6 +133,104 @@ static int load_mix(const char *path, opts_t *o) {
     return 0;
 }
 
+static int opt_server(const char *v, void *user) { return parse_server(v, user); }
+static int opt_sensor(const char *v, void *user) { return add_sensor(user, v, "--sensor"); }
+
+static int opt_preset(const char *v, void *user) {
+    mix_entry_t *e = user;
+    snprintf(e->preset, sizeof e->preset, "%s", v);
+    return 0;
+}
+
+static const char *const motion_names[] = {"synthetic", "model", NULL};
+
+/* The command line: parsing, ranges and the option rows of --help. The flags of the request
+ * mix set its first entry (g.o.mix[0]); --mix replaces the entries after parsing. */
+static const mdcc_opt_t options[] = {
+    MDCC_TEXT(NULL, "target:"),
+    MDCC_FN("--server", "--server HOST:PORT",
+            "mdcd address (default $MDC_SERVER or 127.0.0.1:8700)", opt_server, &g.o),
+    MDCC_INT("--connections", "--connections N", "WebSocket connections (default 1)",
+             &g.o.connections, 1, 100000),
+    MDCC_TEXT(NULL, "load shape:"),
+    MDCC_TEXT("(default)", "closed loop: each connection keeps --depth requests in flight\n"
+                           "and sends the next one when one ends"),
+    MDCC_FLAG("--open", "--open",
+              "open loop: Poisson arrivals at --rate, spread round-robin over\n"
+              "the connections; latency counts from the scheduled arrival",
+              &g.o.open_loop),
+    MDCC_DOUBLE("--rate", "--rate R", "arrivals per second for --open (required there)",
+                &g.o.rate, 0.001, 1e6),
+    MDCC_INT("--depth", "--depth D",
+             "requests in flight per connection (default 1; open loop: the\n"
+             "server's max_in_flight); arrivals beyond it wait client-side",
+             &g.o.depth, 1, 4096),
+    MDCC_INT("--requests", "--requests N", "stop after N requests (default 100 unless --duration)",
+             &g.o.requests, 1, 1000000000),
+    MDCC_DOUBLE("--duration", "--duration S", "stop sending after S seconds", &g.o.duration, 0.01,
+                1e7),
+    MDCC_INT("--warmup", "--warmup N", "first N completed requests are not in the latency histograms",
+             &g.o.warmup, 0, 1000000000),
+    MDCC_DOUBLE("--timeout", "--timeout S",
+                "a request silent for S seconds is cancelled and counted as a\n"
+                "client timeout (default 60)",
+                &g.o.timeout_s, 0.1, 1e6),
+    MDCC_U64("--seed", "--seed S", "seed of the arrival process and the mix choice (default 1)",
+             &g.o.seed, NULL),
+    MDCC_TEXT(NULL, "request mix (flags set one entry; --mix FILE gives several with weights):"),
+    MDCC_INT("--gap", "--gap N", "generated frames (default 30, clamped to what the model fits)",
+             &g.o.mix[0].gap, 1, 1000000),
+    MDCC_INT("--steps", "--steps S", "sampler steps (default 10)", &g.o.mix[0].steps, 1, 100000),
+    MDCC_INT("--samples", "--samples K", "samples per request (default 1)", &g.o.mix[0].samples, 1,
+             MAX_SAMPLES),
+    MDCC_FN("--sensor", "--sensor JOINT", "a virtual IMU on JOINT (repeatable, up to 8)",
+            opt_sensor, &g.o.mix[0]),
+    MDCC_FN("--preset", "--preset NAME", "IMU hardware preset (default ideal)", opt_preset,
+            &g.o.mix[0]),
+    MDCC_DOUBLE("--imu-rate", "--imu-rate HZ", "IMU rate (default: the frame rate)",
+                &g.o.mix[0].imu_rate, 1, 100000),
+    MDCC_FLAG("--binary", "--binary", "binary frames/IMU replies instead of JSON",
+              &g.o.mix[0].binary),
+    MDCC_INT("--chunk", "--chunk N", "frames per reply message (default: the server's)",
+             &g.o.mix[0].chunk, 1, 1000000),
+    MDCC_STRING("--mix", "--mix FILE",
+                "JSON: {\"requests\":[{\"weight\":3,\"gap\":60,\"steps\":20,\n"
+                "\"samples\":1,\"sensors\":[\"l_wrist\"],\"preset\":\"bmi160\",\n"
+                "\"imu_rate\":100,\"encoding\":\"binary\",\"chunk\":0}, ...]}\n"
+                "(every field optional; weights are relative)",
+                &g.o.mix_file),
+    MDCC_TEXT(NULL, "motions:"),
+    MDCC_TEXT("--from A --to B", "clips (.bvh/.json/.csv), read at the model rate; A's tail and\n"
+                                 "B's head are the context of every request"),
+    MDCC_STRING("--from", NULL, NULL, &g.o.from),
+    MDCC_STRING("--to", NULL, NULL, &g.o.to),
+    MDCC_FN("--skeleton", "--skeleton MAP",
+            "BVH mapping table: built-in name, table file or 'auto'\n"
+            "(default: the built-in that fits, else automatic)",
+            mdcc_opt_skeleton, "mdc-load"),
+    MDCC_CHOICE("--motion", "--motion synthetic",
+                "(default) a synthetic walk generated here (17 joints, 1.2 m/s,\n"
+                "0.9 Hz gait), so no files are needed",
+                &g.o.motion_model, motion_names, NULL),
+    MDCC_TEXT("--motion model", "first asks the server for a motion of the model's own (a\n"
+                                "transition between two standing poses over the whole window)\n"
+                                "and takes both contexts from its generated frames"),
+    MDCC_TEXT(NULL, "output:"),
+    MDCC_STRING("--json", "--json FILE", "also write the report as JSON (\"-\" for stdout)",
+                &g.o.json_out),
+    MDCC_FLAG("--progress", "--progress", "a progress line every second on stderr", &g.o.progress),
+    MDCC_FLAG("--quiet", "--quiet", "only the report", &g.o.quiet),
+    MDCC_DOUBLE("--max-error-rate", "--max-error-rate F",
+                "exit 1 when more than this fraction of requests end in an\n"
+                "error (default 0: any error fails the run; use 1 when\n"
+                "overload errors such as busy are expected)",
+                &g.o.max_error_rate, 0, 1),
+    MDCC_TEXT("--self-test", "check the latency histogram against exact percentiles and the\n"
+                             "response checker against broken reply streams, then exit"),
+};
+
+static void print_options(FILE *f) { mdcc_opt_help(f, options, MDCC_N(options), 21); }
+
 int parse_args(int argc, char **argv, opts_t *o) {
     memset(o, 0, sizeof *o);
     o->connections = 1;
@@ -235,28 +243,11 @@ int parse_args(int argc, char **argv, opts_t *o) {
     e->samples = 1;
     const char *env = getenv("MDC_SERVER");
     if (parse_server(env && *env ? env : "127.0.0.1:8700", o) < 0) return -1;
-    int depth_set = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             usage(stdout);
             exit(0);
-        }
-        if (!strcmp(a, "--open")) {
-            o->open_loop = 1;
-            continue;
-        }
-        if (!strcmp(a, "--binary")) {
-            e->binary = 1;
-            continue;
-        }
-        if (!strcmp(a, "--quiet")) {
-            o->quiet = 1;
-            continue;
-        }
-        if (!strcmp(a, "--progress")) {
-            o->progress = 1;
-            continue;
         }
         if (!strcmp(a, "--self-test")) {
             char why[256] = "";
@@ -272,76 +263,8 @@ int parse_args(int argc, char **argv, opts_t *o) {
             int bad = checker_self_test();
             exit(w <= 1.0 / MDC_HIST_SUB && !bad ? 0 : 1);
         }
-        if (strncmp(a, "--", 2) != 0 || i + 1 >= argc) {
-            fprintf(stderr, "mdc-load: %s: %s (see --help)\n", a,
-                    strncmp(a, "--", 2) ? "unexpected argument" : "needs a value or is unknown");
-            return -1;
-        }
-        const char *v = argv[++i];
-        int rc = 0;
-        if (!strcmp(a, "--skeleton")) { /* every BVH this process reads (core/skelmap.h) */
-            mdc_error_t serr = {{0}};
-            if (mdc_skelmap_set_preferred(v, &serr) < 0) {
-                fprintf(stderr, "mdc-load: --skeleton: %s\n", serr.msg);
-                return -1;
-            }
-            continue;
-        }
-        if (!strcmp(a, "--server"))
-            rc = parse_server(v, o);
-        else if (!strcmp(a, "--connections"))
-            rc = parse_int(a, v, 1, 100000, &o->connections);
-        else if (!strcmp(a, "--depth"))
-            rc = parse_int(a, v, 1, 4096, &o->depth), depth_set = 1;
-        else if (!strcmp(a, "--requests"))
-            rc = parse_int(a, v, 1, 1000000000, &o->requests);
-        else if (!strcmp(a, "--warmup"))
-            rc = parse_int(a, v, 0, 1000000000, &o->warmup);
-        else if (!strcmp(a, "--rate"))
-            rc = parse_double(a, v, 0.001, 1e6, &o->rate);
-        else if (!strcmp(a, "--duration"))
-            rc = parse_double(a, v, 0.01, 1e7, &o->duration);
-        else if (!strcmp(a, "--timeout"))
-            rc = parse_double(a, v, 0.1, 1e6, &o->timeout_s);
-        else if (!strcmp(a, "--max-error-rate"))
-            rc = parse_double(a, v, 0, 1, &o->max_error_rate);
-        else if (!strcmp(a, "--gap"))
-            rc = parse_int(a, v, 1, 1000000, &e->gap);
-        else if (!strcmp(a, "--steps"))
-            rc = parse_int(a, v, 1, 100000, &e->steps);
-        else if (!strcmp(a, "--samples"))
-            rc = parse_int(a, v, 1, MAX_SAMPLES, &e->samples);
-        else if (!strcmp(a, "--chunk"))
-            rc = parse_int(a, v, 1, 1000000, &e->chunk);
-        else if (!strcmp(a, "--imu-rate"))
-            rc = parse_double(a, v, 1, 100000, &e->imu_rate);
-        else if (!strcmp(a, "--sensor"))
-            rc = add_sensor(e, v, "--sensor");
-        else if (!strcmp(a, "--preset"))
-            snprintf(e->preset, sizeof e->preset, "%s", v);
-        else if (!strcmp(a, "--from"))
-            o->from = v;
-        else if (!strcmp(a, "--motion")) {
-            if (!strcmp(v, "model"))
-                o->motion_model = 1;
-            else if (strcmp(v, "synthetic")) {
-                fprintf(stderr, "mdc-load: --motion: expected synthetic or model, got '%s'\n", v);
-                return -1;
-            }
-        } else if (!strcmp(a, "--to"))
-            o->to = v;
-        else if (!strcmp(a, "--mix"))
-            o->mix_file = v;
-        else if (!strcmp(a, "--json"))
-            o->json_out = v;
-        else if (!strcmp(a, "--seed")) {
-            char *end;
-            o->seed = strtoull(v, &end, 10);
-            if (end == v || *end) {
-                fprintf(stderr, "mdc-load: --seed: expected an unsigned integer, got '%s'\n", v);
-                return -1;
-            }
-        } else {
+        int rc = mdcc_opt_take("mdc-load", options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_UNKNOWN) {
             fprintf(stderr, "mdc-load: unknown option %s (see --help)\n", a);
             return -1;
         }
@@ -364,7 +287,7 @@ int parse_args(int argc, char **argv, opts_t *o) {
         return -1;
     }
     if (!o->requests && !o->duration) o->requests = 100;
-    if (!depth_set) o->depth = o->open_loop ? 0 : 1; /* open loop: the server's max_in_flight */
+    if (!o->depth) o->depth = o->open_loop ? 0 : 1; /* open loop: the server's max_in_flight */
     if (o->mix_file && load_mix(o->mix_file, o) < 0) return -2;
     for (int k = 0; k < o->n_mix; k++) g.mix_total += o->mix[k].weight;
     return 0;

@@ -1,4 +1,5 @@
 /* clients/mdc-load/requests.c - synthetic motion, request templates, sending (load.h). */
+#include "clip.h"
 #include "load.h"
 
 /* ------------------------------------------------------------------ synthetic motion */
@@ -40,15 +41,9 @@ float *synth_clip(int n, double t0, double rate, double speed) {
 /* ------------------------------------------------------------------ request templates */
 
 static int read_clip(const char *path, double rate, mdc_motion_t **out) {
-    mdc_error_t err = {{0}};
-    if (mdc_motion_read_rate(path, rate, out, &err) < 0) {
-        fprintf(stderr, "mdc-load: %s: %s\n", path, err.msg);
-        return -1;
-    }
-    if ((*out)->n_joints != MDC_PROTO_JOINTS) {
-        fprintf(stderr, "mdc-load: %s: %d joints, expected the 17-joint layout\n", path,
-                (*out)->n_joints);
-        mdc_motion_free(*out);
+    char why[1200];
+    if (mdcc_read_clip(path, rate, out, why, sizeof why) < 0) {
+        fprintf(stderr, "mdc-load: %s\n", why);
         return -1;
     }
     return 0;

@@ -206,7 +206,7 @@ static void close_cb(uv_handle_t *h) {
 void on_stop(uv_timer_t *t) {
     (void) t;
     if (g.started) report();
-    if (g.ctx) lws_context_destroy(g.ctx);
+    mdcc_ws_stop(&g.ws);
     uv_close((uv_handle_t *) &g.tick, close_cb);
     uv_close((uv_handle_t *) &g.arrival, close_cb);
     uv_close((uv_handle_t *) &g.lagt, close_cb);

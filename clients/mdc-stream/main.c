@@ -911,17 +911,6 @@ static int opt_sensor(const char *v, void *user) {
     return parse_sensor(v, user);
 }
 
-/* Every BVH this process reads (core/skelmap.h). */
-static int opt_skeleton(const char *v, void *user) {
-    (void) user;
-    mdc_error_t serr = {{0}};
-    if (mdc_skelmap_set_preferred(v, &serr) < 0) {
-        fprintf(stderr, "mdc-stream: --skeleton: %s\n", serr.msg);
-        return -1;
-    }
-    return 0;
-}
-
 static const char *const place_names[] = {"align", "translate", "none", NULL};
 static const char *const sampler_names[] = {"ddim", "ddpm", NULL};
 static const int sampler_values[] = {MDC_PROTO_SAMPLER_DDIM, MDC_PROTO_SAMPLER_DDPM};
@@ -936,7 +925,7 @@ static const mdcc_opt_t options[] = {
     MDCC_FN("--skeleton", "--skeleton MAP",
             "BVH mapping table: built-in name, table file or 'auto' (default:\n"
             "the built-in that fits, else automatic; docs/RIGS.md)",
-            opt_skeleton, NULL),
+            mdcc_opt_skeleton, "mdc-stream"),
     MDCC_INT("--gap", "--gap N", "frames to generate at the model rate", &g.o.gap, 1, 1000000),
     MDCC_STRING("--out", "--out FILE",
                 "result, format by extension: .bvh, .json or .csv; sample k > 0\n"
