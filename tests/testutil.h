@@ -34,7 +34,7 @@
 
 static int t_failures_ = 0; /* failed checks in the current case */
 static int t_passed_ = 0, t_failed_ = 0, t_skipped_ = 0;
-static int t_case_skipped_ = 0;   /* T_SKIP_CASE was called in the current case */
+static int t_case_skipped_ __attribute__((unused)) = 0; /* T_SKIP_CASE was called in this case */
 static char t_skip_names_[2048]; /* the skipped cases' names, comma-separated */
 
 #define T_CHECK(cond, ...)                                                                     \
