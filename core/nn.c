@@ -26,6 +26,7 @@
 #pragma GCC optimize("no-trapping-math")
 #endif
 
+#include "fastmath.h"
 #include "nn.h"
 
 #include <cblas.h>
@@ -81,72 +82,8 @@ static inline float sqdev_lanes(const float *x, float m, size_t n) {
     return s;
 }
 
-/* exp(x) without libm, branch-free so that loops calling it vectorise (the libm call is
- * scalar and was a third of the non-GEMM time). Range reduction x = k ln2 + r with a
- * two-part ln2 (Cody-Waite), |r| <= ln2/2, then the degree-7 Taylor polynomial of e^r
- * (truncation error < 5e-9 relative) and 2^k built in the exponent bits. Accuracy is about
- * 2 ulp; inputs are clamped to [-87, 88] so 2^k stays a normal float (e^-87 ~ 1.6e-38 is
- * "zero" for every use here: sigmoid, SiLU, softmax). k is rounded with the 1.5*2^23 trick,
- * which is exact without -ffast-math and needs no SSE4.1 round instruction. */
-static inline float exp_approx(float x) {
-    /* The clamps map NaN to -87 (a comparison with NaN is false), so the integer conversion
-     * below never sees NaN, which would be undefined behaviour; the NaN itself is returned
-     * at the end, so a non-finite network still reads as non-finite. */
-    const float x_in = x;
-    x = x > -87.0f ? x : -87.0f;
-    x = x < 88.0f ? x : 88.0f;
-    float kf = x * 1.44269504f + 12582912.0f;
-    kf -= 12582912.0f;
-    float r = x - kf * 0.693145751953125f; /* ln2 high part: exact product for |k| < 2^11 */
-    r = r - kf * 1.428606765330187e-06f;   /* ln2 low part */
-    float p = 1.0f / 5040.0f;
-    p = p * r + 1.0f / 720.0f;
-    p = p * r + 1.0f / 120.0f;
-    p = p * r + 1.0f / 24.0f;
-    p = p * r + 1.0f / 6.0f;
-    p = p * r + 0.5f;
-    p = p * r + 1.0f;
-    p = p * r + 1.0f;
-    union {
-        int32_t i;
-        float f;
-    } two_k = {((int32_t) kf + 127) << 23};
-    return x_in == x_in ? p * two_k.f : x_in;
-}
-
-/* erf(x), branch-free for vectorisation: erf(x) = x P(x^2) / Q(x^2) on [-3.92, 3.92] with
- * P of degree 6 and Q of degree 5 (Q(0) = 1), and +-1 beyond, where the true value is
- * within 4e-8 of 1. The coefficients are a least-squares rational fit made for this file
- * (iteratively reweighted linearised fit of x P - erf(x) Q over 20,001 points of [0, 3.92]
- * with numpy): max error 3.4e-9 in double, 3.8e-7 absolute when evaluated in float. The
- * first coefficient is 2/sqrt(pi), as the Taylor series demands. It replaced a degree-18
- * Chebyshev series of the same accuracy at 2.5x fewer operations. */
-static inline float erf_approx(float x) {
-    const float lim = 3.92f;
-    float xc = x < -lim ? -lim : x;
-    xc = xc > lim ? lim : xc;
-    const float u = xc * xc;
-    float p = -1.325870572e-08f;
-    p = p * u + 4.704257654e-06f;
-    p = p * u + 3.798430436e-04f;
-    p = p * u + 3.828943404e-03f;
-    p = p * u + 5.426052822e-02f;
-    p = p * u + 1.846509110e-01f;
-    p = p * u + 1.128379181e+00f;
-    float q = 6.329327640e-05f;
-    q = q * u + 1.303634944e-03f;
-    q = q * u + 1.542214213e-02f;
-    q = q * u + 1.137449467e-01f;
-    q = q * u + 4.969761383e-01f;
-    q = q * u + 1.0f;
-    float r = xc * p / q;
-    r = x >= lim ? 1.0f : r; /* saturate exactly, so GELU(-100) is 0, not -1e-6 */
-    r = x <= -lim ? -1.0f : r;
-    return r;
-}
-
 static inline float silu1(float x) {
-    return x / (1.0f + exp_approx(-x));
+    return x / (1.0f + mdc__fast_exp(-x));
 }
 
 /* ------------------------------------------------------------------ linear */
@@ -217,7 +154,7 @@ VEC_CLONES
 void mdc_nn_gelu_forward(float *y, const float *x, size_t n) {
     for (size_t i = 0; i < n; i++) {
         float v = x[i];
-        y[i] = 0.5f * v * (1.0f + erf_approx(v * (float) M_SQRT1_2));
+        y[i] = 0.5f * v * (1.0f + mdc__fast_erf(v * (float) M_SQRT1_2));
     }
 }
 
@@ -236,7 +173,7 @@ void mdc_nn_silu_forward_ref(float *y, const float *x, size_t n) {
 
 VEC_CLONES
 void mdc_nn_sigmoid_forward(float *y, const float *x, size_t n) {
-    for (size_t i = 0; i < n; i++) y[i] = 1.0f / (1.0f + exp_approx(-x[i]));
+    for (size_t i = 0; i < n; i++) y[i] = 1.0f / (1.0f + mdc__fast_exp(-x[i]));
 }
 
 void mdc_nn_sigmoid_forward_ref(float *y, const float *x, size_t n) {
@@ -250,7 +187,7 @@ void mdc_nn_softmax_forward(float *y, const float *x, size_t rows, size_t n) {
         float *yr = y + r * n;
         float mx = xr[0];
         for (size_t i = 1; i < n; i++) mx = xr[i] > mx ? xr[i] : mx;
-        for (size_t i = 0; i < n; i++) yr[i] = exp_approx(xr[i] - mx);
+        for (size_t i = 0; i < n; i++) yr[i] = mdc__fast_exp(xr[i] - mx);
         float s = 0.0f;
         for (size_t i = 0; i < n; i++) s += yr[i];
         float inv = 1.0f / s;
@@ -401,7 +338,7 @@ void mdc_nn_ln_film_silu_forward_ref(float *s, float *u, float *mean, float *rst
 VEC_CLONES
 void mdc_nn_gate_forward(float *out, const float *z, const float *a, const float *f, size_t n) {
     for (size_t i = 0; i < n; i++) {
-        float g = 1.0f / (1.0f + exp_approx(-z[i]));
+        float g = 1.0f / (1.0f + mdc__fast_exp(-z[i]));
         out[i] = g * a[i] + (1.0f - g) * f[i];
     }
 }

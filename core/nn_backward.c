@@ -23,6 +23,7 @@
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC optimize("no-trapping-math")
 #endif
+#include "fastmath.h"
 #include "nn_backward.h"
 
 #include "nn.h"
@@ -43,44 +44,11 @@
 #define VEC_CLONES
 #endif
 
-/* e^x for x <= 0 .. moderate, branch-free so loops vectorise (libm's expf is a scalar call):
- * x = k ln2 + r (two-part ln2), e^r by its degree-7 Taylor polynomial on |r| <= ln2/2
- * (relative truncation error < 5e-9), 2^k from the exponent bits; x clamped to [-87, 88]. */
-static inline float fexp(float x) {
-    /* The clamps map NaN to -87 (a comparison with NaN is false), so the integer conversion
-     * below never sees NaN, which would be undefined behaviour; the NaN itself is returned
-     * at the end, so a non-finite network still reads as non-finite. */
-    const float x_in = x;
-    x = x > -87.0f ? x : -87.0f;
-    x = x < 88.0f ? x : 88.0f;
-    float kf = x * 1.44269504f + 12582912.0f; /* round to nearest via 1.5 * 2^23 */
-    kf -= 12582912.0f;
-    float r = x - kf * 0.693145751953125f;
-    r = r - kf * 1.428606765330187e-06f;
-    float q = 1.0f / 5040.0f;
-    q = q * r + 1.0f / 720.0f;
-    q = q * r + 1.0f / 120.0f;
-    q = q * r + 1.0f / 24.0f;
-    q = q * r + 1.0f / 6.0f;
-    q = q * r + 0.5f;
-    q = q * r + 1.0f;
-    q = q * r + 1.0f;
-    union {
-        int32_t i;
-        float f;
-    } two_k = {((int32_t) kf + 127) << 23};
-    return x_in == x_in ? q * two_k.f : x_in;
-}
-
-static inline float fsigmoid(float x) {
-    return 1.0f / (1.0f + fexp(-x));
-}
-
 /* GELU'(x) = Phi(x) + x phi(x) with one exponential: e = exp(-x^2/2) gives phi = e/sqrt(2 pi)
  * and, through Abramowitz & Stegun 7.1.26 (|error| <= 1.5e-7) at y = |x|/sqrt 2,
  * erf(y) = 1 - t (a1 + t (a2 + ...)) e with t = 1 / (1 + p y). */
 static inline float gelu_grad(float x) {
-    const float e = fexp(-0.5f * x * x);
+    const float e = mdc__fast_exp(-0.5f * x * x);
     const float y = (x < 0 ? -x : x) * 0.70710678118654752f;
     const float t = 1.0f / (1.0f + 0.3275911f * y);
     float poly = 1.061405429f;
@@ -179,7 +147,7 @@ VEC_CLONES void mdc_nn_gelu_backward_mask(float *dx, const float *dy, const floa
 
 VEC_CLONES void mdc_nn_silu_backward(float *dx, const float *dy, const float *x, size_t n) {
     for (size_t i = 0; i < n; i++) {
-        float sg = fsigmoid(x[i]);
+        float sg = mdc__fast_sigmoid(x[i]);
         dx[i] += dy[i] * sg * (1.0f + x[i] * (1.0f - sg));
     }
 }
@@ -345,7 +313,7 @@ VEC_CLONES void mdc_nn_ln_film_silu_backward(float *dx, float *dgamma, float *db
             const float *xr = x + row * C, *ur = u + row * C, *dsr = ds + row * C;
             const float m = mean[row], r = rstd[row];
             for (size_t c = 0; c < C; c++) {
-                float sg = fsigmoid(ur[c]);
+                float sg = mdc__fast_sigmoid(ur[c]);
                 dln[c] = dsr[c] * sg * (1.0f + ur[c] * (1.0f - sg)); /* du */
             }
             if (dss)
@@ -365,7 +333,7 @@ VEC_CLONES void mdc_nn_ln_film_silu_backward(float *dx, float *dgamma, float *db
 VEC_CLONES void mdc_nn_gate_backward(float *dz, float *da, float *df, const float *dout,
                                      const float *z, const float *a, const float *f, size_t n) {
     for (size_t i = 0; i < n; i++) {
-        float g = fsigmoid(z[i]);
+        float g = mdc__fast_sigmoid(z[i]);
         if (dz) dz[i] += dout[i] * (a[i] - f[i]) * g * (1.0f - g);
         if (da) da[i] += dout[i] * g;
         if (df) df[i] += dout[i] * (1.0f - g);
@@ -376,7 +344,7 @@ VEC_CLONES void mdc_nn_gate_backward_set(float *dz, float *da, float *df, const 
                                          const float *z, const float *a, const float *f,
                                          size_t n) {
     for (size_t i = 0; i < n; i++) {
-        float g = fsigmoid(z[i]), d = dout[i];
+        float g = mdc__fast_sigmoid(z[i]), d = dout[i];
         dz[i] = d * (a[i] - f[i]) * g * (1.0f - g);
         da[i] = d * g;
         df[i] = d * (1.0f - g);
