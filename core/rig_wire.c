@@ -117,8 +117,8 @@ static int pick_table(const mdc_bvh_t *b, double scale, mdc_rig_wire_t *w, mdc_e
                      bi->scale, bi->name);
             snprintf(w->ex->up, sizeof w->ex->up, "axes %s%c %s%c %s%c (table %.24s)",
                      bi->axes[0] < 0 ? "-" : "", "XYZ"[abs(bi->axes[0]) - 1],
-                     bi->axes[1] < 0 ? "-" : "", "XYZ"[abs(bi->axes[1]) - 1],
-                     bi->axes[2] < 0 ? "-" : "", "XYZ"[abs(bi->axes[2]) - 1], bi->name);
+                     bi -> axes[1] < 0 ? "-" : "", "XYZ"[abs(bi->axes[1]) - 1],
+                     bi -> axes[2] < 0 ? "-" : "", "XYZ"[abs(bi->axes[2]) - 1], bi -> name);
             snprintf(w->ex->facing, sizeof w->ex->facing, "as table %.24s states", bi->name);
         }
         mdc_skelmap_free(autom);
@@ -281,7 +281,8 @@ int mdc_rig_wire_from_bvh(const char *text, size_t len, const char *root_joint, 
     size_t tl = len + sizeof tail - 1;
     /* channels = the CHANNELS counts of the text */
     long nch = 0;
-    for (const char *p = t; (p = strstr(p, "CHANNELS")) != NULL; p += 8) nch += strtol(p + 8, NULL, 10);
+    for (const char *p = t; (p = strstr(p, "CHANNELS")) != NULL; p += 8)
+        nch += strtol(p + 8, NULL, 10);
     if (nch < 0 || nch > 6L * 4096) {
         free(t);
         return mdc_error_set(err, MDC_EPARSE, "bvh: CHANNELS counts do not add up");
@@ -318,8 +319,8 @@ static void put_joint(mdc__sbuf_t *s, const mdc_rig_wire_joint_t *j, int n, int 
                      j[k].parent < 0 ? "ROOT" : "JOINT", j[k].name, depth, "", depth + 1, "",
                      j[k].offset[0], j[k].offset[1], j[k].offset[2]);
     if (k == rootj)
-        mdc__sbuf_printf(s, "%*sCHANNELS 6 Xposition Yposition Zposition %s %s %s\n", depth + 1,
-                         "", axn[o[0] - 'X'], axn[o[1] - 'X'], axn[o[2] - 'X']);
+        mdc__sbuf_printf(s, "%*sCHANNELS 6 Xposition Yposition Zposition %s %s %s\n", depth + 1, "",
+                         axn[o[0] - 'X'], axn[o[1] - 'X'], axn[o[2] - 'X']);
     else
         mdc__sbuf_printf(s, "%*sCHANNELS 3 %s %s %s\n", depth + 1, "", axn[o[0] - 'X'],
                          axn[o[1] - 'X'], axn[o[2] - 'X']);
@@ -389,13 +390,15 @@ int mdc_rig_wire_from_joints(const mdc_rig_wire_joint_t *joints, int n, const ch
 int mdc_rig_wire_clip(const mdc_rig_wire_t *w, const float *q, const float *root, int n,
                       double rate, mdc_bvh_t **out, mdc_error_t *err) {
     *out = NULL;
-    if (n < 1 || !(rate > 0)) return mdc_error_set(err, MDC_EINVAL, "clip: %d frames at %g Hz", n, rate);
+    if (n < 1 || !(rate > 0))
+        return mdc_error_set(err, MDC_EINVAL, "clip: %d frames at %g Hz", n, rate);
     const mdc_bvh_t *r = w->ref;
     mdc_bvh_t *b = calloc(1, sizeof *b);
     if (!b) return mdc_error_set(err, MDC_ENOMEM, "out of memory");
     *b = *r;
     b->joints = malloc(sizeof *b->joints * (size_t) r->n_joints);
-    b->values = malloc(sizeof *b->values * (size_t) n * (size_t) (r->n_channels ? r->n_channels : 1));
+    b->values =
+        malloc(sizeof *b->values * (size_t) n * (size_t) (r->n_channels ? r->n_channels : 1));
     if (!b->joints || !b->values) {
         mdc_bvh_free(b);
         return mdc_error_set(err, MDC_ENOMEM, "out of memory for a %d-frame clip", n);
@@ -452,8 +455,7 @@ static void absorb_ancestors(const mdc_rig_wire_t *w, const mdc_bvh_t *b, const 
     free(wp);
 }
 
-void mdc_rig_wire_frame(const mdc_rig_wire_t *w, const mdc_bvh_t *b, int f, float *q,
-                        float *root) {
+void mdc_rig_wire_frame(const mdc_rig_wire_t *w, const mdc_bvh_t *b, int f, float *q, float *root) {
     const double *row = b->values + (size_t) f * b->n_channels;
     for (int k = 0; k < w->n_joints; k++) {
         const mdc_bvh_joint_t *j = &b->joints[w->bvh_index[k]];

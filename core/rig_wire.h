@@ -48,19 +48,19 @@ typedef struct mdc_rig_wire_joint {
     char name[MDC_BVH_NAME_MAX];
     int parent;       /* -1 for the root, else an index into the list (any order) */
     double offset[3]; /* rest offset from the parent, rig units */
-    int order;        /* Euler order of its BVH channels: 0 XYZ, 1 XZY, 2 YXZ, 3 YZX, 4 ZXY, 5 ZYX */
+    int order; /* Euler order of its BVH channels: 0 XYZ, 1 XZY, 2 YXZ, 3 YZX, 4 ZXY, 5 ZYX */
 } mdc_rig_wire_joint_t;
 
 typedef struct mdc_rig_wire {
-    mdc_bvh_t *ref;             /* the hierarchy with one frame: the reference pose */
-    mdc_skelmap_t *map;         /* its table (drop 0) */
-    mdc_skelmap_explain_t *ex;  /* units, up, facing, family, per-joint reasons */
-    int n_joints;               /* wire joints */
-    int *bvh_index;             /* (n_joints) wire joint -> joint of ref */
-    int *parent;                /* (n_joints) wire parent, -1 for the root */
-    int root_joint;             /* wire index of the joint whose position `root` gives */
-    int *mapped;                /* (n_joints) 1 when a table rule uses the joint */
-    mdc_rig_t *rig50;           /* the rig at 50 Hz (built to check it; mdc_rig_wire_rig) */
+    mdc_bvh_t *ref;            /* the hierarchy with one frame: the reference pose */
+    mdc_skelmap_t *map;        /* its table (drop 0) */
+    mdc_skelmap_explain_t *ex; /* units, up, facing, family, per-joint reasons */
+    int n_joints;              /* wire joints */
+    int *bvh_index;            /* (n_joints) wire joint -> joint of ref */
+    int *parent;               /* (n_joints) wire parent, -1 for the root */
+    int root_joint;            /* wire index of the joint whose position `root` gives */
+    int *mapped;               /* (n_joints) 1 when a table rule uses the joint */
+    mdc_rig_t *rig50;          /* the rig at 50 Hz (built to check it; mdc_rig_wire_rig) */
 } mdc_rig_wire_t;
 
 /* From a joint list (validated tree: one root, no cycle, unique names; the caller checks the
@@ -87,8 +87,7 @@ int mdc_rig_wire_rig(const mdc_rig_wire_t *w, double rate, mdc_rig_t **out, mdc_
 int mdc_rig_wire_clip(const mdc_rig_wire_t *w, const float *q, const float *root, int n,
                       double rate, mdc_bvh_t **out, mdc_error_t *err);
 /* Frame f of a BVH on the rig's hierarchy as quaternions q (n_joints, 4) and root (3). */
-void mdc_rig_wire_frame(const mdc_rig_wire_t *w, const mdc_bvh_t *b, int f, float *q,
-                        float *root);
+void mdc_rig_wire_frame(const mdc_rig_wire_t *w, const mdc_bvh_t *b, int f, float *q, float *root);
 
 /* Per-frame foot contacts of a 17-joint motion (metres, +Y up) whose frames [0, his) come
  * from one clip, [his, his + gap) are generated and the rest from the next clip: out[f] bit 0

@@ -96,8 +96,8 @@ static int encode_bin_rows(mdc_proto_buf_t *b, int kind, uint32_t handle, int sa
 
 static int encode_bin(mdc_proto_buf_t *b, int kind, uint32_t handle, int sample, int sensor,
                       int first, int count, int d1, int d2, double rate, const float *data) {
-    return encode_bin_rows(b, kind, handle, sample, sensor, first, count, d1, d2, rate, data,
-                           NULL, NULL);
+    return encode_bin_rows(b, kind, handle, sample, sensor, first, count, d1, d2, rate, data, NULL,
+                           NULL);
 }
 
 int mdc_proto_encode_frames_bin(mdc_proto_buf_t *b, const mdc_proto_frames_t *m) {

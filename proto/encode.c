@@ -528,8 +528,8 @@ int mdc_proto_encode_request(mdc_proto_buf_t *b, int type, const char *id,
     if (r->deadline_ms > 0) w_kdbl(b, "deadline_ms", r->deadline_ms);
     w_kstr(b, "encoding", mdc_proto_encoding_name(r->encoding));
     if (r->chunk) w_kint(b, "chunk", r->chunk);
-    if (r->output != (r->clips[0].n_rig_joints > 0 ? MDC_PROTO_OUT_ROTATIONS
-                                                   : MDC_PROTO_OUT_POSITIONS))
+    if (r->output !=
+        (r->clips[0].n_rig_joints > 0 ? MDC_PROTO_OUT_ROTATIONS : MDC_PROTO_OUT_POSITIONS))
         w_kstr(b, "output", mdc_proto_output_name(r->output));
     if (r->contacts) W_KEY(b, "contacts"), W_LIT(b, "true");
     if (r->n_imu) {

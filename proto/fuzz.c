@@ -53,8 +53,7 @@ static int same_request(const mdc_proto_request_t *a, const mdc_proto_request_t 
     for (int i = 0; i < a->n_clips; i++) {
         const mdc_proto_clip_t *x = &a->clips[i], *y = &b->clips[i];
         if (x->n_frames != y->n_frames || x->rate != y->rate || x->trim_first != y->trim_first ||
-            x->trim_count != y->trim_count ||
-            x->n_rig_joints != y->n_rig_joints)
+            x->trim_count != y->trim_count || x->n_rig_joints != y->n_rig_joints)
             return 0;
         if (x->n_rig_joints) {
             /* quaternions are normalised on every parse: equal to float rounding */

@@ -233,7 +233,8 @@ static int parse_rig_quality(mdc__pctx_t *c, const cJSON *q, mdc_proto_done_t *d
             if (jn && (!cJSON_IsString(jn) || !jn->valuestring))
                 return mdc__fail(c, MDC_PROTO_EBAD_TYPE, "joint: expected a string");
             if (jn) snprintf(x->joint, sizeof x->joint, "%s", jn->valuestring);
-            if ((rc = get_d(c, it, "vel", &x->vel)) < 0 || (rc = get_d(c, it, "acc", &x->acc)) < 0 ||
+            if ((rc = get_d(c, it, "vel", &x->vel)) < 0 ||
+                (rc = get_d(c, it, "acc", &x->acc)) < 0 ||
                 (rc = get_d(c, it, "ratio", &x->ratio)) < 0)
                 return rc;
             mdc__pop(c, o3);

@@ -150,8 +150,10 @@ int mdc__parse_rot_clip(mdc__pctx_t *c, const cJSON *it, mdc_proto_clip_t *clip)
         mdc__pop(c, o2);
     } else if (j > MDC_PROTO_RIG_MAX_JOINTS) {
         size_t o2 = mdc__push_idx(c, 0);
-        rc = mdc__fail(c, MDC_PROTO_ETOO_LARGE, "%d quaternions, more than the limit of %d rig "
-                       "joints", j, MDC_PROTO_RIG_MAX_JOINTS);
+        rc = mdc__fail(c, MDC_PROTO_ETOO_LARGE,
+                       "%d quaternions, more than the limit of %d rig "
+                       "joints",
+                       j, MDC_PROTO_RIG_MAX_JOINTS);
         mdc__pop(c, o2);
     }
     float *q = NULL, *root = NULL;
@@ -176,8 +178,8 @@ int mdc__parse_rot_clip(mdc__pctx_t *c, const cJSON *it, mdc_proto_clip_t *clip)
                            mdc__jtype(rt));
         else if (mdc__count(rt) != n)
             rc = mdc__fail(c, MDC_PROTO_EBAD_FIELD,
-                           "%d entries, expected one per frame of rotations (%d)",
-                           mdc__count(rt), n);
+                           "%d entries, expected one per frame of rotations (%d)", mdc__count(rt),
+                           n);
         else
             rc = mdc__read_block(c, rt, n, 3, 0, 1.0, 1e9, root);
         mdc__pop(c, old);
@@ -260,7 +262,8 @@ static int parse_joint(mdc__pctx_t *c, const cJSON *it, int n, mdc_proto_rig_joi
     if (rc < 0) return rc;
     long long p;
     const cJSON *pv = mdc__field(it, "parent");
-    if (pv && cJSON_IsNumber(pv) && isfinite(pv->valuedouble) && pv->valuedouble == floor(pv->valuedouble) &&
+    if (pv && cJSON_IsNumber(pv) && isfinite(pv->valuedouble) &&
+        pv->valuedouble == floor(pv->valuedouble) &&
         (pv->valuedouble < -1 || pv->valuedouble > n - 1)) {
         old = mdc__push_key(c, "parent");
         rc = mdc__fail(c, MDC_PROTO_EBAD_RIG,
@@ -322,8 +325,8 @@ static int check_tree(mdc__pctx_t *c, const mdc_proto_rig_t *r) {
             if (root >= 0) {
                 mdc__push_key(c, "parent");
                 return mdc__fail(c, MDC_PROTO_EBAD_RIG,
-                                 "-1 again (joint %d '%s' is the root); a rig has one root",
-                                 root, r->joints[root].name);
+                                 "-1 again (joint %d '%s' is the root); a rig has one root", root,
+                                 r->joints[root].name);
             }
             root = i;
         }
@@ -374,8 +377,7 @@ int mdc__parse_rig(mdc__pctx_t *c, const cJSON *obj, mdc_proto_rig_t *r) {
     if (rj) {
         size_t old = mdc__push_key(c, "root_joint");
         if (!cJSON_IsString(rj) || !rj->valuestring)
-            rc = mdc__fail(c, MDC_PROTO_EBAD_TYPE, "expected a joint name, got %s",
-                           mdc__jtype(rj));
+            rc = mdc__fail(c, MDC_PROTO_EBAD_TYPE, "expected a joint name, got %s", mdc__jtype(rj));
         else if (!mdc__proto_valid_rig_name(rj->valuestring)) {
             char clip[48];
             mdc__proto_clip(clip, sizeof clip, rj->valuestring, strlen(rj->valuestring));
@@ -399,8 +401,7 @@ int mdc__parse_rig(mdc__pctx_t *c, const cJSON *obj, mdc_proto_rig_t *r) {
         const char *t = bv->valuestring;
         while (*t == ' ' || *t == '\t' || *t == '\r' || *t == '\n') t++;
         if (strncmp(t, "HIERARCHY", 9) != 0)
-            return mdc__fail(c, MDC_PROTO_EBAD_RIG,
-                             "expected BVH text that starts with HIERARCHY");
+            return mdc__fail(c, MDC_PROTO_EBAD_RIG, "expected BVH text that starts with HIERARCHY");
         size_t n = strlen(bv->valuestring);
         r->bvh = malloc(n + 1);
         if (!r->bvh) return mdc__fail(c, MDC_PROTO_EINTERNAL, "out of memory");
@@ -511,8 +512,8 @@ int mdc_proto_encode_rig_c(mdc_proto_buf_t *b, const mdc_proto_rig_t *r) {
         for (int k = 0; k < 3; k++)
             if (!isfinite(j->offset[k])) return MDC_PROTO_ENOT_FINITE;
     }
-    if (r->has_pose && (!finite_f(r->pose_rot, 4 * (size_t) r->n_joints) ||
-                        !finite_f(r->pose_root, 3)))
+    if (r->has_pose &&
+        (!finite_f(r->pose_rot, 4 * (size_t) r->n_joints) || !finite_f(r->pose_root, 3)))
         return MDC_PROTO_ENOT_FINITE;
     mdc__w_lit(b, "{\"type\":\"rig\"");
     if (r->bvh) {
@@ -754,8 +755,8 @@ int mdc__parse_rig_reply(mdc__pctx_t *c, const cJSON *o, mdc_proto_smsg_t *out) 
             return mdc__fail(c, MDC_PROTO_EBAD_FIELD, "expected at most %d joint names", n);
         i = 0;
         for (const cJSON *it = um->child; it; it = it->next, i++) {
-            int k = cJSON_IsString(it) && it->valuestring ? find_name(names, n, it->valuestring)
-                                                          : -1;
+            int k =
+                cJSON_IsString(it) && it->valuestring ? find_name(names, n, it->valuestring) : -1;
             if (k < 0) {
                 mdc__push_idx(c, i);
                 return mdc__fail(c, MDC_PROTO_EBAD_FIELD, "not one of the rig's joints");

@@ -94,7 +94,8 @@ static int make_reply(srv_rig_t *g) {
         mdc_proto_rig_rule_t *x = &m.mapping[h];
         snprintf(x->rule, sizeof x->rule, "%s", rule_name(r->kind));
         x->n_from = r->n_src < 8 ? r->n_src : 8;
-        for (int s = 0; s < x->n_from; s++) snprintf(x->from[s], sizeof x->from[s], "%s", r->src[s]);
+        for (int s = 0; s < x->n_from; s++)
+            snprintf(x->from[s], sizeof x->from[s], "%s", r->src[s]);
         if (is_auto)
             snprintf(x->why, sizeof x->why, "%s", w->ex->joint[h]);
         else
@@ -162,8 +163,7 @@ srv_msg_t *srv_rigconn_declare(uint64_t conn_id, srv_rig_t **slot, mdc_proto_rig
             return err_msg(conn_id, MDC_PROTO_EBAD_FIELD, "rig.root_joint", "%s", err.msg + 12);
         if (rc == MDC_EINVAL && strstr(err.msg, "root_joint"))
             return err_msg(conn_id, MDC_PROTO_EBAD_RIG, "rig.root_joint", "%s", err.msg);
-        return err_msg(conn_id, MDC_PROTO_EBAD_RIG, rc == MDC_EPARSE ? form : "rig", "%s",
-                       err.msg);
+        return err_msg(conn_id, MDC_PROTO_EBAD_RIG, rc == MDC_EPARSE ? form : "rig", "%s", err.msg);
     }
     for (int k = 0; k < w->n_joints; k++) {
         const char *nm = w->ref->joints[w->bvh_index[k]].name;
@@ -225,8 +225,8 @@ int srv_rigconn_check(const srv_rig_t *g, const mdc_proto_request_t *q, const ch
     }
     for (int k = 0; k < q->n_clips; k++) {
         clip_path(what, compose, k, path, sizeof path);
-        int rc = mdc_proto_check_rig_clip(&q->clips[k], g->w->n_joints, g->w->map->scale, lim,
-                                          path, id, err);
+        int rc = mdc_proto_check_rig_clip(&q->clips[k], g->w->n_joints, g->w->map->scale, lim, path,
+                                          id, err);
         if (rc < 0) return rc;
     }
     return 0;
@@ -350,7 +350,8 @@ int srv_rigconn_solve_parts(const srv_request_t *r, const mdc_rig_part_t *parts,
     mdc_rig_seq_t *seq = NULL;
     int rc = fabs(rate - 50.0) > 1e-9 ? mdc_rig_wire_rig(w, rate, &rig, err) : MDC_OK;
     mdc_rig_params_t p = mdc_rig_default_params();
-    if (rc == MDC_OK) rc = mdc_rig_sequence(rig ? rig : w->rig50, parts, n_parts, rate, &p, &seq, err);
+    if (rc == MDC_OK)
+        rc = mdc_rig_sequence(rig ? rig : w->rig50, parts, n_parts, rate, &p, &seq, err);
     if (rc == MDC_OK && seq->bvh->n_frames != total)
         rc = mdc_error_set(err, MDC_ESHAPE, "the rig sequence has %d frames, the parts %d",
                            seq->bvh->n_frames, total);

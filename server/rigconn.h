@@ -64,9 +64,9 @@ int srv_rigconn_prepare(srv_request_t *r, mdc_error_t *err);
 /* One finished sample on the rig. */
 typedef struct srv_rig_sample {
     int n_frames, n_joints;
-    float *rot;    /* (n_frames, n_joints, 4) */
-    float *root;   /* (n_frames, 3) */
-    int n_seams;   /* 2 per gap */
+    float *rot;  /* (n_frames, n_joints, 4) */
+    float *root; /* (n_frames, 3) */
+    int n_seams; /* 2 per gap */
     mdc_proto_rig_seam_t seam[2];
     mdc_proto_rig_p95_t p95;
 } srv_rig_sample_t;

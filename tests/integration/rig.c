@@ -162,7 +162,8 @@ static int collect(wsc_t *c, const char *id, int n_joints, got_t *g, int timeout
         int rc = m.opcode == WSC_BINARY ? mdc_proto_decode_bin(m.data, m.len, NULL, &s, &e)
                  : m.opcode == WSC_TEXT ? mdc_proto_parse_server(m.data, m.len, NULL, &s, &e)
                                         : -1;
-        T_CHECK(rc == 0, "unreadable reply: %s (%.120s)", e.msg, m.opcode == WSC_TEXT ? m.data : "");
+        T_CHECK(rc == 0, "unreadable reply: %s (%.120s)", e.msg,
+                m.opcode == WSC_TEXT ? m.data : "");
         if (m.opcode == WSC_BINARY && rc == 0) {
             g->kind3 += m.data[5] == 3;
             g->kind1 += m.data[5] == 1;
@@ -213,8 +214,7 @@ static double qangle(const float *a, const float *b) {
 /* The mapped joints' positions computed from the returned rotations against the returned
  * positions (the generated motion), unit quaternions, and unmapped joints that move
  * smoothly. */
-static void check_result(const char *what, const mdc_rig_wire_t *w, const got_t *g,
-                         double tol_m) {
+static void check_result(const char *what, const mdc_rig_wire_t *w, const got_t *g, double tol_m) {
     int n = g->n_frames, J = w->n_joints, complete = 1;
     for (int f = 0; f < n; f++) complete &= g->have_rot[f] == 1 && g->have_pos[f] == 1;
     T_CHECK(g->done && complete && n > 0, "%s: done %d, every frame once: %d (%s)", what, g->done,
@@ -237,7 +237,8 @@ static void check_result(const char *what, const mdc_rig_wire_t *w, const got_t 
     int cnt = 0;
     for (int f = 0; m && f < n; f++)
         for (int h = 0; h < 17; h++) {
-            const float *a = m->pos + ((size_t) f * 17 + h) * 3, *b = g->pos + ((size_t) f * 17 + h) * 3;
+            const float *a = m->pos + ((size_t) f * 17 + h) * 3,
+                        *b = g->pos + ((size_t) f * 17 + h) * 3;
             double d = sqrt(pow(a[0] - b[0], 2) + pow(a[1] - b[1], 2) + pow(a[2] - b[2], 2));
             if (f >= g->his && f < g->his + g->gap)
                 worst_gen = fmax(worst_gen, d), sum_gen += d, cnt++;
@@ -252,17 +253,20 @@ static void check_result(const char *what, const mdc_rig_wire_t *w, const got_t 
         if (w->mapped[k]) continue;
         n_unmapped++;
         for (int f = 1; f < n; f++) {
-            double a = qangle(g->rot + ((size_t) (f - 1) * J + k) * 4, g->rot + ((size_t) f * J + k) * 4);
-            if (f <= g->his - 1 || f > g->his + g->gap) ctx_step = fmax(ctx_step, a);
-            else gap_step = fmax(gap_step, a);
+            double a =
+                qangle(g->rot + ((size_t) (f - 1) * J + k) * 4, g->rot + ((size_t) f * J + k) * 4);
+            if (f <= g->his - 1 || f > g->his + g->gap)
+                ctx_step = fmax(ctx_step, a);
+            else
+                gap_step = fmax(gap_step, a);
         }
     }
     printf("  %s: %d frames (A %d + gap %d + B), %d joints (%d unmapped); |q| within %.1g of 1; "
            "positions from the returned rotations vs the generated motion: mean %.4f m, worst "
            "%.4f m (tol %.2f); context frames worst %.4f m; unmapped joints turn at most %.1f "
            "deg/frame in the gap (%.1f in the clips)\n",
-           what, n, g->his, g->gap, J, n_unmapped, worst_norm, cnt ? sum_gen / cnt : 0,
-           worst_gen, tol_m, worst_ctx, gap_step, ctx_step);
+           what, n, g->his, g->gap, J, n_unmapped, worst_norm, cnt ? sum_gen / cnt : 0, worst_gen,
+           tol_m, worst_ctx, gap_step, ctx_step);
     T_CHECK(worst_norm < 1e-5, "%s: |q| off by %.3g", what, worst_norm);
     T_CHECK(m && worst_gen < tol_m, "%s: generated joints %.4f m from the motion", what, worst_gen);
     T_CHECK(m && worst_ctx < tol_m, "%s: context joints %.4f m", what, worst_ctx);
@@ -290,7 +294,8 @@ static int declare(wsc_t *c, const file_t *f, const char *root_joint, const char
     int rc = itest_roundtrip(c, j, -1, &s, 10000);
     free(j);
     int ok = rc == 0 && s.type == MDC_PROTO_T_RIG;
-    T_CHECK(ok, "%s: rig reply (type %d: %s)", what, s.type, s.type == MDC_PROTO_T_ERROR ? s.error.msg : "");
+    T_CHECK(ok, "%s: rig reply (type %d: %s)", what, s.type,
+            s.type == MDC_PROTO_T_ERROR ? s.error.msg : "");
     if (ok) {
         int same = s.rig.n_joints == f->w->n_joints;
         for (int k = 0; same && k < s.rig.n_joints; k++)
@@ -407,8 +412,10 @@ static void test_compose(void) {
     for (int f = 0; complete && f < g.n_frames; f++)
         complete = g.have_rot[f] == 1 && g.have_pos[f] == 1 && g.have_ct[f] == 1,
         planted += g.contacts[f] != 0;
-    T_CHECK(complete && g.n_layout == 5 && g.n_rig_seams == 4, "compose: done %d (%s), layout %d, "
-            "rig seams %d", g.done, g.error, g.n_layout, g.n_rig_seams);
+    T_CHECK(complete && g.n_layout == 5 && g.n_rig_seams == 4,
+            "compose: done %d (%s), layout %d, "
+            "rig seams %d",
+            g.done, g.error, g.n_layout, g.n_rig_seams);
     if (complete) {
         mdc_error_t err = {{0}};
         mdc_bvh_t *clip = NULL;
@@ -464,25 +471,26 @@ static void expect(wsc_t *c, const char *what, const char *text, const char *cod
     T_CHECK(!strcmp(got, code) && (!needle || (rc == 0 && strstr(s.error.msg, needle))),
             "%s: expected %s ('%s'), got %s: %s", what, code, needle ? needle : "", got,
             rc == 0 && s.type == MDC_PROTO_T_ERROR ? s.error.msg : "");
-    printf("  %-34s -> %-13s %.110s\n", what, got, rc == 0 && s.type == MDC_PROTO_T_ERROR ? s.error.msg : "");
+    printf("  %-34s -> %-13s %.110s\n", what, got,
+           rc == 0 && s.type == MDC_PROTO_T_ERROR ? s.error.msg : "");
     mdc_proto_smsg_free(&s);
     T_CHECK(alive(c), "%s: the connection no longer answers", what);
 }
 
 /* A 22-joint humanoid joint list (the PROTOCOL.md example) with one joint changed. */
 static char *joint_list(int dup_name, int cycle, int nan_offset, int extra) {
-    static const char *names[22] = {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase",
-                                    "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase", "Spine",
-                                    "Spine1", "Spine2", "Neck", "Head", "LeftShoulder", "LeftArm",
-                                    "LeftForeArm", "LeftHand", "RightShoulder", "RightArm",
-                                    "RightForeArm", "RightHand"};
-    static const int par[22] = {-1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11, 12, 11, 14, 15, 16, 11, 18, 19, 20};
-    static const double off[22][3] = {{0, 92, 0},   {9, 0, 0},   {0, -42, 0}, {0, -40, 0},
-                                      {0, -5, 12},  {-9, 0, 0},  {0, -42, 0}, {0, -40, 0},
-                                      {0, -5, 12},  {0, 10, 0},  {0, 12, 0},  {0, 12, 0},
-                                      {0, 14, 0},   {0, 10, 0},  {5, 10, 0},  {12, 0, 0},
-                                      {27, 0, 0},   {25, 0, 0},  {-5, 10, 0}, {-12, 0, 0},
-                                      {-27, 0, 0},  {-25, 0, 0}};
+    static const char *names[22] = {
+        "Hips",          "LeftUpLeg", "LeftLeg",      "LeftFoot", "LeftToeBase", "RightUpLeg",
+        "RightLeg",      "RightFoot", "RightToeBase", "Spine",    "Spine1",      "Spine2",
+        "Neck",          "Head",      "LeftShoulder", "LeftArm",  "LeftForeArm", "LeftHand",
+        "RightShoulder", "RightArm",  "RightForeArm", "RightHand"};
+    static const int par[22] = {-1, 0,  1,  2,  3,  0,  5,  6,  7,  0,  9,
+                                10, 11, 12, 11, 14, 15, 16, 11, 18, 19, 20};
+    static const double off[22][3] = {
+        {0, 92, 0},  {9, 0, 0},   {0, -42, 0}, {0, -40, 0}, {0, -5, 12}, {-9, 0, 0},
+        {0, -42, 0}, {0, -40, 0}, {0, -5, 12}, {0, 10, 0},  {0, 12, 0},  {0, 12, 0},
+        {0, 14, 0},  {0, 10, 0},  {5, 10, 0},  {12, 0, 0},  {27, 0, 0},  {25, 0, 0},
+        {-5, 10, 0}, {-12, 0, 0}, {-27, 0, 0}, {-25, 0, 0}};
     size_t cap = 64 * 1024 + (size_t) extra * 80;
     char *s = malloc(cap);
     size_t n = (size_t) snprintf(s, cap, "{\"type\":\"rig\",\"joints\":[");
@@ -493,10 +501,10 @@ static char *joint_list(int dup_name, int cycle, int nan_offset, int extra) {
         if (cycle && k == 2) p = 3; /* 2 -> 3 -> 2 */
         char extra_name[32];
         if (k >= 22) snprintf(extra_name, sizeof extra_name, "Extra%d", k), nm = extra_name;
-        n += (size_t) snprintf(s + n, cap - n, "%s{\"name\":\"%s\",\"parent\":%d,\"offset\":[%g,%s,%g]}",
+        n += (size_t) snprintf(s + n, cap - n,
+                               "%s{\"name\":\"%s\",\"parent\":%d,\"offset\":[%g,%s,%g]}",
                                k ? "," : "", nm, k >= 23 ? k - 1 : p, k < 22 ? off[k][0] : 1.0,
-                               nan_offset && k == 4 ? "NaN" : "0",
-                               k < 22 ? off[k][2] : 0.0);
+                               nan_offset && k == 4 ? "NaN" : "0", k < 22 ? off[k][2] : 0.0);
         /* the y of every offset: written separately to keep the NaN case simple */
         if (k < 22 && !(nan_offset && k == 4)) {
             char *z = strrchr(s, '[');
@@ -515,10 +523,9 @@ static void test_bad_input(void) {
     wsc_t c;
     T_CHECK(wsc_connect(&c, g_d.port, MDC_PROTO_SUBPROTOCOL, 5000) == 0, "connect");
     /* rotations before any rig: a one-joint rotation clip */
-    const char *rot_early =
-        "{\"type\":\"complete\",\"id\":\"early\",\"gap\":10,"
-        "\"clip_a\":{\"rotations\":[[[1,0,0,0]]],\"root\":[[0,0,0]]},"
-        "\"clip_b\":{\"rotations\":[[[1,0,0,0]]],\"root\":[[0,0,0]]}}";
+    const char *rot_early = "{\"type\":\"complete\",\"id\":\"early\",\"gap\":10,"
+                            "\"clip_a\":{\"rotations\":[[[1,0,0,0]]],\"root\":[[0,0,0]]},"
+                            "\"clip_b\":{\"rotations\":[[[1,0,0,0]]],\"root\":[[0,0,0]]}}";
     expect(&c, "rotations before a rig", rot_early, "no_rig", "declared no rig");
     char *t = joint_list(0, 1, 0, 0);
     expect(&c, "a rig with a cycle", t, "bad_rig", "cycle");
@@ -564,10 +571,9 @@ static void test_bad_input(void) {
         "\"clip_a\":{\"rotations\":[[[1,0,0,0],[1,0,0,0]]],\"root\":[[0,0,0]]},"
         "\"clip_b\":{\"rotations\":[[[1,0,0,0],[1,0,0,0]]],\"root\":[[0,0,0]]}}";
     expect(&c, "rotations for 2 of 22 joints", wrong_count, "bad_field", "expected 22 quaternions");
-    const char *not_unit =
-        "{\"type\":\"complete\",\"id\":\"unit\",\"gap\":10,"
-        "\"clip_a\":{\"rotations\":[[[0.9,0,0,0]]],\"root\":[[0,0,0]]},"
-        "\"clip_b\":{\"rotations\":[[[1,0,0,0]]],\"root\":[[0,0,0]]}}";
+    const char *not_unit = "{\"type\":\"complete\",\"id\":\"unit\",\"gap\":10,"
+                           "\"clip_a\":{\"rotations\":[[[0.9,0,0,0]]],\"root\":[[0,0,0]]},"
+                           "\"clip_b\":{\"rotations\":[[[1,0,0,0]]],\"root\":[[0,0,0]]}}";
     expect(&c, "a quaternion of norm 0.9", not_unit, "out_of_range", "tolerance 0.001");
     /* contacts on a position request (no rig needed) */
     itest_opt_t o = itest_default_opt();

@@ -71,8 +71,8 @@ static char *request(const char *id, const mdc_proto_clip_t *a, const mdc_proto_
     r.encoding = MDC_PROTO_ENC_BINARY;
     mdc_proto_buf_t bb;
     mdc_proto_buf_init(&bb, 0);
-    char *s = mdc_proto_encode_request(&bb, MDC_PROTO_T_COMPLETE, id, &r) == 0 ? strdup(bb.data)
-                                                                               : NULL;
+    char *s =
+        mdc_proto_encode_request(&bb, MDC_PROTO_T_COMPLETE, id, &r) == 0 ? strdup(bb.data) : NULL;
     mdc_proto_buf_free(&bb);
     return s;
 }

@@ -32,8 +32,7 @@ static void b64url(const char *in, char *out) {
 }
 
 /* A raw upgrade: the HTTP status and the Sec-WebSocket-Protocol the server selected. */
-static int handshake(int port, const char *protocols, const char *extra, char *selected,
-                     size_t n) {
+static int handshake(int port, const char *protocols, const char *extra, char *selected, size_t n) {
     selected[0] = 0;
     int fd = itest_dial(port, 2000);
     if (fd < 0) return -1;
@@ -71,8 +70,8 @@ static int handshake(int port, const char *protocols, const char *extra, char *s
 static int metrics_status(int port, const char *header) {
     int fd = itest_dial(port, 2000);
     char rq[1024], head[16] = "";
-    snprintf(rq, sizeof rq, "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\n%sConnection: close\r\n\r\n",
-             header);
+    snprintf(rq, sizeof rq,
+             "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\n%sConnection: close\r\n\r\n", header);
     if (fd >= 0 && itest_write_all(fd, rq, strlen(rq)) == 0)
         itest_read_exact(fd, head, 12, itest_now() + 5);
     if (fd >= 0) close(fd);
@@ -103,8 +102,8 @@ static void test_subprotocol_token(void) {
     snprintf(list, sizeof list, "mdc.v1, base64url.bearer.mdcd.%s", enc);
     st = handshake(d.port, list, NULL, sel, sizeof sel);
     printf("  subprotocol form, right token -> %d, selected '%s'\n", st, sel);
-    T_CHECK(st == 101 && !strcmp(sel, "mdc.v1"), "subprotocol: %d, selected '%s' (want mdc.v1)",
-            st, sel);
+    T_CHECK(st == 101 && !strcmp(sel, "mdc.v1"), "subprotocol: %d, selected '%s' (want mdc.v1)", st,
+            sel);
     snprintf(list, sizeof list, "base64url.bearer.mdcd.%s, mdc.v1", enc);
     st = handshake(d.port, list, NULL, sel, sizeof sel);
     printf("  token value first in the list -> %d, selected '%s'\n", st, sel);
@@ -140,7 +139,8 @@ static void test_subprotocol_token(void) {
         free(j);
         itest_result_t res;
         itest_collect(&c, "sub-1", 30000, &res);
-        printf("  a request on it               -> done %d, %d frames\n", res.done, res.done_frames);
+        printf("  a request on it               -> done %d, %d frames\n", res.done,
+               res.done_frames);
         T_CHECK(res.done && res.frames_ok, "request on the subprotocol-authorised connection");
         itest_result_free(&res);
         wsc_close(&c);
@@ -152,8 +152,8 @@ static void test_subprotocol_token(void) {
     int m1 = metrics_status(d.port, h);
     int m2 = metrics_status(d.port, "Authorization: Bearer " TOKEN "\r\n");
     printf("  /metrics with the subprotocol form -> %d, with the header -> %d\n", m1, m2);
-    T_CHECK(m1 == 401 && m2 == 200, "/metrics: subprotocol %d (want 401), header %d (want 200)",
-            m1, m2);
+    T_CHECK(m1 == 401 && m2 == 200, "/metrics: subprotocol %d (want 401), header %d (want 200)", m1,
+            m2);
 
     T_CHECK(mdcd_log_count(&d, TOKEN) == 0 && mdcd_log_count(&d, enc) == 0,
             "the token (plain %d, encoded %d times) is not in the log", mdcd_log_count(&d, TOKEN),
@@ -166,7 +166,8 @@ static void test_subprotocol_token(void) {
 
 int main(void) {
     if (itest_tmpdir(g_dir, sizeof g_dir) < 0) return 1;
-    if (itest_make_model(g_dir, "tiny", 1, "tiny.safetensors", g_model, sizeof g_model) < 0) return 1;
+    if (itest_make_model(g_dir, "tiny", 1, "tiny.safetensors", g_model, sizeof g_model) < 0)
+        return 1;
     T_RUN(test_subprotocol_token);
     return T_DONE();
 }

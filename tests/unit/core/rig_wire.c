@@ -85,8 +85,8 @@ static void test_bandai_bvh_form(void) {
             "hierarchy only: %s", err.msg);
     if (w2 && src) {
         double d = roundtrip(w2, src, 0, 30);
-        printf("  bandai (hierarchy only, units cm): scale %g, round trip %.2g m\n",
-               w2->map->scale, d);
+        printf("  bandai (hierarchy only, units cm): scale %g, round trip %.2g m\n", w2->map->scale,
+               d);
         T_CHECK(d < 1e-4 && w2->map->scale == 0.01, "round trip %.3g m", d);
     }
     /* the ROOT (joint_Root) has position channels, but a joint with none cannot be root */
@@ -134,8 +134,7 @@ static void test_bandai_joint_list(void) {
         free(q);
     }
     mdc_rig_wire_t *w = NULL;
-    T_CHECK(mdc_rig_wire_from_joints(j, n, "Hips", 0, pose, proot, &w, &err) == 0, "%s",
-            err.msg);
+    T_CHECK(mdc_rig_wire_from_joints(j, n, "Hips", 0, pose, proot, &w, &err) == 0, "%s", err.msg);
     if (w && src && wf) {
         /* wire order: the declared one; positions from the same quaternions agree */
         T_CHECK(w->n_joints == n, "%d joints", w->n_joints);
@@ -199,8 +198,8 @@ static void test_cmu(void) {
 }
 
 static void test_not_humanoid(void) {
-    mdc_rig_wire_joint_t j[3] = {{"Base", -1, {0, 0, 0}, 4}, {"Arm", 0, {0, 10, 0}, 4},
-                                 {"Tip", 1, {0, 10, 0}, 4}};
+    mdc_rig_wire_joint_t j[3] = {
+        {"Base", -1, {0, 0, 0}, 4}, {"Arm", 0, {0, 10, 0}, 4}, {"Tip", 1, {0, 10, 0}, 4}};
     mdc_rig_wire_t *w = NULL;
     mdc_error_t err = {{0}};
     int rc = mdc_rig_wire_from_joints(j, 3, NULL, 0, NULL, NULL, &w, &err);

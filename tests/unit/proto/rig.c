@@ -66,51 +66,60 @@ static void test_rig_parse(void) {
 }
 
 static void test_rig_refusals(void) {
-    expect_refused("cycle",
-                   "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]},"
-                   "{\"name\":\"B\",\"parent\":2,\"offset\":[0,1,0]},"
-                   "{\"name\":\"C\",\"parent\":1,\"offset\":[0,1,0]}]}",
-                   MDC_PROTO_EBAD_RIG, "rig.joints[1].parent", "1 -> 2 -> 1 form a cycle");
-    expect_refused("two roots",
-                   "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]},"
-                   "{\"name\":\"B\",\"parent\":-1,\"offset\":[0,1,0]}]}",
-                   MDC_PROTO_EBAD_RIG, "rig.joints[1].parent", "a rig has one root");
-    expect_refused("parent out of range",
-                   "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]},"
-                   "{\"name\":\"B\",\"parent\":7,\"offset\":[0,1,0]}]}",
-                   MDC_PROTO_EBAD_RIG, "rig.joints[1].parent", "not the index of another joint");
-    expect_refused("own parent",
-                   "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]},"
-                   "{\"name\":\"B\",\"parent\":1,\"offset\":[0,1,0]}]}",
-                   MDC_PROTO_EBAD_RIG, "rig.joints[1].parent", "the joint itself");
-    expect_refused("duplicate names",
-                   "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]},"
-                   "{\"name\":\"A\",\"parent\":0,\"offset\":[0,1,0]}]}",
-                   MDC_PROTO_EBAD_RIG, "rig.joints[1].name", "unique");
-    expect_refused("NaN offset",
-                   "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,NaN,0]}]}",
-                   MDC_PROTO_ENOT_FINITE, "rig.joints[0].offset[1]", "finite");
-    expect_refused("name with a space",
-                   "{\"type\":\"rig\",\"joints\":[{\"name\":\"Left Arm\",\"parent\":-1,\"offset\":[0,0,0]}]}",
-                   MDC_PROTO_EBAD_FIELD, "rig.joints[0].name", "not valid");
+    expect_refused(
+        "cycle",
+        "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]},"
+        "{\"name\":\"B\",\"parent\":2,\"offset\":[0,1,0]},"
+        "{\"name\":\"C\",\"parent\":1,\"offset\":[0,1,0]}]}",
+        MDC_PROTO_EBAD_RIG, "rig.joints[1].parent", "1 -> 2 -> 1 form a cycle");
+    expect_refused(
+        "two roots",
+        "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]},"
+        "{\"name\":\"B\",\"parent\":-1,\"offset\":[0,1,0]}]}",
+        MDC_PROTO_EBAD_RIG, "rig.joints[1].parent", "a rig has one root");
+    expect_refused(
+        "parent out of range",
+        "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]},"
+        "{\"name\":\"B\",\"parent\":7,\"offset\":[0,1,0]}]}",
+        MDC_PROTO_EBAD_RIG, "rig.joints[1].parent", "not the index of another joint");
+    expect_refused(
+        "own parent",
+        "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]},"
+        "{\"name\":\"B\",\"parent\":1,\"offset\":[0,1,0]}]}",
+        MDC_PROTO_EBAD_RIG, "rig.joints[1].parent", "the joint itself");
+    expect_refused(
+        "duplicate names",
+        "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]},"
+        "{\"name\":\"A\",\"parent\":0,\"offset\":[0,1,0]}]}",
+        MDC_PROTO_EBAD_RIG, "rig.joints[1].name", "unique");
+    expect_refused(
+        "NaN offset",
+        "{\"type\":\"rig\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,NaN,0]}]}",
+        MDC_PROTO_ENOT_FINITE, "rig.joints[0].offset[1]", "finite");
+    expect_refused(
+        "name with a space",
+        "{\"type\":\"rig\",\"joints\":[{\"name\":\"Left Arm\",\"parent\":-1,\"offset\":[0,0,0]}]}",
+        MDC_PROTO_EBAD_FIELD, "rig.joints[0].name", "not valid");
     expect_refused("both forms", "{\"type\":\"rig\",\"bvh\":\"HIERARCHY\",\"joints\":[]}",
                    MDC_PROTO_EBAD_FIELD, "rig", "send one of them");
     expect_refused("neither form", "{\"type\":\"rig\"}", MDC_PROTO_EMISSING, "rig", "joint list");
     expect_refused("bvh without HIERARCHY", "{\"type\":\"rig\",\"bvh\":\"ROOT Hips\"}",
                    MDC_PROTO_EBAD_RIG, "rig.bvh", "HIERARCHY");
     expect_refused("unknown units",
-                   "{\"type\":\"rig\",\"units\":\"ft\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]}]}",
+                   "{\"type\":\"rig\",\"units\":\"ft\",\"joints\":[{\"name\":\"A\",\"parent\":-1,"
+                   "\"offset\":[0,0,0]}]}",
                    MDC_PROTO_EBAD_FIELD, "rig.units", "one of: m, cm, mm, in");
     expect_refused("root_joint missing",
-                   "{\"type\":\"rig\",\"root_joint\":\"Hip\",\"joints\":[{\"name\":\"A\",\"parent\":-1,\"offset\":[0,0,0]}]}",
+                   "{\"type\":\"rig\",\"root_joint\":\"Hip\",\"joints\":[{\"name\":\"A\","
+                   "\"parent\":-1,\"offset\":[0,0,0]}]}",
                    MDC_PROTO_EBAD_FIELD, "rig.root_joint", "no joint called 'Hip'");
     /* 257 joints */
     static char big[65536];
     size_t n = (size_t) snprintf(big, sizeof big, "{\"type\":\"rig\",\"joints\":[");
     for (int k = 0; k < 257; k++)
         n += (size_t) snprintf(big + n, sizeof big - n,
-                               "%s{\"name\":\"J%d\",\"parent\":%d,\"offset\":[0,1,0]}", k ? "," : "",
-                               k, k - 1);
+                               "%s{\"name\":\"J%d\",\"parent\":%d,\"offset\":[0,1,0]}",
+                               k ? "," : "", k, k - 1);
     snprintf(big + n, sizeof big - n, "]}");
     expect_refused("257 joints", big, MDC_PROTO_ETOO_LARGE, "rig.joints", "limit of 256");
 }
@@ -169,18 +178,23 @@ static void test_rotation_clips(void) {
     memcpy(p, "\"root\":[[0,90,0]]         ", 26);
     expect_refused("root shorter", t, MDC_PROTO_EBAD_FIELD, "complete.clip_a.root",
                    "expected one per frame of rotations (2)");
-    expect_refused("units with rotations",
-                   "{\"type\":\"complete\",\"id\":\"r\",\"gap\":10,\"clip_a\":{\"rotations\":[[[1,0,0,0]]],"
-                   "\"root\":[[0,0,0]],\"units\":\"cm\"},\"clip_b\":{\"rotations\":[[[1,0,0,0]]],\"root\":[[0,0,0]]}}",
-                   MDC_PROTO_EBAD_FIELD, "complete.clip_a.units", "rig's units");
-    expect_refused("frame 1 shorter",
-                   "{\"type\":\"complete\",\"id\":\"r\",\"gap\":10,\"clip_a\":{\"rotations\":[[[1,0,0,0],[1,0,0,0]],[[1,0,0,0]]],"
-                   "\"root\":[[0,0,0],[0,0,0]]},\"clip_b\":{\"rotations\":[[[1,0,0,0]]],\"root\":[[0,0,0]]}}",
-                   MDC_PROTO_EBAD_FIELD, "complete.clip_a.rotations[1]", "as frame 0");
+    expect_refused(
+        "units with rotations",
+        "{\"type\":\"complete\",\"id\":\"r\",\"gap\":10,\"clip_a\":{\"rotations\":[[[1,0,0,0]]],"
+        "\"root\":[[0,0,0]],\"units\":\"cm\"},\"clip_b\":{\"rotations\":[[[1,0,0,0]]],\"root\":[[0,"
+        "0,0]]}}",
+        MDC_PROTO_EBAD_FIELD, "complete.clip_a.units", "rig's units");
+    expect_refused(
+        "frame 1 shorter",
+        "{\"type\":\"complete\",\"id\":\"r\",\"gap\":10,\"clip_a\":{\"rotations\":[[[1,0,0,0],[1,0,"
+        "0,0]],[[1,0,0,0]]],"
+        "\"root\":[[0,0,0],[0,0,0]]},\"clip_b\":{\"rotations\":[[[1,0,0,0]]],\"root\":[[0,0,0]]}}",
+        MDC_PROTO_EBAD_FIELD, "complete.clip_a.rotations[1]", "as frame 0");
     char mixed[2048];
-    snprintf(mixed, sizeof mixed,
-             "{\"type\":\"complete\",\"id\":\"r\",\"gap\":10,\"clip_a\":{\"rotations\":[[[1,0,0,0]]],"
-             "\"root\":[[0,0,0]]},\"clip_b\":{\"frames\":[[");
+    snprintf(
+        mixed, sizeof mixed,
+        "{\"type\":\"complete\",\"id\":\"r\",\"gap\":10,\"clip_a\":{\"rotations\":[[[1,0,0,0]]],"
+        "\"root\":[[0,0,0]]},\"clip_b\":{\"frames\":[[");
     for (int j = 0; j < 17; j++) strcat(mixed, j ? ",[0,1,0]" : "[0,1,0]");
     strcat(mixed, "]]}}");
     expect_refused("rotation and position clips", mixed, MDC_PROTO_EBAD_FIELD, "complete.clip_b",
@@ -209,8 +223,15 @@ static void test_frames(void) {
     for (int i = 0; i < 6; i++) root[i] = 0.5f * (float) i;
     for (int i = 0; i < 102; i++) pos[i] = 0.01f * (float) i;
     unsigned char ct[2] = {1, 3};
-    mdc_proto_frames_t f = {.handle = 9, .sample = 1, .first = 4, .count = 2, .rate = 50,
-                            .data = pos, .n_rig_joints = 3, .rotations = rot, .root = root,
+    mdc_proto_frames_t f = {.handle = 9,
+                            .sample = 1,
+                            .first = 4,
+                            .count = 2,
+                            .rate = 50,
+                            .data = pos,
+                            .n_rig_joints = 3,
+                            .rotations = rot,
+                            .root = root,
                             .contacts = ct};
     snprintf(f.id, sizeof f.id, "w");
     mdc_proto_buf_t b;
@@ -221,15 +242,18 @@ static void test_frames(void) {
     mdc_proto_err_t e;
     T_CHECK(mdc_proto_parse_server(b.data, b.len, NULL, &s, &e) == 0, "%s", e.msg);
     T_CHECK(s.frames.n_rig_joints == 3 && !memcmp(s.frames.rotations, rot, sizeof rot) &&
-                !memcmp(s.frames.root, root, sizeof root) && !memcmp(s.frames.data, pos, sizeof pos) &&
-                s.frames.contacts && s.frames.contacts[0] == 1 && s.frames.contacts[1] == 3,
+                !memcmp(s.frames.root, root, sizeof root) &&
+                !memcmp(s.frames.data, pos, sizeof pos) && s.frames.contacts &&
+                s.frames.contacts[0] == 1 && s.frames.contacts[1] == 3,
             "json round trip");
     T_CHECK(strstr(b.data, "\"contacts\":[[1,0],[1,1]]") != NULL, "contacts as [left, right]");
     mdc_proto_smsg_free(&s);
     /* rotations only: no "frames" field */
     f.data = NULL;
-    T_CHECK(mdc_proto_encode_frames(&b, &f) == 0 && !strstr(b.data, "\"frames\":["), "no positions");
-    T_CHECK(mdc_proto_parse_server(b.data, b.len, NULL, &s, &e) == 0 && !s.frames.data, "%s", e.msg);
+    T_CHECK(mdc_proto_encode_frames(&b, &f) == 0 && !strstr(b.data, "\"frames\":["),
+            "no positions");
+    T_CHECK(mdc_proto_parse_server(b.data, b.len, NULL, &s, &e) == 0 && !s.frames.data, "%s",
+            e.msg);
     mdc_proto_smsg_free(&s);
     /* binary kind 3: header, exact length, values, contact bytes */
     T_CHECK(mdc_proto_encode_rigframes_bin(&b, &f) == 0, "encode kind 3");
@@ -279,8 +303,15 @@ static void test_done_and_reply(void) {
     mdc_proto_seam_t seams[2] = {{0.01, 0.1, 1}, {0.02, 0.2, 2}};
     mdc_proto_rig_seam_t rs[2] = {{100, 2000, "LeftHand", 0.8}, {120, 2600, "Head", 1.1}};
     mdc_proto_rig_p95_t p95 = {210, 4800};
-    mdc_proto_done_t d = {.handle = 3, .samples = 1, .frames = 80, .rate = 50, .n_layout = 3,
-                          .layout = layout, .n_seams = 2, .seams = seams, .rig_seams = rs,
+    mdc_proto_done_t d = {.handle = 3,
+                          .samples = 1,
+                          .frames = 80,
+                          .rate = 50,
+                          .n_layout = 3,
+                          .layout = layout,
+                          .n_seams = 2,
+                          .seams = seams,
+                          .rig_seams = rs,
                           .rig_p95 = &p95};
     snprintf(d.id, sizeof d.id, "w");
     mdc_proto_buf_t b;
@@ -296,8 +327,13 @@ static void test_done_and_reply(void) {
     /* the rig reply */
     const char names[3][MDC_PROTO_RIG_NAME_MAX + 1] = {"Hips", "Spine", "Head"};
     int parents[3] = {-1, 0, 1}, unm[1] = {1};
-    mdc_proto_rig_reply_t r = {.n_joints = 3, .names = names, .parents = parents, .scale = 0.01,
-                               .n_mapping = 17, .n_unmapped = 1, .unmapped = unm};
+    mdc_proto_rig_reply_t r = {.n_joints = 3,
+                               .names = names,
+                               .parents = parents,
+                               .scale = 0.01,
+                               .n_mapping = 17,
+                               .n_unmapped = 1,
+                               .unmapped = unm};
     snprintf(r.root_joint, sizeof r.root_joint, "Hips");
     snprintf(r.family, sizeof r.family, "Mixamo");
     for (int h = 0; h < 17; h++) {
