@@ -25,7 +25,8 @@ CLIP --trim S+N: --place none`), and the IMU of the generated frames is compared
 of the real frames at the same instants (the clip at the model rate, same estimator): pooled
 median / p90 / p99 of |a| and |w| per sensor, and the acceleration power above 2 Hz; then
 |w| split into the rate about the segment's y axis (twist, for a limb decided by its hinge)
-and across it (swing of the bone).
+and across it (swing of the bone); and the DCT-II energy of the model's window per band of
+coefficients, generated against real (the model keeps k < 20).
 
 Plain Python (no numpy): percentiles by sorting, the spectrum by averaged DFT periodograms
 (Hann windows of 256 samples, half overlap) of the three accelerometer axes summed.
@@ -207,6 +208,54 @@ def find_clip(root, key):
     return None
 
 
+DCT_JOINTS = ["pelvis", "l_knee", "r_knee", "l_ankle", "r_ankle"]
+DCT_BANDS = [(1, 4), (5, 9), (10, 14), (15, 19), (20, 39)]
+
+
+def dct_window(path, s0, gap, acc, W=125, his=20):
+    """Adds the DCT-II energy per band of the window [s0 - his, s0 - his + W) of a motion CSV."""
+    rows = [l for l in open(path) if not l.startswith("#")]
+    head = rows[0].strip().split(",")
+    data = [[float(x) for x in r.split(",")] for r in rows[1:]]
+    f0 = s0 - his
+    ip = head.index("pelvis_x")
+    for j in DCT_JOINTS:
+        ij = head.index(j + "_x")
+        for ax in range(3):
+            x = [data[f][ij + ax] - (0.0 if j == "pelvis" else data[f][ip + ax])
+                 for f in range(f0, f0 + W)]
+            for bi, (k0, k1) in enumerate(DCT_BANDS):
+                for k in range(k0, k1 + 1):
+                    c = sum(v * math.cos(math.pi * (i + 0.5) * k / W) for i, v in enumerate(x))
+                    acc[j][bi] += 2.0 / W * c * c * 1e4
+
+
+def legs_window(path, s0, gap, imu, acc):
+    """Adds the legs' joint speeds and the ankle sensors' twist, binned by the knee bend's sine,
+    over the generated frames [s0, s0 + gap) of a motion CSV at 50 Hz (imu at 100 Hz)."""
+    rows = [l for l in open(path) if not l.startswith("#")]
+    head = rows[0].strip().split(",")
+    data = [[float(x) for x in r.split(",")] for r in rows[1:]]
+
+    def J(f, name):
+        i = head.index(name + "_x")
+        return data[f][i:i + 3]
+
+    for side in "lr":
+        L = acc[side]
+        gyr = imu[side + "_ankle"][1]
+        for f in range(s0, s0 + gap):
+            for j in ("hip", "knee", "ankle"):
+                d = [x - y for x, y in zip(J(f + 1, side + "_" + j), J(f - 1, side + "_" + j))]
+                L.setdefault(j, []).append(math.sqrt(sum(x * x for x in d)) * 25.0)
+            u = [x - y for x, y in zip(J(f, side + "_knee"), J(f, side + "_hip"))]
+            v = [x - y for x, y in zip(J(f, side + "_ankle"), J(f, side + "_knee"))]
+            c = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+            sn = mag([c])[0] / (mag([u])[0] * mag([v])[0])
+            if 2 * f < len(gyr):
+                L.setdefault("bin%d" % min(int(sn * 10), 7), []).append(abs(gyr[2 * f][1]))
+
+
 def generated_report(a):
     tmp = tempfile.mkdtemp()
     lst = subprocess.run([a.mdc, "eval", "--model", a.model, "--data", a.data, "--list"],
@@ -216,6 +265,8 @@ def generated_report(a):
     clips = [(f[2], int(f[4])) if len(f) >= 6 else (f[1], int(f[2])) for f in rows]
     clips = [c for c in clips if c[1] >= 250][: a.max_clips]
     pool = {k: {s: ([], [], [], [], []) for s in GEN_SENSORS} for k in ("real", "gen")}
+    dct = {k: {j: [0.0] * len(DCT_BANDS) for j in DCT_JOINTS} for k in ("real", "gen")}
+    legs = {k: {side: {} for side in "lr"} for k in ("real", "gen")}
     used = 0
     for key, n in clips:
         path = find_clip(a.data, key)
@@ -235,6 +286,8 @@ def generated_report(a):
         if subprocess.run(cmd, capture_output=True).returncode != 0:
             continue
         gen = read_imu(ipath, GEN_SENSORS)
+        dct_window(cpath, s0, a.gap, dct["gen"])
+        legs_window(cpath, s0, a.gap, gen, legs["gen"])
         rpath = os.path.join(tmp, "r.csv")
         subprocess.run([a.mdc, "convert", path, "--rate", "50", "--out", rpath], check=True,
                        capture_output=True)
@@ -243,6 +296,8 @@ def generated_report(a):
             icmd += ["--sensor", s]
         subprocess.run(icmd, check=True)
         real = read_imu(os.path.join(tmp, "ri.csv"), GEN_SENSORS)
+        dct_window(rpath, s0, a.gap, dct["real"])
+        legs_window(rpath, s0, a.gap, real, legs["real"])
         k0, k1 = int(round(s0 / 50.0 * 100)), int(round((s0 + a.gap) / 50.0 * 100))
         for s in GEN_SENSORS:
             for name, src in (("real", real), ("gen", gen)):
@@ -284,6 +339,34 @@ def generated_report(a):
                 v = pool[name][s][g]
                 cells.append("%.2f / %.2f / %.2f" % (pct(v, 0.5), pct(v, 0.9), pct(v, 0.99)))
         print("| %s | %s |" % (s, " | ".join(cells)))
+    print()
+    print("Legs over the generated frames: median speed of hip, knee and ankle (m/s, central "
+          "differences at 50 Hz), and the ankle sensor's twist median (rad/s) by the knee "
+          "bend's sine (bins of 0.1, frames in brackets)")
+    print()
+    print("| leg | hip / knee / ankle speed real | generated | twist by bend real | generated |")
+    print("|---|---|---|---|---|")
+    for side in "lr":
+        cells = []
+        for name in ("real", "gen"):
+            L = legs[name][side]
+            cells.append(" / ".join("%.3f" % pct(L.get(j, [0]), 0.5) for j in ("hip", "knee", "ankle")))
+        for name in ("real", "gen"):
+            L = legs[name][side]
+            cells.append(", ".join("%.1f: %.2f (%d)" % (b / 10, pct(L["bin%d" % b], 0.5), len(L["bin%d" % b]))
+                                   for b in range(8) if L.get("bin%d" % b)))
+        print("| %s | %s |" % (side, " | ".join(cells)))
+    print()
+    print("DCT-II energy of the model's 125-frame window (20 known + %d generated + 15 known "
+          "frames; pelvis in the world, the others relative to the pelvis), summed over axes, "
+          "mean over clips, cm^2, generated / real" % a.gap)
+    print()
+    print("| joint | " + " | ".join("k %d-%d" % b for b in DCT_BANDS) + " |")
+    print("|---|" + "---|" * len(DCT_BANDS))
+    for j in DCT_JOINTS:
+        print("| %s | %s |" % (j, " | ".join("%.3g / %.3g" % (dct["gen"][j][i] / max(used, 1),
+                                                                dct["real"][j][i] / max(used, 1))
+                                             for i in range(len(DCT_BANDS)))))
     return 0
 
 
