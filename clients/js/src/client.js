@@ -342,11 +342,15 @@ export class MdcClient extends Emitter {
             settled = true;
             clearTimeout(timer);
             this.ws = ws;
-            this.hello = m;
             this._startKeepalive();
             // a rig belongs to a connection: declare it again on a new one before any request
+            // (`connected` stays false until then, so requests wait for it)
             const again = this._rig ? this._sendRig(this._rig.text) : Promise.resolve();
-            again.then(() => { this._emit('open', m); resolve(m); }, (e) => { e.fatal = true; reject(e); });
+            again.then(() => { this.hello = m; this._emit('open', m); resolve(m); }, (e) => {
+              e.fatal = true;
+              try { ws.close(1000, 'rig refused'); } catch { /* closing */ }
+              reject(e);
+            });
           } else if (m && m.type === 'error') {
             const err = MdcError.fromServer(m);
             err.fatal = true;
