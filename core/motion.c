@@ -239,49 +239,13 @@ oom:
 
 /* ======================================================================= dispatching ===== */
 
-static const char *extension(const char *path) {
-    const char *slash = strrchr(path, '/');
-    const char *dot = strrchr(path, '.');
-    return dot && (!slash || dot > slash) ? dot + 1 : "";
-}
-
-int mdc_motion_read(const char *path, mdc_motion_t **out, mdc_error_t *err) {
-    if (!path || !out) return mdc_error_set(err, MDC_EINVAL, "motion read: no path or output");
-    *out = NULL;
-    const char *ext = extension(path);
-    if (strcasecmp(ext, "bvh") == 0) {
-        mdc_bvh_t *b = NULL;
-        int rc = mdc_bvh_load(path, &b, err);
-        if (rc < 0) return rc;
-        const mdc_skelmap_t *map = NULL;
-        rc = mdc_skelmap_detect(b, &map, err);
-        if (rc == MDC_OK) rc = mdc_bvh_to_motion(b, map, 0, out, err);
-        if (rc < 0) mdc_error_prefix(err, rc, "%s", path);
-        mdc_bvh_free(b);
-        return rc;
-    }
-    int is_json = strcasecmp(ext, "json") == 0, is_csv = strcasecmp(ext, "csv") == 0;
-    if (!is_json && !is_csv)
-        return mdc_error_set(err, MDC_EUNSUPPORTED,
-                             "%s: unknown motion file extension '.%s' (use .bvh, .json or .csv)",
-                             path, ext);
-    char *text = NULL;
-    size_t len = 0;
-    int rc = mdc__read_file(path, (size_t) 1 << 31, &text, &len, err);
-    if (rc < 0) return rc;
-    rc = is_json ? mdc_motion_parse_json(text, len, out, err)
-                 : mdc_motion_parse_csv(text, len, out, err);
-    if (rc < 0) mdc_error_prefix(err, rc, "%s", path);
-    free(text);
-    return rc;
-}
-
 int mdc_motion_write(const mdc_motion_t *m, const char *path, mdc_error_t *err) {
     if (!m || !path) return mdc_error_set(err, MDC_EINVAL, "motion write: no motion or path");
-    const char *ext = extension(path);
-    if (strcasecmp(ext, "json") == 0) return mdc_motion_write_json(m, path, err);
-    if (strcasecmp(ext, "csv") == 0) return mdc_motion_write_csv(m, path, err);
-    if (strcasecmp(ext, "bvh") == 0) return mdc_bvh_write_motion(m, path, NULL, err);
+    const char *ext = mdc__motion_ext_name(path);
+    mdc__motion_ext_t kind = mdc__motion_ext(path);
+    if (kind == MDC__EXT_JSON) return mdc_motion_write_json(m, path, err);
+    if (kind == MDC__EXT_CSV) return mdc_motion_write_csv(m, path, err);
+    if (kind == MDC__EXT_BVH) return mdc_bvh_write_motion(m, path, NULL, err);
     return mdc_error_set(err, MDC_EUNSUPPORTED,
                          "%s: unknown motion file extension '.%s' (use .bvh, .json or .csv)", path,
                          ext);

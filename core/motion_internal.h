@@ -16,6 +16,20 @@
 
 /* Reads a whole file (at most max_bytes) into a malloc'ed buffer with a NUL appended. Errors
  * name the path. */
+/* A motion file's kind, from its extension (case-insensitive): the one place the readers
+ * (core/motion_read.c, core/pose_input.c) and the writer (core/motion.c) decide by name. */
+typedef enum mdc__motion_ext {
+    MDC__EXT_OTHER = 0,
+    MDC__EXT_BVH,
+    MDC__EXT_JSON,
+    MDC__EXT_CSV,
+    MDC__EXT_NPY,
+    MDC__EXT_NPZ,
+} mdc__motion_ext_t;
+/* The text after the last '.' of the file name ("" when none): for messages. */
+const char *mdc__motion_ext_name(const char *path);
+mdc__motion_ext_t mdc__motion_ext(const char *path);
+
 int mdc__read_file(const char *path, size_t max_bytes, char **data, size_t *len, mdc_error_t *err);
 /* Writes len bytes to path atomically: "<path>.tmp.<pid>", fsync, rename. */
 int mdc__write_file_atomic(const char *path, const char *data, size_t len, mdc_error_t *err);

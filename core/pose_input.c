@@ -726,10 +726,6 @@ int mdc_pose_axes_to_ours(mdc_motion_t *m, int axes, mdc_error_t *err) {
 
 /* ====================================================================== the reader ===== */
 
-static const char *extension(const char *path) {
-    const char *slash = strrchr(path, '/'), *dot = strrchr(path, '.');
-    return dot && (!slash || dot > slash) ? dot + 1 : "";
-}
 
 /* First non-blank character of a CSV starts a number: the headerless layout. */
 static int csv_is_headerless(const char *t, size_t len) {
@@ -764,9 +760,10 @@ static void center(mdc_motion_t *m) {
 
 static int read_positions(const char *path, const mdc_read_opts_t *o, mdc_motion_t **out,
                           mdc_error_t *err) {
-    const char *ext = extension(path);
-    int npy = !strcasecmp(ext, "npy"), npz = !strcasecmp(ext, "npz");
-    int json = !strcasecmp(ext, "json"), csv = !strcasecmp(ext, "csv");
+    const char *ext = mdc__motion_ext_name(path);
+    mdc__motion_ext_t kind = mdc__motion_ext(path);
+    int npy = kind == MDC__EXT_NPY, npz = kind == MDC__EXT_NPZ;
+    int json = kind == MDC__EXT_JSON, csv = kind == MDC__EXT_CSV;
     if (!npy && !npz && !json && !csv)
         return mdc_error_set(err, MDC_EUNSUPPORTED,
                              "%s: unknown motion file extension '.%s' (use .bvh, .json, .csv, "
@@ -858,7 +855,7 @@ int mdc_motion_read_opts(const char *path, const mdc_read_opts_t *opts, double m
     int rc = check_opts(&o, model_rate, err);
     if (rc < 0) return mdc_error_prefix(err, rc, "%s", path);
     mdc_motion_t *m = NULL;
-    int bvh = !strcasecmp(extension(path), "bvh");
+    int bvh = mdc__motion_ext(path) == MDC__EXT_BVH;
     if (bvh) {
         /* Refuse before the (slow) BVH read. */
         if (o.scale != 1.0 || o.axes != MDC_AXES_YUP || o.ground == MDC_GROUND_ON)
