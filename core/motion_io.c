@@ -29,6 +29,7 @@
 #include <unistd.h>
 
 #include "motion.h"
+#include "json_scan.h"
 #include "motion_internal.h"
 #include "skeleton.h"
 
@@ -198,14 +199,6 @@ typedef struct jreader {
     mdc_error_t *err;
 } jreader_t;
 
-static void jpos(const jreader_t *r, const char *at, int *line, int *col) {
-    int l = 1;
-    const char *ls = r->s;
-    for (const char *q = r->s; q < at && q < r->end; q++)
-        if (*q == '\n') l++, ls = q + 1;
-    *line = l, *col = (int) (at - ls) + 1;
-}
-
 static int jerr(jreader_t *r, int status, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 static int jerr(jreader_t *r, int status, const char *fmt, ...) {
@@ -216,21 +209,15 @@ static int jerr(jreader_t *r, int status, const char *fmt, ...) {
         vsnprintf(msg, sizeof msg, fmt, ap);
         va_end(ap);
         int line, col;
-        jpos(r, r->p, &line, &col);
-        size_t k = 0;
-        for (const char *q = r->p; q < r->end && k < 12; q++, k++)
-            got[k] = (*q >= 0x20 && *q < 0x7f) ? *q : ' ';
-        got[k] = 0;
+        mdc__json_where(r->s, r->p, r->end, &line, &col, got, sizeof got);
+        size_t k = strlen(got);
         mdc_error_set(r->err, status, "json line %d col %d: %s, got %s%s%s", line, col, msg,
                       k ? "'" : "end of input", got, k ? "'" : "");
     }
     return status;
 }
 
-static void jspace(jreader_t *r) {
-    while (r->p < r->end && (*r->p == ' ' || *r->p == '\t' || *r->p == '\n' || *r->p == '\r'))
-        r->p++;
-}
+static void jspace(jreader_t *r) { r->p = mdc__json_ws(r->p, r->end); }
 
 static int jexpect(jreader_t *r, char c, const char *what) {
     jspace(r);
@@ -239,37 +226,25 @@ static int jexpect(jreader_t *r, char c, const char *what) {
     return 0;
 }
 
-/* Strict JSON number -> finite double. */
+/* Strict JSON number -> finite double (core/json_scan.h). */
 static int jnumber(jreader_t *r, double *out, const char *what) {
     jspace(r);
-    const char *b = r->p, *q = r->p;
-    if (q < r->end && (*q == 'N' || *q == 'I' || (*q == '-' && q + 1 < r->end && q[1] == 'I')))
+    double v = 0;
+    const char *q = r->p;
+    switch (mdc__json_number(r->p, r->end, &v, &q)) {
+    case MDC__JSON_NONFINITE:
         return jerr(r, MDC_ENUMERIC, "%s: NaN/Infinity are refused", what);
-    if (q < r->end && *q == '-') q++;
-    if (q >= r->end || !isdigit((unsigned char) *q))
+    case MDC__JSON_NODIGIT:
         return jerr(r, MDC_EPARSE, "expected a number for %s", what);
-    if (*q == '0')
-        q++;
-    else
-        while (q < r->end && isdigit((unsigned char) *q)) q++;
-    if (q < r->end && *q == '.') {
-        q++;
-        if (q >= r->end || !isdigit((unsigned char) *q))
-            return jerr(r, MDC_EPARSE, "expected digits after '.' in %s", what);
-        while (q < r->end && isdigit((unsigned char) *q)) q++;
+    case MDC__JSON_NOFRAC:
+        return jerr(r, MDC_EPARSE, "expected digits after '.' in %s", what);
+    case MDC__JSON_NOEXP:
+        return jerr(r, MDC_EPARSE, "expected an exponent in %s", what);
+    case MDC__JSON_TOOLONG:
+        return jerr(r, MDC_EPARSE, "number too long for %s", what);
+    default:
+        break;
     }
-    if (q < r->end && (*q == 'e' || *q == 'E')) {
-        q++;
-        if (q < r->end && (*q == '+' || *q == '-')) q++;
-        if (q >= r->end || !isdigit((unsigned char) *q))
-            return jerr(r, MDC_EPARSE, "expected an exponent in %s", what);
-        while (q < r->end && isdigit((unsigned char) *q)) q++;
-    }
-    char buf[64];
-    if ((size_t) (q - b) >= sizeof buf) return jerr(r, MDC_EPARSE, "number too long for %s", what);
-    memcpy(buf, b, (size_t) (q - b));
-    buf[q - b] = 0;
-    double v = strtod(buf, NULL);
     if (!isfinite(v)) return jerr(r, MDC_ENUMERIC, "%s: number out of range", what);
     r->p = q;
     *out = v;

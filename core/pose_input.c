@@ -29,6 +29,7 @@
 #include <string.h>
 #include <strings.h>
 
+#include "json_scan.h"
 #include "motion_internal.h"
 #include "npy.h"
 #include "pose_input.h"
@@ -275,23 +276,14 @@ static int jfail(jr_t *r, int status, const char *fmt, ...) {
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    int line = 1;
-    const char *ls = r->s;
-    for (const char *q = r->s; q < r->p; q++)
-        if (*q == '\n') line++, ls = q + 1;
-    size_t k = 0;
-    for (const char *q = r->p; q < r->end && k < 12; q++, k++)
-        got[k] = (*q >= 0x20 && *q < 0x7f) ? *q : ' ';
-    got[k] = 0;
+    int line, col;
+    mdc__json_where(r->s, r->p, r->end, &line, &col, got, sizeof got);
+    size_t k = strlen(got);
     return mdc_error_set(r->err, status, "%s: json line %d col %d: %s, got %s%s%s", r->what,
-                         line, (int) (r->p - ls) + 1, msg, k ? "'" : "end of input", got,
-                         k ? "'" : "");
+                         line, col, msg, k ? "'" : "end of input", got, k ? "'" : "");
 }
 
-static void jws(jr_t *r) {
-    while (r->p < r->end && (*r->p == ' ' || *r->p == '\t' || *r->p == '\n' || *r->p == '\r'))
-        r->p++;
-}
+static void jws(jr_t *r) { r->p = mdc__json_ws(r->p, r->end); }
 
 static int jpeek(jr_t *r) {
     jws(r);
@@ -325,35 +317,23 @@ static int jnum(jr_t *r, double *out, const char *name, size_t f, int j, int a) 
     char what[96];
 #define JNUM_WHAT() label(what, sizeof what, name, f, j, a)
     jws(r);
-    const char *b = r->p, *q = r->p;
-    if (q < r->end && (*q == 'N' || *q == 'I' || (*q == '-' && q + 1 < r->end && q[1] == 'I')))
+    double v = 0;
+    const char *q = r->p;
+    switch (mdc__json_number(r->p, r->end, &v, &q)) {
+    case MDC__JSON_NONFINITE:
         return jfail(r, MDC_ENUMERIC, "%s is %s (NaN/Inf are refused)", JNUM_WHAT(),
-                     *q == 'N' ? "NaN" : "Inf");
-    if (q < r->end && *q == '-') q++;
-    if (q >= r->end || !isdigit((unsigned char) *q))
+                     *r->p == 'N' ? "NaN" : "Inf");
+    case MDC__JSON_NODIGIT:
         return jfail(r, MDC_EPARSE, "expected a number for %s", JNUM_WHAT());
-    if (*q == '0')
-        q++;
-    else
-        while (q < r->end && isdigit((unsigned char) *q)) q++;
-    if (q < r->end && *q == '.') {
-        q++;
-        if (q >= r->end || !isdigit((unsigned char) *q))
-            return jfail(r, MDC_EPARSE, "expected digits after '.' in %s", JNUM_WHAT());
-        while (q < r->end && isdigit((unsigned char) *q)) q++;
+    case MDC__JSON_NOFRAC:
+        return jfail(r, MDC_EPARSE, "expected digits after '.' in %s", JNUM_WHAT());
+    case MDC__JSON_NOEXP:
+        return jfail(r, MDC_EPARSE, "expected an exponent in %s", JNUM_WHAT());
+    case MDC__JSON_TOOLONG:
+        return jfail(r, MDC_EPARSE, "number too long (%s)", JNUM_WHAT());
+    default:
+        break;
     }
-    if (q < r->end && (*q == 'e' || *q == 'E')) {
-        q++;
-        if (q < r->end && (*q == '+' || *q == '-')) q++;
-        if (q >= r->end || !isdigit((unsigned char) *q))
-            return jfail(r, MDC_EPARSE, "expected an exponent in %s", JNUM_WHAT());
-        while (q < r->end && isdigit((unsigned char) *q)) q++;
-    }
-    char buf[64];
-    if ((size_t) (q - b) >= sizeof buf) return jfail(r, MDC_EPARSE, "number too long (%s)", JNUM_WHAT());
-    memcpy(buf, b, (size_t) (q - b));
-    buf[q - b] = 0;
-    double v = strtod(buf, NULL);
     if (!isfinite(v) || fabs(v) > 3.4e38)
         return jfail(r, MDC_ERANGE, "%s does not fit a float", JNUM_WHAT());
     r->p = q;
