@@ -253,13 +253,13 @@ static double smooth_weight(int t, int n) {
     return x * x * (3 - 2 * x);
 }
 
-void mdc_mmatch_apply(const mdc_mmatch_t *mm, long c, mdc_motion_t *m, int first, int gap) {
+int mdc_mmatch_apply(const mdc_mmatch_t *mm, long c, mdc_motion_t *m, int first, int gap) {
     const mdc_motion_t *src = mm->clips[mm->clip_of[c]];
     const int s = mm->start_of[c], a = first - 1, b = first + gap;
     const canon_t cs = canon_at(src, s), ca = canon_at(m, a);
     /* placed segment frames s .. s + gap + 1 -> seg (gap + 2, J, 3) */
     double *seg = malloc(sizeof(double) * (size_t) (gap + 2) * J * 3);
-    if (!seg) return; /* nothing written: the caller's frames stay as they were */
+    if (!seg) return MDC_ENOMEM; /* nothing written */
     for (int t = 0; t <= gap + 1; t++)
         for (int j = 0; j < J; j++) {
             const float *p = mdc_motion_at(src, s + t, j);
@@ -289,4 +289,5 @@ void mdc_mmatch_apply(const mdc_mmatch_t *mm, long c, mdc_motion_t *m, int first
         }
     }
     free(seg);
+    return MDC_OK;
 }

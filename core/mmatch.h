@@ -85,8 +85,8 @@ int mdc_mmatch_search(const mdc_mmatch_t *mm, const float *q, int n,
                       mdc_error_t *err);
 /* Writes candidate c into frames [first, first + gap) of m (17 joints), placed on frame
  * first - 1 and blended into frames first - 1 and first + gap as described above. Needs
- * first >= 1 and first + gap < n_frames. */
-void mdc_mmatch_apply(const mdc_mmatch_t *mm, long c, mdc_motion_t *m, int first, int gap);
+ * first >= 1 and first + gap < n_frames. MDC_ENOMEM (m unchanged) or 0. */
+int mdc_mmatch_apply(const mdc_mmatch_t *mm, long c, mdc_motion_t *m, int first, int gap);
 
 #ifdef __cplusplus
 }

@@ -357,7 +357,11 @@ static int run_mmatch(eval_t *e, score_t *s, const mdc_motion_t *const *db, int 
             rc = mdc_error_set(err, MDC_ENOMEM, "out of memory");
             goto done;
         }
-        mdc_mmatch_apply(mm, best[w], m, e->his, e->gap);
+        if (mdc_mmatch_apply(mm, best[w], m, e->his, e->gap) < 0) {
+            mdc_motion_free(m);
+            rc = mdc_error_set(err, MDC_ENOMEM, "out of memory placing a motion-matching segment");
+            goto done;
+        }
         if (foot_fix) {
             /* the model's foot solve (core/footfix.h) on the placed frames, with the context
              * the transition engine gives it: up to ctx frames of the clip on each side */
@@ -532,7 +536,8 @@ static void jstr(const char *key, const char *v) {
     printf("\", ");
 }
 
-static void print_json(const eval_t *e, const char *split, const char *sampler, int steps,
+static void print_json(const eval_t *e, const char *split, const char *scheme,
+                       const char *sampler, int steps,
                        double eta, uint64_t seed) {
     for (int mth = 0; mth < N_METHODS; mth++) {
         const score_t *s = &e->sc[mth];
@@ -542,6 +547,7 @@ static void print_json(const eval_t *e, const char *split, const char *sampler, 
         printf("{");
         jstr("method", s->name);
         jstr("split", split);
+        jstr("split_scheme", scheme);
         printf("\"windows\": %d, \"samples\": %d, \"his\": %d, \"gap\": %d, \"fut\": %d, "
                "\"sampler\": \"%s\", \"steps\": %d, \"eta\": %g, \"seed\": %llu, "
                "\"rate\": %g, ",
@@ -1034,7 +1040,8 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
     }
     e.sc[M_MODEL].run = 1;
     if (o->json)
-        print_json(&e, o->split_name, o->sampler == MDC_SAMPLER_DDPM ? "ddpm" : "ddim",
+        print_json(&e, o->split_name, mdc_split_scheme_name(o->scheme),
+                   o->sampler == MDC_SAMPLER_DDPM ? "ddpm" : "ddim",
                    (int) o->steps, o->eta, (uint64_t) o->seed);
     else
         print_tables(&e);

@@ -47,11 +47,12 @@ keys = ["apd", "ade", "fde", "mmade", "mmfde", "pelvis_ade", "pelvis_fde", "bone
         "floor_below_transitions", "floor_below_frames", "floor_depth_mean_m", "floor_depth_max_m",
         "mpjpe_m", "global_mpjpe_m", "float_frames", "lift_mean_m", "angle_out_frames",
         "angle_excess_mean_deg", "angle_excess_max_deg", "knee_back_max_deg", "elbow_min_deg",
-        "speed_ratio_mean", "speed_ratio_max", "speed_over_1.25"]
+        "speed_ratio_mean", "speed_ratio_max", "speed_over_1.25", "split_scheme"]
 for r in rows:
     for k in keys:
         assert k in r, (r["method"], k)
     assert (r["his"], r["gap"], r["fut"], r["windows"]) == (4, 9, 3, 6), r
+    assert r["split_scheme"] == "hash", r  # a model file without train.split
 lin, mm, zero, model, gt = rows
 assert lin["apd"] == 0 and lin["samples"] == 1 and lin["ade"] > 0, lin
 assert mm["apd"] == 0 and mm["samples"] == 1 and 0 < mm["ade"] < 1, mm

@@ -102,7 +102,7 @@ static void test_finds_and_places(void) {
     mdc_motion_t *out = mdc_motion_copy(win);
     for (int t = 21; t < 21 + GAP; t++)
         for (int j = 0; j < J; j++) memset(mdc_motion_at(out, t, j), 0, 3 * sizeof(float));
-    mdc_mmatch_apply(mm, best, out, 21, GAP);
+    T_CHECK(mdc_mmatch_apply(mm, best, out, 21, GAP) == 0, "apply failed");
     double e = max_diff(out, 21, win, 21, GAP);
     printf("  placed segment vs the window's own gap frames: max %.2e m\n", e);
     T_CHECK(e < 1e-4, "placed frames off by %g m", e);
@@ -114,7 +114,7 @@ static void test_finds_and_places(void) {
     T_CHECK(b2 != best && !(mdc_mmatch_candidate(mm, b2, NULL) == db[2] &&
                             start - 1 < a + GAP + 40 && a - 40 < start + GAP + 3),
             "an excluded segment answered");
-    mdc_mmatch_apply(mm, b2, out, 21, GAP);
+    T_CHECK(mdc_mmatch_apply(mm, b2, out, 21, GAP) == 0, "apply failed");
     /* the blend: the first gap frame moves from A's last like the window does, the last one
      * arrives at B's first: both within a few cm of the true frames next to the seams */
     double ea = max_diff(out, 21, win, 21, 1), eb = max_diff(out, 20 + GAP, win, 20 + GAP, 1);
