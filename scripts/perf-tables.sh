@@ -50,7 +50,8 @@ machine() {
 }
 # field NAME < JSON line: a number or string field of mdc bench's JSON lines
 field() { sed -n "s/.*\"$1\":\"\{0,1\}\([^,\"}]*\).*/\1/p"; }
-ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (a == "" || b == "" || b + 0 == 0) print "—"; else printf "%.1fx", a / b }'; }
+# ratio A B DIGITS: "A/Bx" with DIGITS decimals, or "—" when either is missing
+ratio() { awk -v a="$1" -v b="$2" -v d="$3" 'BEGIN { if (a == "" || b == "" || b + 0 == 0) print "—"; else printf "%.*fx", d, a / b }'; }
 
 network() {
     local cfg=paper batches=1,8,32,64 reps=10
@@ -75,17 +76,17 @@ network() {
     [[ -n $cmd2 ]] && echo "$cmd2"
     echo '```'
     echo
-    echo "| batch | mdc ms/step | mdc GFLOP/s | sgemm GFLOP/s (same run, same shapes) | ratio | best | PyTorch ms/step | mdc speed-up |"
-    echo "|---|---|---|---|---|---|---|---|"
+    echo "| batch | mdc ms/step | mdc GFLOP/s | sgemm GFLOP/s (same run, same shapes) | ratio | PyTorch ms/step | mdc speed-up |"
+    echo "|---|---|---|---|---|---|---|"
     while read -r line; do
-        local b ms gf sg r rb pt=""
+        local b ms gf sg r pt=""
         b=$(field batch <<<"$line") ms=$(field ms_per_step <<<"$line") gf=$(field gflops <<<"$line")
-        sg=$(field sgemm_gflops <<<"$line") r=$(field ratio <<<"$line") rb=$(field ratio_best <<<"$line")
+        sg=$(field sgemm_gflops <<<"$line") r=$(field ratio <<<"$line")
         if [[ -s $tmp/torch.jsonl ]]; then
             pt=$(grep "\"batch\": $b," "$tmp/torch.jsonl" | sed -n 's/.*"ms": \([0-9.]*\).*/\1/p' | head -1)
         fi
-        printf '| %s | %.2f | %.1f | %.1f | %.2f | %.2f | %s | %s |\n' "$b" "$ms" "$gf" "$sg" "$r" "$rb" \
-            "${pt:-—}" "$(ratio "$pt" "$ms")"
+        printf '| %s | %.2f | %.1f | %.1f | %.2f | %s | %s |\n' "$b" "$ms" "$gf" "$sg" "$r" \
+            "${pt:-—}" "$(ratio "$pt" "$ms" 1)"
     done <"$tmp/mdc.jsonl"
     echo
 }
@@ -103,7 +104,7 @@ train() {
     for row in "${rows[@]}"; do
         read -r cfg batch th rounds steps <<<"$row"
         "$mdc" init --config "$cfg" --out "$tmp/t.safetensors" >/dev/null
-        local params c t="" spread=""
+        local params c t="" spread="" tspread=""
         params=$("$mdc" info --model "$tmp/t.safetensors" 2>/dev/null | sed -n 's/^parameters: //p' | tr -d ,)
         if ((have_torch)); then
             cmds+=("scripts/bench-train.sh $cfg $batch $th $rounds $steps")
@@ -112,6 +113,9 @@ train() {
             t=$(sed -n 's/^median: .*PyTorch \([0-9.]*\) samples.*/\1/p' "$tmp/bt.txt")
             spread=$(sed -n 's/^round [0-9]*: C \([0-9.]*\) samples.*/\1/p' "$tmp/bt.txt" | sort -g |
                 awk 'NR == 1 { lo = $1 } { hi = $1 } END { if (NR > 1) printf " (%.0f-%.0f)", lo, hi }')
+            tspread=$(sed -n 's/^round [0-9]*: .*PyTorch \([0-9.]*\) samples.*/\1/p' "$tmp/bt.txt" | sort -g |
+                awk 'NR == 1 { lo = $1 } { hi = $1 } END { if (NR > 1) printf " (%.0f-%.0f)", lo, hi }')
+            t=$(awk -v t="$t" 'BEGIN { printf "%.0f", t }')
         else
             cmds+=("mdc train --bench --config $cfg --batch $batch --threads $th --steps $steps (x$rounds, median)")
             local all=()
@@ -121,8 +125,8 @@ train() {
             done
             c=$(printf '%s\n' "${all[@]}" | sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}')
         fi
-        printf '| %s (%.2fM) | %s | %s | %.0f%s | %s | %s |\n' "$cfg" "$(awk -v p="$params" 'BEGIN {print p / 1e6}')" \
-            "$batch" "$th" "$c" "$spread" "${t:-—}" "$(ratio "$c" "$t")" >>"$tmp/train.md"
+        printf '| %s (%.2fM) | %s | %s | %.0f%s | %s%s | %s |\n' "$cfg" "$(awk -v p="$params" 'BEGIN {print p / 1e6}')" \
+            "$batch" "$th" "$c" "$spread" "${t:-—}" "$tspread" "$(ratio "$c" "$t" 2)" >>"$tmp/train.md"
     done
     echo "Training step, $(date -u '+%Y-%m-%d %H:%M UTC'), $(nproc) cores ($(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -1)), load average $l0 before and $(load) after:"
     echo
