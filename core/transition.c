@@ -32,6 +32,7 @@
 #include <string.h>
 
 #include "footfix.h"
+#include "poselimits.h"
 #include "skeleton.h"
 
 /* ------------------------------------------------------------------ engine */
@@ -213,6 +214,7 @@ mdc_transition_params_t mdc_transition_default_params(void) {
     p.seam_blend = 1;
     p.bone_fix = 1;
     p.foot_fix = 1;
+    p.limits = 1;
     return p;
 }
 
@@ -644,6 +646,11 @@ int mdc_transition_next(mdc_transition_t *tr, mdc_error_t *err) {
                 rc = mdc_footfix_apply(tr->samples[s].gen, tr->gap, tr->a, tr->b, &fp, NULL, err);
                 if (rc < 0) return rc;
             }
+        }
+        if (tr->p.limits) {
+            mdc_limits_params_t lp = mdc_limits_default_params();
+            for (int s = 0; s < tr->p.n_samples; s++)
+                mdc_limits_apply(tr->samples[s].gen, tr->gap, &lp, NULL);
         }
         tr->finished = 1;
         return 0;

@@ -59,6 +59,11 @@
  * seam blending and the bone fix, so what the daemon, `mdc complete`, `mdc compose` and
  * `mdc eval` return already has it. Off, the frames are those of the steps above, bit for bit.
  *
+ * Limits. With limits on, the generated frames then go through core/poselimits.h: a knee bent
+ * backwards is reflected forwards (hip, ankle and a pinned foot stay), an elbow folded below
+ * the real data's range is opened (the wrist moves). Seam blending can fold them so where the
+ * network's pose in the gap differs from its pose at the seam.
+ *
  * Threads: an engine is shared by all threads; a transition belongs to one at a time.
  */
 #ifndef MDC_TRANSITION_H
@@ -87,16 +92,17 @@ int mdc_engine_from_model(mdc_model_t *m, mdc_engine_t **out, mdc_error_t *err);
 void mdc_engine_free(mdc_engine_t *eng);
 
 typedef struct mdc_transition_params {
-    int gap;          /* frames to generate at the model rate, >= 1 */
-    int n_samples;    /* independent samples (>= 1), each its own job and seed stream */
-    int his;          /* frames of A used as context (0: the model's t_his) */
-    int fut;          /* frames of B used as context (0: the model's t_fut) */
-    int pad;          /* mdc_pad_t for condition and known signal (default BOTH_ENDS) */
+    int gap;                    /* frames to generate at the model rate, >= 1 */
+    int n_samples;              /* independent samples (>= 1), each its own job and seed stream */
+    int his;                    /* frames of A used as context (0: the model's t_his) */
+    int fut;                    /* frames of B used as context (0: the model's t_fut) */
+    int pad;                    /* mdc_pad_t for condition and known signal (default BOTH_ENDS) */
     mdc_sample_params_t sample; /* sampler, steps, eta, seed, ... */
-    int seam_blend;   /* 1 (default): blend the generated frames into the known ones at each
-                       * seam (below); 0: the network's frames as they are */
-    int bone_fix;     /* 1 (default): give generated frames the clips' bone lengths (below) */
-    int foot_fix;     /* 1 (default): contact-aware foot solve on the whole gap (below) */
+    int seam_blend; /* 1 (default): blend the generated frames into the known ones at each
+                     * seam (below); 0: the network's frames as they are */
+    int bone_fix;   /* 1 (default): give generated frames the clips' bone lengths (below) */
+    int foot_fix;   /* 1 (default): contact-aware foot solve on the whole gap (below) */
+    int limits;     /* 1 (default): no backward knees, no folded elbows (below) */
 } mdc_transition_params_t;
 
 mdc_transition_params_t mdc_transition_default_params(void);
@@ -109,8 +115,7 @@ typedef struct mdc_transition mdc_transition_t;
 /* Validates the inputs (17 joints, finite, enough frames for his/fut after resampling, gap
  * in range) and builds the first stage's jobs. Errors name the clip and what was wrong. */
 int mdc_transition_new(const mdc_engine_t *eng, const mdc_motion_t *a, const mdc_motion_t *b,
-                       const mdc_transition_params_t *p, mdc_transition_t **out,
-                       mdc_error_t *err);
+                       const mdc_transition_params_t *p, mdc_transition_t **out, mdc_error_t *err);
 void mdc_transition_free(mdc_transition_t *tr);
 /* Jobs of the current stage (owned by the transition); returns their count. */
 int mdc_transition_jobs(mdc_transition_t *tr, mdc_job_t ***jobs);

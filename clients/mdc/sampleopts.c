@@ -23,6 +23,10 @@ int mdc_cli_transition_opt(const char *cmd, int argc, char **argv, int *i,
         p->foot_fix = 0;
         return 1;
     }
+    if (!strcmp(a, "--no-limits")) {
+        p->limits = 0;
+        return 1;
+    }
     static const char *const valued[] = {"--samples", "--steps", "--seed", "--eta",
                                          "--sampler", "--pad",   "--his",  "--fut"};
     int known = 0;

@@ -11,7 +11,7 @@
  *
  * Flags: --samples K (1..max_samples), --steps S, --seed S, --eta E, --sampler ddim|ddpm,
  * --pad both|last|repeat|zero|linear, --his H, --fut F, --no-blend, --no-bone-fix,
- * --no-foot-fix.
+ * --no-foot-fix, --no-limits.
  * MDC_CLI_TRANSITION_OPTS_USAGE is their help text.
  */
 #ifndef MDC_CLI_SAMPLEOPTS_H
@@ -24,16 +24,18 @@
 int mdc_cli_transition_opt(const char *cmd, int argc, char **argv, int *i,
                            mdc_transition_params_t *p, int max_samples);
 
-#define MDC_CLI_TRANSITION_OPTS_USAGE                                                          \
-    "  --steps S        sampler steps (default 100)\n"                                         \
-    "  --sampler NAME   ddim (default) | ddpm\n"                                               \
-    "  --eta E          DDIM eta in [0, 1] (default 0)\n"                                      \
-    "  --seed S         seed (default 0)\n"                                                    \
-    "  --pad NAME       both (default) | last | repeat | zero | linear\n"                      \
-    "  --his H          context frames before each gap (default: the model's t_his)\n"         \
-    "  --fut F          context frames after each gap (default: the model's t_fut)\n"          \
-    "  --no-blend       the network's frames without seam blending\n"                          \
-    "  --no-bone-fix    the network's bone lengths (default: the clips')\n"                    \
-    "  --no-foot-fix    no contact-aware foot solve (default: feet pinned, above the floor)\n"
+#define MDC_CLI_TRANSITION_OPTS_USAGE                                                              \
+    "  --steps S        sampler steps (default 100)\n"                                             \
+    "  --sampler NAME   ddim (default) | ddpm\n"                                                   \
+    "  --eta E          DDIM eta in [0, 1] (default 0)\n"                                          \
+    "  --seed S         seed (default 0)\n"                                                        \
+    "  --pad NAME       both (default) | last | repeat | zero | linear\n"                          \
+    "  --his H          context frames before each gap (default: the model's t_his)\n"             \
+    "  --fut F          context frames after each gap (default: the model's t_fut)\n"              \
+    "  --no-blend       the network's frames without seam blending\n"                              \
+    "  --no-bone-fix    the network's bone lengths (default: the clips')\n"                        \
+    "  --no-foot-fix    no contact-aware foot solve (default: feet pinned, above the floor)\n"     \
+    "  --no-limits      knees and elbows as generated (default: no backward knee, no elbow\n"      \
+    "                   folded below 36 degrees; core/poselimits.h)\n"
 
 #endif
