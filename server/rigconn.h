@@ -20,8 +20,8 @@
  *
  * Cost on the loop thread: declare parses the BVH text and runs the mapper. For a hierarchy
  * alone that is about 0.1 ms; a BVH with its MOTION section costs about what parsing the
- * message's JSON does (a 560 kB CMU file: 4.5 ms; docs/SERVER.md, "Rigs and rotations"), and
- * the message is bounded by max_message_bytes.
+ * message's JSON does (a 563 kB CMU file: 4.5 to 8 ms; docs/SERVER.md, "Rigs and rotations"),
+ * and the message is bounded by max_message_bytes.
  */
 #ifndef MDC_SERVER_RIGCONN_H
 #define MDC_SERVER_RIGCONN_H

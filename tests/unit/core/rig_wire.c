@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "bvh.h"
 #include "rig_wire.h"
@@ -197,6 +198,40 @@ static void test_cmu(void) {
     free(text);
 }
 
+static double now_s(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double) t.tv_sec + (double) t.tv_nsec * 1e-9;
+}
+
+/* What a declaration costs the daemon's loop thread (docs/SERVER.md, "Rigs and rotations"):
+ * printed, not checked (the machine is shared). */
+static void test_mapping_cost(void) {
+    const char *files[2] = {BANDAI, CMU};
+    for (int i = 0; i < 2; i++) {
+        size_t len = 0;
+        char *text = slurp(t_path(t_shared_dir(), files[i]), &len);
+        if (!text) T_SKIP_CASE("%s not found (../shared/data)", files[i]);
+        char *m = strstr(text, "MOTION");
+        size_t lens[2] = {m ? (size_t) (m - text) : len, len};
+        for (int k = 0; k < 2; k++) {
+            mdc_error_t err = {{0}};
+            double t0 = now_s();
+            int reps = 10, rc = 0;
+            for (int r = 0; r < reps; r++) {
+                mdc_rig_wire_t *w = NULL;
+                rc |= mdc_rig_wire_from_bvh(text, lens[k], i == 0 ? "Hips" : NULL, 0, &w, &err);
+                mdc_rig_wire_free(w);
+            }
+            printf("  mapping cost: %s, %s (%zu bytes): %.2f ms per declaration (mean of %d)\n",
+                   strrchr(files[i], '/') + 1, k ? "whole file" : "hierarchy only", lens[k],
+                   (now_s() - t0) / reps * 1e3, reps);
+            T_CHECK(rc == 0, "%s", err.msg);
+        }
+        free(text);
+    }
+}
+
 static void test_not_humanoid(void) {
     mdc_rig_wire_joint_t j[3] = {
         {"Base", -1, {0, 0, 0}, 4}, {"Arm", 0, {0, 10, 0}, 4}, {"Tip", 1, {0, 10, 0}, 4}};
@@ -231,6 +266,7 @@ int main(void) {
     T_RUN(test_bandai_bvh_form);
     T_RUN(test_bandai_joint_list);
     T_RUN(test_cmu);
+    T_RUN(test_mapping_cost);
     T_RUN(test_not_humanoid);
     T_RUN(test_contacts);
     return T_DONE();
