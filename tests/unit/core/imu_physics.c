@@ -408,20 +408,22 @@ static void test_ends_literal(void) {
                     if (emax > 3 * ip99 + (g ? 1.0 : MDC_IMU_GRAVITY)) {
                         double rmax = raw_end_max(c.m, s, g);
                         spikes++;
-                        T_CHECK(emax <= rmax, "%s: %s %s ends max %.3f, interior p99 %.3f, raw "
-                                "ends max %.3f", all[i], sensor_names[s], g ? "|w|" : "|a|", emax,
-                                ip99, rmax);
+                        T_CHECK(emax <= rmax,
+                                "%s: %s %s ends max %.3f, interior p99 %.3f, raw "
+                                "ends max %.3f",
+                                all[i], sensor_names[s], g ? "|w|" : "|a|", emax, ip99, rmax);
                         printf("    over 3x: %s %s %s: ends max %.3f, interior p99 %.3f; raw "
-                               "derivatives' ends max %.3f\n", strrchr(all[i], '/') + 1,
-                               sensor_names[s], g ? "|w|" : "|a|", emax, ip99, rmax);
+                               "derivatives' ends max %.3f\n",
+                               strrchr(all[i], '/') + 1, sensor_names[s], g ? "|w|" : "|a|", emax,
+                               ip99, rmax);
                     }
                     if (r > 1.2) {
                         ok = 0;
                         if (raw_end_ratio(c.m, s, g) > 1.2)
                             in_motion++;
                         else if (est_only++ < 40 || getenv("MDC_IMU_ENDS_ALL"))
-                            printf("    estimator-only: %s %s %s: %.2fx\n", strrchr(all[i], '/') + 1,
-                                   sensor_names[s], g ? "|w|" : "|a|", r);
+                            printf("    estimator-only: %s %s %s: %.2fx\n",
+                                   strrchr(all[i], '/') + 1, sensor_names[s], g ? "|w|" : "|a|", r);
                         if (fails++ < 40 || getenv("MDC_IMU_ENDS_ALL"))
                             printf("    over: %s %s %s: ends max %.3f, interior p99 %.3f (%.2fx)\n",
                                    strrchr(all[i], '/') + 1, sensor_names[s], g ? "|w|" : "|a|",
