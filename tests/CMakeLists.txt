@@ -3,7 +3,9 @@
 #   unit         tests/unit/**        fast, no network
 #   integration  tests/integration/*  start mdcd on a loopback port
 #   slow         any file whose name ends in _slow.c (excluded from the default run)
-# A test exits 77 to report "skipped" (for example when ../shared/data is absent).
+# A test exits 77 to report "skipped" when nothing in it could run (for example when
+# ../shared/data is absent); one that ran some cases prints "skipped N of M cases: ..." for the
+# others (tests/testutil.h, tests/cli/lib/skips.sh), which scripts/test.sh's report collects.
 get_filename_component(MDC_SHARED_DIR_DEFAULT ${CMAKE_SOURCE_DIR}/../shared ABSOLUTE)
 set(MDC_SHARED_DIR ${MDC_SHARED_DIR_DEFAULT} CACHE PATH "Folder holding shared data and reference")
 
