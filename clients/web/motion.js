@@ -1,68 +1,21 @@
-// motion.js - motion clips in the browser: BVH parsing through the same skeleton mapping
-// tables as core (skeletons/*.map), mdc motion JSON, and the exports (17-joint BVH, CSV,
-// IMU CSV) in the formats `mdc convert` / `mdc imu` write.
+// motion.js - motion clips in the browser: BVH uploads mapped by core (mdcd's POST /v1/bvh,
+// server/bvhmap.c: the built-in tables and the automatic mapping every mdc command uses, so
+// the page recognises exactly the rigs core does and has no mapper of its own), mdc motion
+// JSON, and the exports (17-joint BVH, CSV, IMU CSV) in the formats `mdc convert` / `mdc imu`
+// write.
 //
 // A clip is {rate, n, frames: Float32Array(n * 51), name}: 17 Human3.6M joints x [x, y, z]
 // in metres, +Y up, frame-major (same layout as core's mdc_motion_t and the wire).
 //
-// BVH: forward kinematics with Euler channels in the file's order (R = R1 R2 R3 for
-// "Zrotation Xrotation Yrotation", intrinsic, degrees); joints with position channels use
-// them in place of their OFFSET ("translation replace", as every map here says). The 17
-// joints come from rules copied from skeletons/*.map: `joint J` (J's position), `mean A B`
-// (midpoint) and `offset J x y z` (a point fixed in J's frame, file units). The map whose
-// `require` joints all exist is used; `drop` leading frames are skipped; `scale` turns file
-// units into metres.
+// The BVH parser here reads a hierarchy and its channels (parseBVH) for the rig export
+// (bvhRig, rigFramesToBVH); Euler channels are in the file's order (R = R1 R2 R3 for
+// "Zrotation Xrotation Yrotation", intrinsic, degrees).
 
 export const JOINTS = ['pelvis', 'r_hip', 'r_knee', 'r_ankle', 'l_hip', 'l_knee', 'l_ankle',
   'spine', 'thorax', 'neck', 'head', 'l_shoulder', 'l_elbow', 'l_wrist', 'r_shoulder',
   'r_elbow', 'r_wrist'];
 export const PARENTS = [-1, 0, 1, 2, 0, 4, 5, 0, 7, 8, 9, 8, 11, 12, 8, 14, 15];
 
-const R = (spec) => spec.trim().split('\n').map((l) => l.trim().split(/\s+/));
-const MAPS = [
-  { name: 'bandai', scale: 0.01, drop: 0,
-    require: ['joint_Root', 'Hips', 'Spine', 'Chest', 'Neck', 'Head', 'Shoulder_L', 'Shoulder_R'],
-    rules: R(`pelvis joint Hips
-      r_hip joint UpperLeg_R
-      r_knee joint LowerLeg_R
-      r_ankle joint Foot_R
-      l_hip joint UpperLeg_L
-      l_knee joint LowerLeg_L
-      l_ankle joint Foot_L
-      spine mean Spine Chest
-      thorax joint Neck
-      neck joint Head
-      head offset Head 15 0 0
-      l_shoulder joint UpperArm_L
-      l_elbow joint LowerArm_L
-      l_wrist joint Hand_L
-      r_shoulder joint UpperArm_R
-      r_elbow joint LowerArm_R
-      r_wrist joint Hand_R`) },
-  { name: 'cmu-daz', scale: 0.01, drop: 5,
-    require: ['hip', 'abdomen', 'chest', 'neck', 'head', 'rCollar', 'lCollar', 'rButtock', 'lButtock'],
-    rules: R(`pelvis joint hip
-      r_hip joint rThigh
-      r_knee joint rShin
-      r_ankle joint rFoot
-      l_hip joint lThigh
-      l_knee joint lShin
-      l_ankle joint lFoot
-      spine mean abdomen chest
-      thorax joint neck
-      neck mean leftEye rightEye
-      head offset head 0 17 0
-      l_shoulder joint lShldr
-      l_elbow joint lForeArm
-      l_wrist joint lHand
-      r_shoulder joint rShldr
-      r_elbow joint rForeArm
-      r_wrist joint rHand`) },
-  { name: 'mdc17', scale: 0.01, drop: 0, require: JOINTS,
-    rules: JOINTS.map((j) => [j, 'joint', j]) },
-];
-
-// 3x3 rotation matrices, row-major arrays of 9.
 function rotAxis(axis, deg) {
   const a = (deg * Math.PI) / 180, c = Math.cos(a), s = Math.sin(a);
   if (axis === 'X') return [1, 0, 0, 0, c, -s, 0, s, c];
@@ -75,10 +28,6 @@ function mul(a, b) {
     for (let j = 0; j < 3; j++)
       o[i * 3 + j] = a[i * 3] * b[j] + a[i * 3 + 1] * b[3 + j] + a[i * 3 + 2] * b[6 + j];
   return o;
-}
-function apply(m, v) {
-  return [m[0] * v[0] + m[1] * v[1] + m[2] * v[2], m[3] * v[0] + m[4] * v[1] + m[5] * v[2],
-    m[6] * v[0] + m[7] * v[1] + m[8] * v[2]];
 }
 const I3 = [1, 0, 0, 0, 1, 0, 0, 0, 1];
 
@@ -128,66 +77,6 @@ export function parseBVH(text) {
   return { joints, n, nch, frameTime, data };
 }
 
-// World positions and rotations of every joint at frame f.
-function fk(b, f) {
-  const pos = [], rot = [];
-  const row = f * b.nch;
-  for (let k = 0; k < b.joints.length; k++) {
-    const j = b.joints[k];
-    let t = j.offset.slice(), r = I3, hasPos = false;
-    const tp = [0, 0, 0];
-    j.channels.forEach((c, i) => {
-      const v = b.data[row + j.first + i];
-      const axis = c[0];
-      if (c.endsWith('position')) { tp['XYZ'.indexOf(axis)] = v; hasPos = true; }
-      else r = mul(r, rotAxis(axis, v));
-    });
-    if (hasPos) t = tp;
-    if (j.parent < 0) { pos.push(t); rot.push(r); }
-    else {
-      const pp = pos[j.parent], pr = rot[j.parent];
-      const w = apply(pr, t);
-      pos.push([pp[0] + w[0], pp[1] + w[1], pp[2] + w[2]]);
-      rot.push(mul(pr, r));
-    }
-  }
-  return { pos, rot };
-}
-
-// BVH text -> clip through the first built-in map that fits (loadClip's first step).
-export function bvhToClip(text, name) {
-  const b = parseBVH(text);
-  const idx = new Map(b.joints.map((j, i) => [j.name, i]));
-  const map = MAPS.find((m) => m.require.every((r) => idx.has(r)) &&
-    m.rules.every((r) => r.slice(2).every((x, i) => (r[1] === 'offset' && i > 0) || idx.has(x))));
-  if (!map) {
-    const e = new Error(`${name}: unknown BVH skeleton (root '${b.joints[0].name}'); known: ` +
-      `${MAPS.map((m) => m.name).join(', ')}. Convert it with \`mdc convert --in FILE --out clip.json\``);
-    e.code = 'no_table';
-    throw e;
-  }
-  const n = b.n - map.drop;
-  if (n < 1) throw new Error(`${name}: no frames left after dropping ${map.drop}`);
-  const frames = new Float32Array(n * 51);
-  for (let f = 0; f < n; f++) {
-    const { pos, rot } = fk(b, f + map.drop);
-    map.rules.forEach((r, k) => {
-      let v;
-      if (r[1] === 'joint') v = pos[idx.get(r[2])];
-      else if (r[1] === 'mean') {
-        const a = pos[idx.get(r[2])], c = pos[idx.get(r[3])];
-        v = [(a[0] + c[0]) / 2, (a[1] + c[1]) / 2, (a[2] + c[2]) / 2];
-      } else {
-        const J = idx.get(r[2]), o = apply(rot[J], [+r[3], +r[4], +r[5]]);
-        v = [pos[J][0] + o[0], pos[J][1] + o[1], pos[J][2] + o[2]];
-      }
-      const j = JOINTS.indexOf(r[0]);
-      for (let a = 0; a < 3; a++) frames[f * 51 + j * 3 + a] = v[a] * map.scale;
-    });
-  }
-  return { name, rate: 1 / b.frameTime, n, frames, source: `BVH (${map.name})` };
-}
-
 // mdc motion JSON: {"rate": R, "joints": [...], "frames": [[[x,y,z] x 17] x N]}.
 export function jsonToClip(text, name) {
   const d = JSON.parse(text);
@@ -201,32 +90,26 @@ export function jsonToClip(text, name) {
   return { name, rate: d.rate, n, frames, source: 'JSON' };
 }
 
-// What the page loads (async). BVH: the built-in tables first, as core does (this copy of
-// them is checked against core by tests/cli/web_motion.sh), then any other rig through core's
-// automatic mapping, served by mdcd at POST /v1/bvh (server/bvhmap.c, docs/RIGS.md), so the
-// page recognises exactly the rigs every mdc command does. Motion JSON as below.
+// What the page loads (async). BVH: mapped by core, served by mdcd at POST /v1/bvh
+// (server/bvhmap.c, docs/RIGS.md): the built-in tables first, then the automatic mapping, so
+// the page recognises exactly the rigs every mdc command does. Motion JSON as below.
 // base: origin of the daemon ('' = the page's own).
 export async function loadClip(text, name, base = '') {
   const t = text.trimStart();
   if (!t.startsWith('HIERARCHY')) return fileToClip(text, name);
-  try {
-    return bvhToClip(text, name);
-  } catch (e) {
-    if (e.code !== 'no_table') throw e; /* a malformed file: its message names the problem */
-  }
   const convert = `mdc convert --in ${name} --out clip.json, then load clip.json`;
   let r;
   try {
     r = await fetch(`${base}/v1/bvh`, { method: 'POST', body: text,
       headers: { 'Content-Type': 'text/plain' } });
   } catch (e) {
-    throw new Error(`${name}: no built-in table fits and other rigs are mapped by mdcd, which ` +
-      `did not answer (${e.message}); open this page from a running mdcd (http://HOST:PORT/), ` +
+    throw new Error(`${name}: BVH files are mapped by mdcd, which did not answer ` +
+      `(${e.message}); open this page from a running mdcd (http://HOST:PORT/), ` +
       `or convert the file: ${convert}`);
   }
   if (r.status === 404 || r.status === 405) {
-    throw new Error(`${name}: no built-in table fits and this mdcd does not map other rigs ` +
-      `(no /v1/bvh); convert the file: ${convert}`);
+    throw new Error(`${name}: this mdcd does not map BVH files (no /v1/bvh); convert the ` +
+      `file: ${convert}`);
   }
   if (!r.ok) {
     const msg = (await r.text()).trim();
@@ -240,9 +123,11 @@ export async function loadClip(text, name, base = '') {
   return clip;
 }
 
+// Motion JSON -> clip (synchronous). BVH needs core's mapping: loadClip.
 export function fileToClip(text, name) {
   const t = text.trimStart();
-  if (t.startsWith('HIERARCHY')) return bvhToClip(text, name);
+  if (t.startsWith('HIERARCHY'))
+    throw new Error(`${name}: a BVH file is mapped by mdcd (loadClip, POST /v1/bvh)`);
   if (t.startsWith('{')) return jsonToClip(text, name);
   throw new Error(`${name}: not BVH (HIERARCHY ...) or motion JSON ({"rate": ...})`);
 }

@@ -2,7 +2,8 @@
 // stubbed: a 200 from POST /v1/bvh becomes the clip the daemon sent (core's frames, its table
 // name in the source), a 422 is shown with the daemon's text and a step that works (mdc
 // convert with --skeleton), no daemon at all names how to open the page and how to convert, a
-// daemon without the endpoint (404) says so, and a built-in rig never asks the daemon.
+// daemon without the endpoint (404) says so, and a rig of a built-in table goes to the daemon
+// too: the page has no mapper of its own.
 // usage: node web_bvh.mjs MOTION_JS BVH CORE_JSON
 import fs from 'node:fs';
 const [, , motionJs, bvhPath, coreJson] = process.argv;
@@ -47,9 +48,13 @@ check('404 (daemon without /v1/bvh): says so and how to convert', msg.includes('
 const cmu = process.argv[5];
 if (cmu) {
   let called = 0;
-  globalThis.fetch = async () => { called++; return reply(500, 'not expected'); };
+  globalThis.fetch = async () => { called++; return reply(500, 'core says no'); };
   const text = fs.readFileSync(cmu, 'utf8');
-  const a = await m.loadClip(text, 'cmu.bvh'), b = m.fileToClip(text, 'cmu.bvh');
-  check('a built-in rig maps in the page (no request), same as its tables', called === 0 && a.n === b.n && a.frames.every((v, i) => v === b.frames[i]) && a.source === 'BVH (cmu-daz)', a.source);
+  let err = '';
+  try { await m.loadClip(text, 'cmu.bvh'); } catch (e) { err = e.message; }
+  check('a built-in rig goes to core too (one request, no mapper in the page)', called === 1 && err.includes('core says no'), err);
+  let sync = '';
+  try { m.fileToClip(text, 'cmu.bvh'); } catch (e) { sync = e.message; }
+  check('the synchronous reader refuses BVH and names loadClip', sync.includes('loadClip'), sync);
 }
 process.exit(fail ? 1 : 0);

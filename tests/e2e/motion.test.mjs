@@ -1,15 +1,15 @@
 // motion.test.mjs - the viewer's motion code (clients/web/motion.js) under node, against core:
-// real BVH clips through the page's parser and mapping tables must give the positions that
-// `mdc convert` gives (core's BVH reader and skeletons/*.map), and the page's BVH and CSV
-// exports must read back through core unchanged.
+// the page reads core's motion JSON to the same positions `mdc convert` writes as CSV, and the
+// page's BVH and CSV exports read back through core unchanged. (BVH uploads are mapped by
+// core itself, POST /v1/bvh: tests/cli/web_bvh.sh.)
 //
-//   node motion.test.mjs DIR     DIR holds core.csv/js.csv pairs written by tests/cli/web_motion.sh
+//   node motion.test.mjs convert IN.json OUT_PREFIX | compare A.csv B.csv TOL | synthetic
 import fs from 'node:fs';
 import path from 'node:path';
 const here = path.dirname(new URL(import.meta.url).pathname);
 const m = await import(path.join(here, '../../clients/web/motion.js'));
 const [cmd, ...args] = process.argv.slice(2);
-if (cmd === 'convert') { // convert IN.bvh OUT_PREFIX: writes OUT.csv and OUT.bvh from the page's code
+if (cmd === 'convert') { // convert IN.json OUT_PREFIX: writes OUT.csv and OUT.bvh from the page's code
   const [inp, out] = args;
   const c = m.fileToClip(fs.readFileSync(inp, 'utf8'), path.basename(inp));
   fs.writeFileSync(`${out}.csv`, m.clipToCSV(c.frames, c.n, c.rate));
