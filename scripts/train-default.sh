@@ -25,7 +25,9 @@ threads=${MDC_TRAIN_THREADS:-2}
 # 26,000 steps are 111 minutes at 250 samples/s and still 150 at 185, a 26% margin for the
 # data load (10 s), a validation pass every 500 steps and a checkpoint every 500. Before it
 # starts, the script times 10 training steps (`mdc train --bench`, about 10 s) and prints the
-# end time that rate gives: if the machine is busy, wait or lower MDC_TRAIN_STEPS.
+# end time that rate gives: if the machine is busy, wait or lower MDC_TRAIN_STEPS. (On
+# 2026-12-21, with other sessions running, `mdc train --bench --config default --batch 64
+# --threads 2 --steps 250` gave 122 samples/s on average and 371 on its fastest step.)
 steps=${MDC_TRAIN_STEPS:-26000}
 segment=${MDC_TRAIN_SEGMENT:-2000}
 rate=$("$mdc" train --bench --config default --batch 64 --threads "$threads" --steps 10 |
