@@ -133,8 +133,12 @@ static int load_mix(const char *path, opts_t *o) {
     return 0;
 }
 
-static int opt_server(const char *v, void *user) { return parse_server(v, user); }
-static int opt_sensor(const char *v, void *user) { return add_sensor(user, v, "--sensor"); }
+static int opt_server(const char *v, void *user) {
+    return parse_server(v, user);
+}
+static int opt_sensor(const char *v, void *user) {
+    return add_sensor(user, v, "--sensor");
+}
 
 static int opt_preset(const char *v, void *user) {
     mix_entry_t *e = user;
@@ -159,8 +163,8 @@ static const mdcc_opt_t options[] = {
               "open loop: Poisson arrivals at --rate, spread round-robin over\n"
               "the connections; latency counts from the scheduled arrival",
               &g.o.open_loop),
-    MDCC_DOUBLE("--rate", "--rate R", "arrivals per second for --open (required there)",
-                &g.o.rate, 0.001, 1e6),
+    MDCC_DOUBLE("--rate", "--rate R", "arrivals per second for --open (required there)", &g.o.rate,
+                0.001, 1e6),
     MDCC_INT("--depth", "--depth D",
              "requests in flight per connection (default 1; open loop: the\n"
              "server's max_in_flight); arrivals beyond it wait client-side",
@@ -169,8 +173,9 @@ static const mdcc_opt_t options[] = {
              &g.o.requests, 1, 1000000000),
     MDCC_DOUBLE("--duration", "--duration S", "stop sending after S seconds", &g.o.duration, 0.01,
                 1e7),
-    MDCC_INT("--warmup", "--warmup N", "first N completed requests are not in the latency histograms",
-             &g.o.warmup, 0, 1000000000),
+    MDCC_INT("--warmup", "--warmup N",
+             "first N completed requests are not in the latency histograms", &g.o.warmup, 0,
+             1000000000),
     MDCC_DOUBLE("--timeout", "--timeout S",
                 "a request silent for S seconds is cancelled and counted as a\n"
                 "client timeout (default 60)",
@@ -229,7 +234,9 @@ static const mdcc_opt_t options[] = {
                              "response checker against broken reply streams, then exit"),
 };
 
-static void print_options(FILE *f) { mdcc_opt_help(f, options, MDCC_N(options), 21); }
+static void print_options(FILE *f) {
+    mdcc_opt_help(f, options, MDCC_N(options), 21);
+}
 
 int parse_args(int argc, char **argv, opts_t *o) {
     memset(o, 0, sizeof *o);
