@@ -12,8 +12,8 @@
  * dropped. Each window is completed on the same frames by: linear interpolation of every
  * joint between the last known and the first known frame; motion matching (core/mmatch.h:
  * the training-split segment whose ends best match the frames around the gap, placed and
- * blended in, then the same foot solve as the model's frames, core/footfix.h, unless
- * --no-foot-fix); the network with its weights replaced by a freshly
+ * blended in, then the same foot solve and pose limits as the model's frames,
+ * core/footfix.h and core/poselimits.h, unless --no-foot-fix / --no-limits); the network with its weights replaced by a freshly
  * initialised model of the same configuration (its zero-initialised output layer gives
  * eps = 0, so this row shows what the sampler and the masking alone produce); and the
  * model under test. The networks get the clip around the gap as `mdc complete` would (at
@@ -49,6 +49,7 @@
 #include "eval_rig.h"
 #include "footfix.h"
 #include "metrics.h"
+#include "poselimits.h"
 #include "mmatch.h"
 #include "model.h"
 #include "motion.h"
@@ -91,7 +92,8 @@ static void usage(FILE *f) {
             "  --no-mmatch      skip the motion-matching baseline\n"
             "  --mm-stride N    frames between motion-matching candidates (default 2)\n"
             "  --mm-blend N     motion-matching crossfade frames at each seam (default 10);\n"
-            "                   its frames get the model's foot solve unless --no-foot-fix\n"
+            "                   its frames get the model's foot solve and pose limits unless\n"
+            "                   --no-foot-fix / --no-limits\n"
             "  --batch B        jobs per network evaluation (default 64)\n"
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --json           one JSON object per method instead of the tables\n"
@@ -103,6 +105,7 @@ static void usage(FILE *f) {
             "  --no-blend       the network's frames without seam blending (core/transition.h)\n"
             "  --no-bone-fix    the network's bone lengths (default: the clips', transition.h)\n"
             "  --no-foot-fix    no contact-aware foot solve (core/footfix.h)\n"
+            "  --no-limits      no pose limits: backward knees, folded elbows (core/poselimits.h)\n"
             "  --quiet          no progress on stderr\n",
             MDC_TRANSITION_MAX_GAP);
 }
@@ -319,8 +322,8 @@ typedef struct mm_cost {
 } mm_cost_t;
 
 static int run_mmatch(eval_t *e, score_t *s, const mdc_motion_t *const *db, int n_db,
-                      const mdc_mmatch_params_t *mp, int foot_fix, int ctx, mm_cost_t *cost,
-                      mdc_error_t *err) {
+                      const mdc_mmatch_params_t *mp, int foot_fix, int limits, int ctx,
+                      mm_cost_t *cost, mdc_error_t *err) {
     double t0 = mdc_cli_now();
     mdc_mmatch_t *mm = NULL;
     int rc = mdc_mmatch_new(db, n_db, e->gap, mp, &mm, err);
@@ -381,6 +384,10 @@ static int run_mmatch(eval_t *e, score_t *s, const mdc_motion_t *const *db, int 
                 mdc_motion_free(m);
                 goto done;
             }
+        }
+        if (limits) { /* then the model's pose limits (core/poselimits.h), as the engine does */
+            mdc_limits_params_t lp = mdc_limits_default_params();
+            mdc_limits_apply(mdc_motion_at(m, e->his, 0), e->gap, &lp, NULL);
         }
         score_window(e, s, w, &m, 1);
         mdc_motion_free(m);
@@ -653,7 +660,7 @@ typedef struct opts {
     int split; /* MDC_SPLIT_TRAIN, MDC_SPLIT_VAL, or 2 = all */
     const char *split_name;
     int json;
-    int no_blend, no_bone_fix, no_foot_fix;
+    int no_blend, no_bone_fix, no_foot_fix, no_limits;
     int list;
     int rig; /* --rig: the clips' own rigs, seams in rotation space (eval_rig.h) */
     int scheme; /* mdc_split_scheme_t, -1: the model file's */
@@ -695,6 +702,10 @@ static int parse(int argc, char **argv, opts_t *o) {
         }
         if (!strcmp(a, "--no-foot-fix")) {
             o->no_foot_fix = 1;
+            continue;
+        }
+        if (!strcmp(a, "--no-limits")) {
+            o->no_limits = 1;
             continue;
         }
         if (!strcmp(a, "--list")) {
@@ -994,7 +1005,7 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
         mp.stride = (int) o->mm_stride, mp.blend = (int) o->mm_blend;
         mm_cost_t mc = {0, 0, 0};
         int mr = run_mmatch(&e, &e.sc[M_MMATCH], S->db, S->n_db, &mp, !o->no_foot_fix,
-                            S->cfg->window, &mc, &err);
+                            !o->no_limits, S->cfg->window, &mc, &err);
         if (mr < 0) {
             fprintf(stderr, "mdc eval: gap %d: %s\n", e.gap, err.msg);
             goto fail;
@@ -1025,6 +1036,7 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
     tp.seam_blend = !o->no_blend;
     tp.bone_fix = !o->no_bone_fix;
     tp.foot_fix = !o->no_foot_fix;
+    tp.limits = !o->no_limits;
     int group = (int) (4 * S->batch / e.K);
     if (group < 1) group = 1;
     if (!o->no_zero) {
@@ -1317,6 +1329,7 @@ static int run(int argc, char **argv) {
         rtp.sample.seed = (uint64_t) o.seed;
         rtp.seam_blend = !o.no_blend, rtp.bone_fix = !o.no_bone_fix;
         rtp.foot_fix = !o.no_foot_fix;
+        rtp.limits = !o.no_limits;
         status = mdc_cli_eval_rig(eng, ds, o.data, o.n_data, o.split, &rtp, (int) o.windows,
                                   isatty(STDERR_FILENO) ? 0 : 1);
         goto done;

@@ -273,6 +273,25 @@ done
 check "motion matching takes the foot solve (--no-foot-fix changes its row)" \
     "[[ -s $tmp/mm_on && -s $tmp/mm_off ]] && ! cmp -s $tmp/mm_on $tmp/mm_off"
 
+# Pose limits (core/poselimits.h) are on by default, as in mdc complete: the untrained model's
+# knees bend backwards and its elbows fold only with --no-limits.
+for lim in on off; do
+    mdc eval --model "$tmp/tiny.safetensors" --data "$a" --data "$b" --data "$c" --split all \
+        --gap 9 --samples 1 --steps 2 --windows 6 --no-zero --json --quiet \
+        $([[ $lim == off ]] && echo --no-limits) 2>/dev/null | grep '"model ' >"$tmp/lim_$lim"
+done
+$py - "$tmp/lim_on" "$tmp/lim_off" >"$tmp/lim" 2>&1 <<'EOF'
+import json, sys
+on, off = (json.loads(open(p).readline()) for p in sys.argv[1:])
+print("knee_back %.1f -> %.1f, elbow_min %.1f -> %.1f" % (off["knee_back_max_deg"],
+      on["knee_back_max_deg"], off["elbow_min_deg"], on["elbow_min_deg"]))
+assert off["knee_back_max_deg"] > 10 and on["knee_back_max_deg"] < 1e-6, (on, off)
+assert on["elbow_min_deg"] >= 36 - 1e-3 > off["elbow_min_deg"], (on, off)
+print("limits hold")
+EOF
+check "pose limits on by default, --no-limits turns them off" \
+    "grep -q 'limits hold' $tmp/lim || { cat $tmp/lim; false; }"
+
 # --list: split, stratum, name, key, frames, the gaps each clip fits; a count per stratum.
 mdc eval --model "$tmp/tiny.safetensors" --data "$a" --data "$b" --data "$c" --list \
     --split all --gaps 9,3000 --split-scheme stratified >"$tmp/l" 2>"$tmp/le"
