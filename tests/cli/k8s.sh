@@ -106,11 +106,23 @@ check "live: /readyz 200 once the model is loaded" test "$(status "${p:-1}" /rea
 check "live: /healthz 200" test "$(status "${p:-1}" /healthz)" = 200
 lp=""
 if command -v mdc-load >/dev/null; then
-    # one request of 1000 steps (2 s on a quiet machine, more under load) keeps the drain going
-    timeout 60 mdc-load --server "127.0.0.1:$p" --connections 1 --requests 1 --steps 1000 \
+    # One request in flight through the drain, sized from this machine's own step time now
+    # (mdc bench on the same model, under the same load): about 3 s of sampling, well inside
+    # drain_timeout (20 s) and far longer than the probes below take. It is in flight when
+    # mdcd reports it active (/metrics), not after a fixed sleep.
+    ms=$(OPENBLAS_NUM_THREADS=1 mdc bench --model "$tmp/m.safetensors" --batches 1 --reps 3 --threads 1 2>/dev/null |
+        sed -n 's/.*"ms_per_step":\([0-9.]*\).*/\1/p' | head -1)
+    steps=$(awk -v m="${ms:-2}" 'BEGIN { s = int(3000 / (m > 0 ? m : 2)); print (s < 20 ? 20 : (s > 1000 ? 1000 : s)) }')
+    echo "one step ${ms:-?} ms now: the request in flight gets $steps steps"
+    timeout 60 mdc-load --server "127.0.0.1:$p" --connections 1 --requests 1 --steps "$steps" \
         --quiet --max-error-rate 1 >"$tmp/load.txt" 2>&1 &
     lp=$!
-    sleep 0.5
+    active() { # mdcd_active_requests from /metrics
+        timeout 5 bash -c 'exec 3<>/dev/tcp/127.0.0.1/$0 &&
+            printf "GET /metrics HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n" >&3 &&
+            cat <&3' "$p" 2>/dev/null | awk '$1 == "mdcd_active_requests" { print $2 }'
+    }
+    for _ in $(seq 200); do [[ $(active) == 1 ]] && break; sleep 0.05; done
 else
     skip_case "live drain with a request in flight" "mdc-load not on PATH"
 fi
