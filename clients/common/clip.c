@@ -25,6 +25,13 @@ int mdcc_read_clip(const char *path, double rate, mdc_motion_t **out, char *why,
     return 0;
 }
 
+int mdcc_read_clip_or_say(const char *prog, const char *path, double rate, mdc_motion_t **out) {
+    char why[1200];
+    if (mdcc_read_clip(path, rate, out, why, sizeof why) == 0) return 0;
+    fprintf(stderr, "%s: %s\n", prog, why);
+    return -1;
+}
+
 int mdcc_is_bvh(const char *path) {
     size_t n = strlen(path);
     return n > 4 && !strcasecmp(path + n - 4, ".bvh");

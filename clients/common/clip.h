@@ -20,6 +20,9 @@
  * "PATH: core's message" or "PATH: N joints, expected the 17-joint Human3.6M layout". */
 int mdcc_read_clip(const char *path, double rate, mdc_motion_t **out, char *why, size_t n);
 
+/* The same, printing "PROG: why" on stderr on failure. */
+int mdcc_read_clip_or_say(const char *prog, const char *path, double rate, mdc_motion_t **out);
+
 /* 1 when the path ends in .bvh (any case). */
 int mdcc_is_bvh(const char *path);
 

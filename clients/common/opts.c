@@ -104,6 +104,7 @@ static void choice_list(const char *const *c, char *buf, size_t n) {
 
 int mdcc_opt_take(const char *prog, const mdcc_opt_t *t, int n, int argc, char **argv, int *i) {
     const char *a = argv[*i];
+    if (!strcmp(a, "--help") || !strcmp(a, "-h")) return MDCC_OPT_HELP;
     if (strncmp(a, "--", 2) != 0) {
         fprintf(stderr, "%s: %s: unexpected argument (see --help)\n", prog, a);
         return -1;
@@ -111,7 +112,10 @@ int mdcc_opt_take(const char *prog, const mdcc_opt_t *t, int n, int argc, char *
     const mdcc_opt_t *o = NULL;
     for (int k = 0; k < n && !o; k++)
         if (t[k].name && !strcmp(t[k].name, a)) o = &t[k];
-    if (!o) return MDCC_OPT_UNKNOWN;
+    if (!o) {
+        fprintf(stderr, "%s: unknown option %s (see --help)\n", prog, a);
+        return -1;
+    }
     if (o->kind == MDCC_OPT_FLAG) {
         *(int *) o->dst = 1;
         return 0;
@@ -148,7 +152,7 @@ int mdcc_opt_take(const char *prog, const mdcc_opt_t *t, int n, int argc, char *
     case MDCC_OPT_FN:
         return o->fn(v, o->user);
     default:
-        return MDCC_OPT_UNKNOWN;
+        return -1;
     }
 }
 

@@ -12,7 +12,7 @@
  *   };
  *   for (int i = 1; i < argc; i++) {
  *       int rc = mdcc_opt_take("mdc-x", table, MDCC_N(table), argc, argv, &i);
- *       if (rc == MDCC_OPT_UNKNOWN) ... the program's own "unknown option" message
+ *       if (rc == MDCC_OPT_HELP) { usage(stdout); exit(0); }
  *       if (rc < 0) return -1;   // the message is printed: "mdc-x: --gap: expected ..."
  *   }
  *   mdcc_opt_help(stdout, table, MDCC_N(table), 19);   // in usage()
@@ -87,11 +87,12 @@ typedef struct mdcc_opt {
 #define MDCC_FN(name_, label_, help_, fn_, user_)                                                  \
     { .kind = MDCC_OPT_FN, .name = name_, .label = label_, .help = help_, .fn = fn_, .user = user_ }
 
-enum { MDCC_OPT_UNKNOWN = 1 };
+enum { MDCC_OPT_HELP = 1 };
 
-/* Takes argv[*i] (and its value, advancing *i): 0 done; MDCC_OPT_UNKNOWN when it starts with
- * "--" and no row has that name (nothing printed); -1 with the message printed for a
- * non-option argument, a missing value or a bad one. */
+/* Takes argv[*i] (and its value, advancing *i): 0 done; MDCC_OPT_HELP for --help or -h (the
+ * program prints its usage to stdout and exits 0); -1 with the message printed for an
+ * unknown option ("PROG: unknown option --x (see --help)"), a non-option argument, a missing
+ * value or a bad one. */
 int mdcc_opt_take(const char *prog, const mdcc_opt_t *t, int n, int argc, char **argv, int *i);
 
 /* The option rows of a usage text. */

@@ -252,10 +252,6 @@ int parse_args(int argc, char **argv, opts_t *o) {
     if (parse_server(env && *env ? env : "127.0.0.1:8700", o) < 0) return -1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            usage(stdout);
-            exit(0);
-        }
         if (!strcmp(a, "--self-test")) {
             char why[256] = "";
             double w = mdc_hist_self_test(200000, 7, why, sizeof why);
@@ -271,9 +267,9 @@ int parse_args(int argc, char **argv, opts_t *o) {
             exit(w <= 1.0 / MDC_HIST_SUB && !bad ? 0 : 1);
         }
         int rc = mdcc_opt_take("mdc-load", options, MDCC_N(options), argc, argv, &i);
-        if (rc == MDCC_OPT_UNKNOWN) {
-            fprintf(stderr, "mdc-load: unknown option %s (see --help)\n", a);
-            return -1;
+        if (rc == MDCC_OPT_HELP) {
+            usage(stdout);
+            exit(0);
         }
         if (rc < 0) return -1;
     }

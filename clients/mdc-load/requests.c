@@ -40,14 +40,6 @@ float *synth_clip(int n, double t0, double rate, double speed) {
 
 /* ------------------------------------------------------------------ request templates */
 
-static int read_clip(const char *path, double rate, mdc_motion_t **out) {
-    char why[1200];
-    if (mdcc_read_clip(path, rate, out, why, sizeof why) < 0) {
-        fprintf(stderr, "mdc-load: %s\n", why);
-        return -1;
-    }
-    return 0;
-}
 
 /* Builds the two context clips at the model rate and one encoded template per mix entry. */
 int build_templates(void) {
@@ -58,8 +50,8 @@ int build_templates(void) {
     if (fit < 1) fit = 1;
     if (g.o.from) {
         mdc_motion_t *a = NULL, *b = NULL;
-        if (read_clip(g.o.from, rate, &a) < 0) return -1;
-        if (read_clip(g.o.to, rate, &b) < 0) {
+        if (mdcc_read_clip_or_say("mdc-load", g.o.from, rate, &a) < 0) return -1;
+        if (mdcc_read_clip_or_say("mdc-load", g.o.to, rate, &b) < 0) {
             mdc_motion_free(a);
             return -1;
         }

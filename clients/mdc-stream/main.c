@@ -1001,10 +1001,6 @@ static int parse_args(int argc, char **argv, opts_t *o) {
     o->id = idbuf;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            usage(stdout);
-            exit(0);
-        }
         if (!strcmp(a, "--compose")) {
             if (o->n_clips) {
                 fprintf(stderr, "mdc-stream: --compose given twice\n");
@@ -1025,9 +1021,9 @@ static int parse_args(int argc, char **argv, opts_t *o) {
             continue;
         }
         int rc = mdcc_opt_take("mdc-stream", options, n_options, argc, argv, &i);
-        if (rc == MDCC_OPT_UNKNOWN) {
-            fprintf(stderr, "mdc-stream: unknown option %s (see --help)\n", a);
-            return -1;
+        if (rc == MDCC_OPT_HELP) {
+            usage(stdout);
+            exit(0);
         }
         if (rc < 0) return -1;
     }
