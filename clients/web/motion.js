@@ -113,6 +113,8 @@ export async function loadClip(text, name, base = '') {
   }
   if (!r.ok) {
     const msg = (await r.text()).trim();
+    /* core's parse errors start "bvh line N:": the file itself is broken, no table helps */
+    if (/^bvh line \d+/.test(msg)) throw new Error(`${name}: not a valid BVH file: ${msg}`);
     throw new Error(`${name}: ${msg}. In the viewer: write a table (docs/RIGS.md), then ` +
       `mdc convert --in ${name} --skeleton TABLE.map --out clip.json and load clip.json`);
   }

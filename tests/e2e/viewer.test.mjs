@@ -172,7 +172,7 @@ try {
   check('IMU CSV export: both sensors', imu && /time,pelvis_ax,.*l_wrist_gz/.test(imu));
   fs.writeFileSync(path.join(art, 'transition.bvh'), bvh || '');
 
-  // --- upload the exported BVH as clip A (the page's BVH parser, mdc17 mapping)
+  // --- upload the exported BVH as clip A (mapped by core: POST /v1/bvh, the mdc17 table)
   await page.selectOption('#src-a', 'file').catch(() => {});
   await page.setInputFiles('#file-a', { name: 'exported.bvh', mimeType: 'text/plain', buffer: Buffer.from(bvh || '') });
   await page.waitForFunction(() => mdcViewer.clips.a && mdcViewer.clips.a.source.startsWith('BVH'), null, { timeout: 5000 });
@@ -210,7 +210,9 @@ try {
   // --- error path 2: a broken upload is refused with a message, nothing is sent
   await page.setInputFiles('#file-a', { name: 'broken.bvh', mimeType: 'text/plain', buffer: Buffer.from('HIERARCHY\nROOT x {\n') });
   await page.waitForFunction(() => mdcViewer.lastError && mdcViewer.lastError.code === 'bad_file', null, { timeout: 5000 });
-  check('broken BVH upload reported', true, (await V('mdcViewer.lastError')).message);
+  const brokenMsg = (await V('mdcViewer.lastError')).message || '';
+  // core's parser says what is wrong (POST /v1/bvh answers 422 with it)
+  check('broken BVH upload reported with core\'s reason', brokenMsg.includes('broken.bvh') && /end of file|expected/i.test(brokenMsg), brokenMsg);
 
   // --- a recovered run after the errors (the connection stays usable)
   await page.fill('#gap', '4');
@@ -274,7 +276,11 @@ try {
   await page.setViewportSize({ width: 1280, height: 1100 });
   check('the Settings button is hidden on a wide window', !(await page.isVisible('#sidebar-toggle')));
   // without the vendored three.js the page's import of it fails (404) by design: the fallback
-  const errs = process.env.MDC_EXPECT_THREE ? consoleErrors : consoleErrors.filter((e) => !/404/.test(e));
+  // The broken BVH upload's 422 from POST /v1/bvh is the refusal the page shows, logged by the
+  // browser as a failed resource load; anything else counts.
+  const expected = (e) => /Failed to load resource: .* status of 422/.test(e);
+  const errs = (process.env.MDC_EXPECT_THREE ? consoleErrors : consoleErrors.filter((e) => !/404/.test(e)))
+    .filter((e) => !expected(e));
   check('no JavaScript errors in the console', errs.length === 0, errs.slice(0, 3).join(' | '));
   console.log(`e2e: ${((Date.now() - t0) / 1000).toFixed(1)} s; screenshots in ${art}`);
 } catch (e) {
