@@ -34,7 +34,9 @@ class ThreeView {
     this.T = THREE;
     this.canvas = canvas;
     this.draws = 0;
-    this.cam = { az: 0.9, el: 0.35, dist: 3.2, target: new THREE.Vector3(0, 1, 0) };
+    // A raised three-quarter view from far enough that a standing person and the floor around
+    // them fit a short, wide panel (a 45 degree lens at 4 m sees 3.3 m top to bottom).
+    this.cam = { az: 0.9, el: 0.5, dist: 4.0, target: new THREE.Vector3(0, 0.85, 0) };
     this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
     this.scene = new THREE.Scene();
@@ -106,7 +108,7 @@ class ThreeView {
     }
     // follow the pelvis smoothly, on the ground plane
     const pel = this.joints[0].position;
-    this.cam.target.lerp(new T.Vector3(pel.x, 0.9, pel.z), this.draws && !snap ? 0.15 : 1);
+    this.cam.target.lerp(new T.Vector3(pel.x, 0.85, pel.z), this.draws && !snap ? 0.3 : 1);
     this.shadowAt = [pel.x, pel.z];
     this.grid.position.set(Math.round(pel.x), 0, Math.round(pel.z));
     this.draws++;
