@@ -265,7 +265,13 @@ int checker_self_test(void) {
                 mdc_proto_accepted_t m = {"000000-000000001", 7, 0, 1, 4, 50};
                 mdc_proto_encode_accepted(&b, &m);
             } else if (t[0] == 'F' || t[0] == 'B') {
-                mdc_proto_frames_t m = {"000000-000000001", 7, 0, a1, a2, 50, frames};
+                mdc_proto_frames_t m = {.id = "000000-000000001",
+                                        .handle = 7,
+                                        .sample = 0,
+                                        .first = a1,
+                                        .count = a2,
+                                        .rate = 50,
+                                        .data = frames};
                 if (t[0] == 'B')
                     mdc_proto_encode_frames_bin(&b, &m), binary = 1;
                 else
