@@ -303,9 +303,11 @@ static void progress(const char *what, int done, int total, double t) {
         return;
     }
     int tenth = total > 0 ? (int) (10L * done / total) : 10;
-    if (done == total)
+    if (done == total) {
         fprintf(stderr, "mdc eval: %s: %d windows in %.1f s\n", what, total, t);
-    else if (tenth > last_tenth || t - last_t >= 60)
+        last_t = 0, last_tenth = 0; /* the next method starts afresh */
+        return;
+    } else if (tenth > last_tenth || t - last_t >= 60)
         fprintf(stderr, "mdc eval: %s: %d/%d windows, %.1f s, about %.0f s left\n", what, done,
                 total, t, done > 0 ? t * (total - done) / done : 0.0);
     else
