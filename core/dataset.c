@@ -195,6 +195,19 @@ void mdc_dataset_key_stratum(const char *key, int level, char *out, size_t n) {
                  (int) len[2], f[2]);
 }
 
+uint64_t mdc_dataset_key_rank(const char *key) {
+    /* FNV-1a alone orders names that differ only in their last characters by those characters
+     * (its last multiply carries them into the high bits in order), so a ranking by it takes
+     * neighbouring ids together; the splitmix64 finaliser (Steele, Lea and Flood 2014) mixes
+     * every bit into every other. */
+    uint64_t x = fnv1a(key);
+    x ^= x >> 30;
+    x *= 0xbf58476d1ce4e5b9ull;
+    x ^= x >> 27;
+    x *= 0x94d049bb133111ebull;
+    return x ^ (x >> 31);
+}
+
 /* One distinct clip key of the AUTO clips, for the split. */
 typedef struct keyrank {
     const char *key;
@@ -235,7 +248,8 @@ static int assign_auto(mdc_dataset_t *ds) {
         for (int k = 0; k < n && !dup; k++) dup = !strcmp(kr[k].key, ds->clips[i].key);
         if (dup) continue;
         kr[n].key = ds->clips[i].key;
-        kr[n].hash = fnv1a(ds->clips[i].key);
+        kr[n].hash = ds->p.scheme == MDC_SCHEME_HASH ? fnv1a(ds->clips[i].key)
+                                                     : mdc_dataset_key_rank(ds->clips[i].key);
         kr[n].pending = 0;
         for (int l = 0; l < 3; l++)
             mdc_dataset_key_stratum(kr[n].key, l, kr[n].lv[l], sizeof kr[n].lv[l]);

@@ -33,8 +33,8 @@
  *     "dataset-N_<action>_<style>_<nnn>" is "bandaiN:<action>:<style>"; one with fewer than
  *     MDC_STRATUM_MIN keys falls back to "bandaiN:<action>", and that, when still too small,
  *     to "bandaiN". CMU keys (subjects) are the stratum "cmu", Human3.6M keys "h36m", any
- *     other key "other". Within a stratum the keys are ranked by an FNV-1a hash and the first
- *     round(val_fraction * n) go to validation (at least one when the stratum has two keys
+ *     other key "other". Within a stratum the keys are ranked by mdc_dataset_key_rank (a
+ *     mixed hash) and the first round(val_fraction * n) go to validation (at least one when the stratum has two keys
  *     or more, never all unless val_fraction is 1).
  *   - MDC_SCHEME_HASH (what the bundled model was trained on): the same ranking within each
  *     key family (cmu:, h36m:, plain) only, so the plain family (every Bandai clip) is one
@@ -97,6 +97,10 @@ int mdc_split_scheme_parse(const char *name);
  * 1 adds the action ("bandai2:walk"), 2 the style too ("bandai2:walk:normal"); keys without
  * an action or style give the coarser name. Writes at most n bytes (NUL included). */
 void mdc_dataset_key_stratum(const char *key, int level, char *out, size_t n);
+/* The order the stratified scheme ranks keys in within a stratum: a well-mixed 64-bit hash of
+ * the key (FNV-1a, then the splitmix64 finaliser), so neighbouring take numbers spread out.
+ * Also usable by tools that must pick clips in a fixed, unclustered order (mdc eval). */
+uint64_t mdc_dataset_key_rank(const char *key);
 
 typedef struct mdc_dataset_params {
     int window;          /* W frames (model window) */

@@ -5,8 +5,8 @@
  * dataset's split by clip key, so `--split val` scores clips training never saw; the split
  * scheme is the one the model file records, core/dataset.h), at starts 0, stride,
  * 2 stride, ... (stride = his as MDC-Net's test windows step by t_his), keeping those that
- * fit. `--windows N` keeps N of them: one window per clip in a fixed clip order (by a hash
- * of the clip's name) until N are taken, then a second per clip, and so on, each clip's
+ * fit. `--windows N` keeps N of them: one window per clip in a fixed clip order (by a mixed
+ * hash of the clip's name, mdc_dataset_key_rank) until N are taken, then a second per clip, and so on, each clip's
  * windows spread over its length; so every gap of a sweep scores the same clips wherever
  * they fit, and a clip too short for a gap is counted and named (--list), never silently
  * dropped. Each window is completed on the same frames by: linear interpolation of every
@@ -1130,12 +1130,6 @@ static void print_sweep(const sweep_row_t *rows, int n, const setup_t *S) {
     printf(" (the same clips wherever they fit; --list names them)\n");
 }
 
-static uint64_t name_hash(const char *t) {
-    uint64_t h = 1469598103934665603ull;
-    for (; *t; t++) h = (h ^ (unsigned char) *t) * 1099511628211ull;
-    return h;
-}
-
 /* The split scheme the model was trained with: its file's "train.split" (cmd_train.c), the
  * hash scheme when it has none (models written before the stratified split). */
 static int model_scheme(const char *path, const char **why) {
@@ -1292,7 +1286,7 @@ static int run(int argc, char **argv) {
                 mdc_dataset_key_stratum(mdc_dataset_clip_key(ds, sp, i), 1,
                                         gbuf + (size_t) n_clips * 96, 96);
                 cgroup[n_clips] = gbuf + (size_t) n_clips * 96;
-                prio[n_clips] = name_hash(cname[n_clips]);
+                prio[n_clips] = mdc_dataset_key_rank(cname[n_clips]);
                 total_frames += c->n_frames;
                 n_clips++;
             }

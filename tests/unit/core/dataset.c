@@ -338,6 +338,28 @@ static void test_stratified(void) {
                 mdc_split_scheme_parse("hash") == MDC_SCHEME_HASH &&
                 mdc_split_scheme_parse("random") == -1 && !mdc_split_scheme_name(7),
             "scheme names");
+    /* The rank spreads neighbouring take numbers: of 100 names differing in their last digits,
+     * the 10 ranked first come from at least 5 of the 10 decades (FNV-1a alone took them from
+     * 1: all ten were takes 80-89, names alike up to their last digits ranked by those). */
+    {
+        int decades[10] = {0}, n_dec = 0;
+        uint64_t r[100];
+        char nm[64];
+        for (int i = 0; i < 100; i++) {
+            snprintf(nm, sizeof nm, "dataset-2_walk_active_%03d", i);
+            r[i] = mdc_dataset_key_rank(nm);
+        }
+        for (int k = 0; k < 10; k++) {
+            int best = -1;
+            for (int i = 0; i < 100; i++)
+                if (r[i] != 0 && (best < 0 || r[i] < r[best])) best = i;
+            decades[best / 10] = 1;
+            r[best] = 0;
+        }
+        for (int d = 0; d < 10; d++) n_dec += decades[d];
+        printf("  the 10 first-ranked of 100 takes come from %d of 10 decades\n", n_dec);
+        T_CHECK(n_dec >= 5, "first-ranked takes from only %d decades", n_dec);
+    }
     static char a[51][64], b[51][64];
     int na = 0, nb = 0;
     T_CHECK(val_names(MDC_SCHEME_STRATIFIED, 0, a, &na) == 0, "stratified split failed");
