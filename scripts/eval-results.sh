@@ -3,7 +3,7 @@
 # table to ${MDC_OUT_DIR:-out}/results/NAME.txt (and the per-window and per-clip CSV of the
 # main run). Expects a build (bash scripts/build.sh) and ../shared/data.
 #   scripts/eval-results.sh [MODEL] [RUN...]   default models/default.safetensors, every run
-#   RUN: k10 k1 k1_raw sweep gap1000 steps (e.g. `scripts/eval-results.sh MODEL k1 sweep`)
+#   RUN: k10 k1 k1_raw sweep gap1000 steps unseen (e.g. `scripts/eval-results.sh MODEL k1 sweep`)
 # Environment: MDC_EVAL_SAMPLES (K of the k10 run, 10), MDC_EVAL_WINDOWS (windows of the
 # sweep and steps runs, 96), MDC_EVAL_THREADS (2).
 #
@@ -20,7 +20,7 @@ build=${MDC_BUILD_DIR:-build}
 mdc=$build/clients/mdc
 model=${1:-models/default.safetensors}
 shift || true
-runs=${*:-k10 k1 k1_raw sweep gap1000 steps}
+runs=${*:-k10 k1 k1_raw sweep gap1000 steps unseen}
 shared=${MDC_SHARED_DIR:-../shared}/data
 out=${MDC_OUT_DIR:-out}/results
 samples=${MDC_EVAL_SAMPLES:-10}
@@ -39,6 +39,14 @@ else
     ln -s "$b"/Bandai-Namco-Research-Motiondataset-1/data/*.bvh "$old/bandai1/"
     ln -s "$b"/Bandai-Namco-Research-Motiondataset-2/data/*_normal_*.bvh "$old/bandai2/"
     d=(--data "$old")
+    # The dataset-2 styles it never saw (active, feminine, masculine, youthful), for the
+    # unseen run.
+    new=$out/unseen-data
+    rm -rf "$new"
+    mkdir -p "$new"
+    for st in active feminine masculine youthful; do
+        ln -s "$b"/Bandai-Namco-Research-Motiondataset-2/data/*_"${st}"_*.bvh "$new/"
+    done
     echo "eval-results: $model has no train.split: its own data, $(find -L "$old" -name '*.bvh' | wc -l) clips linked in $old"
 fi
 run() { # NAME ARGS...: the table on stdout and in NAME.txt
@@ -77,4 +85,15 @@ case " $runs " in
     done
     ;;
 esac
+# A model without train.split on the clips of the styles it never saw, every one of them
+# scored (--split all; no motion matching, whose database would be those clips' own split).
+if [[ -n ${new:-} ]]; then
+    case " $runs " in
+    *" unseen "*)
+        d=(--data "$new")
+        run unseen --his 20 --gap 90 --fut 15 --samples 1 --windows 240 --split all --no-zero \
+            --no-mmatch --by-action
+        ;;
+    esac
+fi
 echo "eval-results: tables in $out/"
