@@ -26,7 +26,8 @@ struct mdc_compose {
     mdc_transition_t **tr; /* (n - 1) */
     mdc_job_t **jobs;      /* gathered jobs of unfinished junctions */
     int jobs_cap;
-    unsigned char *done; /* (n - 1) junction finished */
+    unsigned char *done;  /* (n - 1) junction finished */
+    mdc_placement_t *how; /* (n) the placement each clip got (clip 0: none) */
 };
 
 static const char *const k_place_names[] = {"none", "translate", "align"};
@@ -148,6 +149,7 @@ void mdc_compose_free(mdc_compose_t *c) {
     free(c->gaps);
     free(c->jobs);
     free(c->done);
+    free(c->how);
     free(c);
 }
 
@@ -209,15 +211,16 @@ int mdc_compose_new(const mdc_engine_t *eng, const mdc_compose_clip_t *clips, in
     c->tr = calloc((size_t) n_clips, sizeof *c->tr);
     c->gaps = malloc(sizeof(int) * (size_t) n_clips);
     c->done = calloc((size_t) n_clips, 1);
+    c->how = calloc((size_t) n_clips, sizeof *c->how);
     int rc = MDC_OK;
-    if (!c->clips || !c->tr || !c->gaps || !c->done) {
+    if (!c->clips || !c->tr || !c->gaps || !c->done || !c->how) {
         rc = mdc_error_set(err, MDC_ENOMEM, "compose: out of memory");
         goto fail;
     }
     memcpy(c->gaps, gaps, sizeof(int) * (size_t) (n_clips - 1));
     for (int k = 0; k < n_clips; k++) {
         if ((rc = prepare_clip(&clips[k], k, rate, &c->clips[k], err)) < 0) goto fail;
-        if (k > 0) place_clip(c->clips[k - 1], c->clips[k], gaps[k - 1], p->place, NULL);
+        if (k > 0) place_clip(c->clips[k - 1], c->clips[k], gaps[k - 1], p->place, &c->how[k]);
     }
     for (int k = 0; k < n_clips - 1; k++) {
         mdc_transition_params_t tp = p->tp;
@@ -251,6 +254,12 @@ int mdc_compose_n_samples(const mdc_compose_t *c) {
 }
 double mdc_compose_rate(const mdc_compose_t *c) {
     return mdc_model_get_config(c->eng->model)->rate_hz;
+}
+
+int mdc_compose_placement(const mdc_compose_t *c, int k, mdc_placement_t *out) {
+    if (!c || !out || k < 0 || k >= c->n) return MDC_EINVAL;
+    *out = c->how[k];
+    return MDC_OK;
 }
 
 const mdc_motion_t *mdc_compose_clip(const mdc_compose_t *c, int k) {

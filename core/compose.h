@@ -110,6 +110,9 @@ void mdc_compose_free(mdc_compose_t *c);
 int mdc_compose_n_clips(const mdc_compose_t *c);
 int mdc_compose_n_samples(const mdc_compose_t *c);
 double mdc_compose_rate(const mdc_compose_t *c);
+/* The placement clip k got (mdc_placement_t: p' = R(yaw) p + (dx, 0, dz) on its input's
+ * coordinates; all 0 for clip 0 and with MDC_PLACE_NONE). MDC_EINVAL for a bad k. */
+int mdc_compose_placement(const mdc_compose_t *c, int k, mdc_placement_t *out);
 /* Clip k after trim, resampling and placement (owned by the composition). */
 const mdc_motion_t *mdc_compose_clip(const mdc_compose_t *c, int k);
 /* The transition of junction k (between clips k and k+1), owned by the composition. A caller

@@ -374,28 +374,6 @@ int srv_rigconn_solve_parts(const srv_request_t *r, const mdc_rig_part_t *parts,
     return rc;
 }
 
-void srv_rigconn_placement(const mdc_motion_t *a, int f, const mdc_motion_t *b, int g, double *yaw,
-                           double *dx, double *dz) {
-    double ca[2] = {0, 0}, cb[2] = {0, 0};
-    int n = a->n_joints;
-    for (int j = 0; j < n; j++) {
-        const float *p = mdc_motion_at(a, f, j), *q = mdc_motion_at(b, g, j);
-        ca[0] += p[0] / n, ca[1] += p[2] / n, cb[0] += q[0] / n, cb[1] += q[2] / n;
-    }
-    double sc = 0, ss = 0;
-    for (int j = 0; j < n; j++) {
-        const float *p = mdc_motion_at(a, f, j), *q = mdc_motion_at(b, g, j);
-        double px = p[0] - ca[0], pz = p[2] - ca[1], qx = q[0] - cb[0], qz = q[2] - cb[1];
-        sc += qx * px + qz * pz, ss += qx * pz - qz * px;
-    }
-    /* x' = c x + s z, z' = -s x + c z (rig.h's yaw) */
-    double th = atan2(ss, sc), c = cos(th), sn = sin(th);
-    *yaw = th;
-    *dx = cb[0] - (c * ca[0] + sn * ca[1]);
-    *dz = cb[1] - (-sn * ca[0] + c * ca[1]);
-    if (fabs(*yaw) < 1e-9 && fabs(*dx) < 1e-9 && fabs(*dz) < 1e-9) *yaw = *dx = *dz = 0;
-}
-
 mdc_proto_rig_p95_t srv_rigconn_p95(const srv_request_t *r) {
     mdc_proto_rig_p95_t p = {0, 0};
     for (int k = 0; k < r->n_rig_clips; k++) {

@@ -84,10 +84,6 @@ void srv_rig_sample_close(srv_rig_sample_t *s);
 int srv_rigconn_solve_parts(const srv_request_t *r, const mdc_rig_part_t *parts, int n_parts,
                             double rate, float *rot, float *root, mdc_proto_rig_seam_t *seams,
                             mdc_error_t *err);
-/* The ground-plane rigid motion (yaw about +Y, then dx, dz: rig.h's placement) that takes
- * frame f of a to frame g of b (2-D Procrustes over the 17 joints). */
-void srv_rigconn_placement(const mdc_motion_t *a, int f, const mdc_motion_t *b, int g, double *yaw,
-                           double *dx, double *dz);
 /* The clips' own 95th percentiles of angular speed and acceleration (the done yardstick). */
 mdc_proto_rig_p95_t srv_rigconn_p95(const srv_request_t *r);
 

@@ -31,13 +31,13 @@ struct srv_compose {
     int n;                 /* clips */
     int samples;
     int n_imu;
-    int *parts;            /* (2n - 1) frame counts: clip, gap, clip, ... */
-    int total;             /* frames per sample */
-    unsigned char *jdone;  /* (n - 1) junction finished */
-    int next_part;         /* first part not streamed yet */
-    int known;             /* frames of the sequence known (and streamed) so far */
-    mdc_motion_t **seq;    /* (samples) the whole sequence, filled up to `known` */
-    int *imu_sent;         /* (samples, n_imu) IMU samples streamed */
+    int *parts;           /* (2n - 1) frame counts: clip, gap, clip, ... */
+    int total;            /* frames per sample */
+    unsigned char *jdone; /* (n - 1) junction finished */
+    int next_part;        /* first part not streamed yet */
+    int known;            /* frames of the sequence known (and streamed) so far */
+    mdc_motion_t **seq;   /* (samples) the whole sequence, filled up to `known` */
+    int *imu_sent;        /* (samples, n_imu) IMU samples streamed */
     long long frames_sent, imu_rows;
     /* on a rig (output rotations or both, rigconn.h): the sequence's rig frames per sample,
      * solved junction by junction as the parts become final */
@@ -47,9 +47,9 @@ struct srv_compose {
     mdc_proto_rig_p95_t *p95;     /* (samples) */
     double *yaw, *dx, *dz;        /* (n) how core/compose.c placed each clip */
     /* foot contacts (request "contacts"): per sample, filled with the known prefix */
-    unsigned char **ct;           /* (samples) (total) bit 0 left, bit 1 right */
-    int *ct_in;                   /* (samples, 2) hysteresis state after the known prefix */
-    double *floor_;               /* (n) lowest ankle of each placed clip */
+    unsigned char **ct; /* (samples) (total) bit 0 left, bit 1 right */
+    int *ct_in;         /* (samples, 2) hysteresis state after the known prefix */
+    double *floor_;     /* (n) lowest ankle of each placed clip */
 };
 
 /* ------------------------------------------------------------------ IMU set-up */
@@ -146,7 +146,8 @@ static int contacts_start(srv_compose_t *cs, mdc_error_t *err) {
     cs->ct = calloc((size_t) cs->samples, sizeof *cs->ct);
     cs->ct_in = calloc((size_t) cs->samples * 2, sizeof *cs->ct_in);
     cs->floor_ = calloc((size_t) cs->n, sizeof *cs->floor_);
-    if (!cs->ct || !cs->ct_in || !cs->floor_) return mdc_error_set(err, MDC_ENOMEM, "out of memory");
+    if (!cs->ct || !cs->ct_in || !cs->floor_)
+        return mdc_error_set(err, MDC_ENOMEM, "out of memory");
     for (int s = 0; s < cs->samples; s++)
         if (!(cs->ct[s] = calloc((size_t) cs->total, 1)))
             return mdc_error_set(err, MDC_ENOMEM, "out of memory");
@@ -164,8 +165,12 @@ static int contacts_start(srv_compose_t *cs, mdc_error_t *err) {
 /* The rig part of clip k (placed, at the model rate; its rows from the rig clip). */
 static mdc_rig_part_t clip_part(const srv_request_t *r, int k) {
     const srv_compose_t *cs = r->cs;
-    mdc_rig_part_t p = {.pos = mdc_compose_clip(cs->c, k), .bvh = r->rig_clips[k],
-                        .map = r->rig->w->map, .t0 = 0, .yaw = cs->yaw[k], .dx = cs->dx[k],
+    mdc_rig_part_t p = {.pos = mdc_compose_clip(cs->c, k),
+                        .bvh = r->rig_clips[k],
+                        .map = r->rig->w->map,
+                        .t0 = 0,
+                        .yaw = cs->yaw[k],
+                        .dx = cs->dx[k],
                         .dz = cs->dz[k]};
     return p;
 }
@@ -189,9 +194,10 @@ static int rig_part(srv_request_t *r, int s, int part, int at, mdc_error_t *err)
         int n = nk + ng + nk1;
         float *q = malloc(sizeof(float) * 4 * (size_t) J * (size_t) n);
         float *t = malloc(sizeof(float) * 3 * (size_t) n);
-        rc = q && t ? srv_rigconn_solve_parts(r, p, 3, rate, q, t,
-                                              cs->rseams + (size_t) s * 2 * (cs->n - 1) + 2 * k, err)
-                    : mdc_error_set(err, MDC_ENOMEM, "out of memory");
+        rc = q && t
+                 ? srv_rigconn_solve_parts(r, p, 3, rate, q, t,
+                                           cs->rseams + (size_t) s * 2 * (cs->n - 1) + 2 * k, err)
+                 : mdc_error_set(err, MDC_ENOMEM, "out of memory");
         if (rc == MDC_OK) {
             memcpy(cs->rot[s] + (size_t) at * J * 4, q + (size_t) nk * J * 4,
                    sizeof(float) * 4 * (size_t) J * (size_t) (ng + nk1));
@@ -222,10 +228,12 @@ static int rig_start(srv_request_t *r, srv_compose_t *cs, mdc_error_t *err) {
         cs->root[s] = malloc(sizeof(float) * 3 * (size_t) cs->total);
         if (!cs->rot[s] || !cs->root[s]) return mdc_error_set(err, MDC_ENOMEM, "out of memory");
     }
-    /* the placed clip's frame 0 is the input's frame 0 (rigconn.c reset the trims) */
-    for (int k = 0; k < cs->n; k++)
-        srv_rigconn_placement(cs->inputs[k], 0, mdc_compose_clip(cs->c, k), 0, &cs->yaw[k],
-                              &cs->dx[k], &cs->dz[k]);
+    /* the placement each clip got (core/compose.h), as rig.h's parts take it */
+    for (int k = 0; k < cs->n; k++) {
+        mdc_placement_t how = {0};
+        mdc_compose_placement(cs->c, k, &how); /* k is in range: no error */
+        cs->yaw[k] = how.yaw, cs->dx[k] = how.dx, cs->dz[k] = how.dz;
+    }
     mdc_proto_rig_p95_t p = srv_rigconn_p95(r);
     for (int s = 0; s < cs->samples; s++) cs->p95[s] = p;
     return MDC_OK;
@@ -240,8 +248,7 @@ static int frames_at(int count, double rate, double model_rate) {
 
 /* The clip that is too short for a junction's context, named, before the engine's own check
  * (which names the junction): a client fixes a clip, not a junction. */
-static int check_context(const srv_request_t *r, const mdc_model_config_t *cfg,
-                         mdc_error_t *err) {
+static int check_context(const srv_request_t *r, const mdc_model_config_t *cfg, mdc_error_t *err) {
     const mdc_proto_request_t *q = &r->preq;
     int his = q->context_a > 0 ? q->context_a : cfg->t_his;
     int fut = q->context_b > 0 ? q->context_b : cfg->t_fut;
@@ -251,7 +258,8 @@ static int check_context(const srv_request_t *r, const mdc_model_config_t *cfg,
         int have = frames_at(cl->trim_count, rate, cfg->rate_hz);
         int need = 0;
         const char *what = "";
-        if (k < q->n_clips - 1 && his > need) need = his, what = "context_a, before the gap after it";
+        if (k < q->n_clips - 1 && his > need)
+            need = his, what = "context_a, before the gap after it";
         if (k > 0 && fut > need) need = fut, what = "context_b, after the gap before it";
         if (have < need)
             return mdc_error_set(err, MDC_ESHAPE,
@@ -385,8 +393,8 @@ static int emit(srv_outq_t *out, srv_msg_t *m, mdc_error_t *err) {
 }
 
 /* Frames [first, first + count) of sample smp, in chunks. */
-static int send_frames(srv_request_t *r, srv_outq_t *out, int chunk, int smp, int first,
-                       int count, mdc_error_t *err) {
+static int send_frames(srv_request_t *r, srv_outq_t *out, int chunk, int smp, int first, int count,
+                       mdc_error_t *err) {
     const mdc_motion_t *m = r->cs->seq[smp];
     const srv_compose_t *cs = r->cs;
     for (int f = first; f < first + count && !atomic_load(&r->stop); f += chunk) {
@@ -404,7 +412,8 @@ static int send_frames(srv_request_t *r, srv_outq_t *out, int chunk, int smp, in
             };
             rc = emit(out, srv_wire_frames_rows(r, &rows, smp, f, nf, m->rate), err);
             /* binary with both: the kind-1 positions message follows the kind-3 one */
-            if (rc == MDC_OK && cs->on_rig && rows.pos && r->preq.encoding == MDC_PROTO_ENC_BINARY) {
+            if (rc == MDC_OK && cs->on_rig && rows.pos &&
+                r->preq.encoding == MDC_PROTO_ENC_BINARY) {
                 rows.n_rig = 0;
                 rc = emit(out, srv_wire_frames_rows(r, &rows, smp, f, nf, m->rate), err);
             }
@@ -454,7 +463,8 @@ static int send_imu(srv_request_t *r, srv_outq_t *out, int chunk, int smp, mdc_e
         for (int f = *sent; f < upto && !atomic_load(&r->stop); f += chunk) {
             int k = upto - f < chunk ? upto - f : chunk;
             for (int j = 0; j < k; j++)
-                memcpy(buf + (size_t) j * ch, mdc_imu_at(&o, 0, f + j), sizeof(float) * (size_t) ch);
+                memcpy(buf + (size_t) j * ch, mdc_imu_at(&o, 0, f + j),
+                       sizeof(float) * (size_t) ch);
             rc = emit(out, srv_wire_imu(r, smp, i, f, k, ch, o.rate, buf), err);
             if (rc < 0) break;
             *sent = f + k;
@@ -522,7 +532,8 @@ int srv_compose_advance(srv_request_t *r, srv_outq_t *out, int chunk, mdc_error_
         for (int i = 0; i < m && ready; i++) ready = mdc_job_done(j[i]);
         if (!ready) continue;
         int rc = mdc_transition_next(tr, err);
-        if (rc < 0) return mdc_error_prefix(err, rc, "junction %d (clip %d -> clip %d)", k, k, k + 1);
+        if (rc < 0)
+            return mdc_error_prefix(err, rc, "junction %d (clip %d -> clip %d)", k, k, k + 1);
         if (rc == 0) cs->jdone[k] = 1, changed = 1;
     }
     return changed ? stream(r, out, chunk, err) : MDC_OK;

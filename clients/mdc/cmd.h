@@ -12,6 +12,8 @@
 #ifndef MDC_CLI_CMD_H
 #define MDC_CLI_CMD_H
 
+#include <stdio.h>
+
 typedef int (*mdc_cmd_fn)(int argc, char **argv);
 
 typedef struct mdc_cmd {
@@ -22,10 +24,10 @@ typedef struct mdc_cmd {
 
 void mdc_cli_register(const mdc_cmd_t *cmd);
 
-#define MDC_COMMAND(name_, summary_, fn_)                                                      \
-    static const mdc_cmd_t mdc_cmd_def_##name_ = {#name_, summary_, fn_};                      \
-    __attribute__((constructor)) static void mdc_cmd_reg_##name_(void) {                       \
-        mdc_cli_register(&mdc_cmd_def_##name_);                                                \
+#define MDC_COMMAND(name_, summary_, fn_)                                                          \
+    static const mdc_cmd_t mdc_cmd_def_##name_ = {#name_, summary_, fn_};                          \
+    __attribute__((constructor)) static void mdc_cmd_reg_##name_(void) {                           \
+        mdc_cli_register(&mdc_cmd_def_##name_);                                                    \
     }
 
 /* Shared helpers for commands (defined in main.c). */
@@ -37,5 +39,7 @@ int mdc_cli_double(const char *cmd, const char *flag, const char *s, double lo, 
 int mdc_cli_set_threads(int threads);
 /* Monotonic seconds. */
 double mdc_cli_now(void);
+/* Writes s as a JSON string (quotes, backslash and control characters escaped). */
+void mdc_cli_json_str(FILE *f, const char *s);
 
 #endif

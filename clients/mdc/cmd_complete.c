@@ -45,7 +45,7 @@ static void usage(FILE *f) {
                "  --samples K      independent samples (default 1)\n" MDC_CLI_TRANSITION_OPTS_USAGE
                "                   (--his / --fut: also the frames of A / B in the "
                "output)\n" MDC_CLI_RIG_USAGE "                   (default: a when A and OUT are "
-                                             ".bvh, else none)\n" MDC_CLI_RIG_JOINTS_USAGE
+               ".bvh, else none)\n" MDC_CLI_RIG_JOINTS_USAGE
                "  --threads T      BLAS threads (default: all cores)\n"
                "  --quiet          no progress line\n" MDC_CLI_READ_OPTS_USAGE);
 }
@@ -79,20 +79,6 @@ static void sample_path(const char *out, int k, char *buf, size_t n) {
  * covers in the gap (with half a metre of slack), or turned more than a quarter turn. */
 #define APART_SPEED 3.0 /* m/s */
 #define APART_TURN  90  /* degrees */
-
-static void json_str(FILE *f, const char *s) {
-    fputc('"', f);
-    for (; *s; s++) {
-        unsigned char c = (unsigned char) *s;
-        if (c == '"' || c == '\\')
-            fprintf(f, "\\%c", c);
-        else if (c < 0x20)
-            fprintf(f, "\\u%04x", c);
-        else
-            fputc(c, f);
-    }
-    fputc('"', f);
-}
 
 static int run(int argc, char **argv) {
     const char *model = NULL, *from = NULL, *to = NULL, *out = NULL, *rig_spec = NULL,
@@ -261,11 +247,11 @@ static int run(int argc, char **argv) {
             goto done;
         }
         fprintf(rf, "{\"command\": \"complete\", \"model\": ");
-        json_str(rf, model);
+        mdc_cli_json_str(rf, model);
         fprintf(rf, ", \"from\": ");
-        json_str(rf, from);
+        mdc_cli_json_str(rf, from);
         fprintf(rf, ", \"to\": ");
-        json_str(rf, to);
+        mdc_cli_json_str(rf, to);
         fprintf(rf,
                 ",\n \"gap\": %d, \"model_rate\": %g, \"steps\": %d, \"whole\": %s,\n"
                 " \"place\": \"%s\", \"placement\": {\"yaw_deg\": %.3f, \"dx_m\": %.4f, "
@@ -275,7 +261,7 @@ static int run(int argc, char **argv) {
                 mdc_place_name(place), how.yaw * 180 / 3.14159265358979323846, how.dx, how.dz,
                 apart, turn);
         if (warning[0])
-            json_str(rf, warning);
+            mdc_cli_json_str(rf, warning);
         else
             fprintf(rf, "null");
         fprintf(rf, ",\n \"samples\": [");
@@ -348,7 +334,7 @@ static int run(int argc, char **argv) {
                seams.acc_jump[0], seams.acc_jump[1]);
         if (rf) {
             fprintf(rf, "%s\n  {\"path\": ", k ? "," : "");
-            json_str(rf, path);
+            mdc_cli_json_str(rf, path);
             fprintf(rf,
                     ", \"frames\": %d, \"rate\": %g, \"layout\": [%d, %d, %d],\n"
                     "   \"seams\": {\"pos_m\": [%.5f, %.5f], \"vel_m_s\": [%.4f, %.4f], "
@@ -361,7 +347,7 @@ static int run(int argc, char **argv) {
                         "%.2f, \"seam_acc_deg_s2\": %.1f, \"clip_vel_p95_deg_s\": %.2f, "
                         "\"clip_acc_p95_deg_s2\": %.1f, \"worst_joint\": ",
                         rrep.frames, rrep.rate, rrep.vel, rrep.acc, rrep.vel95, rrep.acc95);
-                json_str(rf, rrep.worst_joint);
+                mdc_cli_json_str(rf, rrep.worst_joint);
                 fprintf(rf, ", \"worst_ratio\": %.3f}", rrep.worst_ratio);
             }
             fprintf(rf, "}");

@@ -11,24 +11,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cmd.h"
+
 void mdc_cli_layout_path(const char *out, char *buf, size_t n) {
     const char *dot = strrchr(out, '.'), *slash = strrchr(out, '/');
     if (!dot || (slash && dot < slash)) dot = out + strlen(out);
     snprintf(buf, n, "%.*s_layout.json", (int) (dot - out), out);
-}
-
-static void put_json_string(FILE *f, const char *s) {
-    fputc('"', f);
-    for (; *s; s++) {
-        unsigned char c = (unsigned char) *s;
-        if (c == '"' || c == '\\')
-            fprintf(f, "\\%c", c);
-        else if (c < 0x20)
-            fprintf(f, "\\u%04x", c);
-        else
-            fputc(c, f);
-    }
-    fputc('"', f);
 }
 
 int mdc_cli_layout_write(const char *out, double rate, const int *counts, int n,
@@ -53,7 +41,7 @@ int mdc_cli_layout_write(const char *out, double rate, const int *counts, int n,
         for (int i = 0; i < (n + 1) / 2; i++) {
             if (i) fprintf(f, ", ");
             const char *base = strrchr(clips[i], '/');
-            put_json_string(f, base ? base + 1 : clips[i]);
+            mdc_cli_json_str(f, base ? base + 1 : clips[i]);
         }
         fprintf(f, "]");
     }

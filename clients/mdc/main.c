@@ -33,6 +33,20 @@ static void usage(FILE *f) {
     fprintf(f, "\nmdc %s\n", MDC_VERSION);
 }
 
+void mdc_cli_json_str(FILE *f, const char *s) {
+    fputc('"', f);
+    for (; *s; s++) {
+        unsigned char c = (unsigned char) *s;
+        if (c == '"' || c == '\\')
+            fprintf(f, "\\%c", c);
+        else if (c < 0x20)
+            fprintf(f, "\\u%04x", c);
+        else
+            fputc(c, f);
+    }
+    fputc('"', f);
+}
+
 int mdc_cli_int(const char *cmd, const char *flag, const char *s, long lo, long hi, long *out) {
     char *end = NULL;
     errno = 0;

@@ -259,30 +259,6 @@ int mdc_cli_rig_write(const char *cmd, const mdc_cli_rig_t *r, const mdc_rig_par
     return 0;
 }
 
-/* The ground-plane rigid motion (yaw about +Y, then dx, dz) that takes frame f of a to frame
- * g of b (2-D Procrustes over the 17 joints, x and z). */
-static void placement(const mdc_motion_t *a, int f, const mdc_motion_t *b, int g, double *yaw,
-                      double *dx, double *dz) {
-    double ca[2] = {0, 0}, cb[2] = {0, 0};
-    int n = a->n_joints;
-    for (int j = 0; j < n; j++) {
-        const float *p = mdc_motion_at(a, f, j), *q = mdc_motion_at(b, g, j);
-        ca[0] += p[0] / n, ca[1] += p[2] / n, cb[0] += q[0] / n, cb[1] += q[2] / n;
-    }
-    double sc = 0, ss = 0;
-    for (int j = 0; j < n; j++) {
-        const float *p = mdc_motion_at(a, f, j), *q = mdc_motion_at(b, g, j);
-        double px = p[0] - ca[0], pz = p[2] - ca[1], qx = q[0] - cb[0], qz = q[2] - cb[1];
-        sc += qx * px + qz * pz, ss += qx * pz - qz * px;
-    }
-    /* x' = c x + s z, z' = -s x + c z (rig.h's yaw). */
-    double th = atan2(ss, sc), c = cos(th), sn = sin(th);
-    *yaw = th;
-    *dx = cb[0] - (c * ca[0] + sn * ca[1]);
-    *dz = cb[1] - (-sn * ca[0] + c * ca[1]);
-    if (fabs(*yaw) < 1e-9 && fabs(*dx) < 1e-9 && fabs(*dz) < 1e-9) *yaw = *dx = *dz = 0;
-}
-
 int mdc_cli_rig_write_compose(const char *cmd, const mdc_cli_rig_t *r, const mdc_compose_t *c,
                               const mdc_compose_clip_t *clips, const mdc_cli_bvh_t *bvhs,
                               int n_clips, int sample, const char *path, const char *joints_path,
@@ -303,7 +279,9 @@ int mdc_cli_rig_write_compose(const char *cmd, const mdc_cli_rig_t *r, const mdc
         pt->bvh = bvhs[k].bvh;
         pt->map = bvhs[k].map;
         pt->t0 = clips[k].first / rate;
-        placement(clips[k].m, clips[k].first, placed, 0, &pt->yaw, &pt->dx, &pt->dz);
+        mdc_placement_t how = {0};
+        mdc_compose_placement(c, k, &how); /* k is in range: no error */
+        pt->yaw = how.yaw, pt->dx = how.dx, pt->dz = how.dz;
         if (k + 1 < n_clips) {
             if (mdc_compose_gap(c, k, sample, &gaps[k], &err) < 0) {
                 fprintf(stderr, "mdc %s: junction %d: %s\n", cmd, k, err.msg);

@@ -17,13 +17,13 @@
 
 /* A synthetic person: a rest pose facing `heading` (angle of forward from +Z towards +X)
  * walking at `speed` m/s from (x0, z0), limbs swinging at 1 Hz; n frames at `rate`. */
-static mdc_motion_t *walker(int n, double rate, double heading, double speed, double x0,
-                            double z0, double phase) {
+static mdc_motion_t *walker(int n, double rate, double heading, double speed, double x0, double z0,
+                            double phase) {
     static const float rest[17][3] = {
-        {0, 0.95f, 0},     {-0.12f, 0.93f, 0}, {-0.13f, 0.5f, 0.02f}, {-0.14f, 0.08f, 0},
-        {0.12f, 0.93f, 0}, {0.13f, 0.5f, 0.02f}, {0.14f, 0.08f, 0},   {0, 1.18f, 0},
-        {0, 1.42f, 0},     {0, 1.52f, 0.05f},  {0, 1.68f, 0},         {0.17f, 1.4f, 0},
-        {0.2f, 1.12f, 0},  {0.22f, 0.88f, 0.02f}, {-0.17f, 1.4f, 0},  {-0.2f, 1.12f, 0},
+        {0, 0.95f, 0},         {-0.12f, 0.93f, 0},    {-0.13f, 0.5f, 0.02f}, {-0.14f, 0.08f, 0},
+        {0.12f, 0.93f, 0},     {0.13f, 0.5f, 0.02f},  {0.14f, 0.08f, 0},     {0, 1.18f, 0},
+        {0, 1.42f, 0},         {0, 1.52f, 0.05f},     {0, 1.68f, 0},         {0.17f, 1.4f, 0},
+        {0.2f, 1.12f, 0},      {0.22f, 0.88f, 0.02f}, {-0.17f, 1.4f, 0},     {-0.2f, 1.12f, 0},
         {-0.22f, 0.88f, 0.02f}};
     /* rest: left at +X, facing +Z; H36M order r_hip.. are indices 1-3 (right at -X). */
     mdc_motion_t *m = mdc_motion_new(n, MDC_H36M_JOINTS, rate);
@@ -34,8 +34,10 @@ static mdc_motion_t *walker(int n, double rate, double heading, double speed, do
         double px = x0 + s * speed * t, pz = z0 + c * speed * t;
         for (int j = 0; j < MDC_H36M_JOINTS; j++) {
             double lx = rest[j][0], ly = rest[j][1], lz = rest[j][2];
-            if (j == 2 || j == 3 || j == 15 || j == 16) lz += (j == 3 || j == 16 ? 2 : 1) * sw * 0.3;
-            if (j == 5 || j == 6 || j == 12 || j == 13) lz -= (j == 6 || j == 13 ? 2 : 1) * sw * 0.3;
+            if (j == 2 || j == 3 || j == 15 || j == 16)
+                lz += (j == 3 || j == 16 ? 2 : 1) * sw * 0.3;
+            if (j == 5 || j == 6 || j == 12 || j == 13)
+                lz -= (j == 6 || j == 13 ? 2 : 1) * sw * 0.3;
             /* local (left x, up y, forward z) -> world: forward (s, c), left (c, -s) */
             float *p = mdc_motion_at(m, f, j);
             p[0] = (float) (px + c * lx + s * lz);
@@ -99,8 +101,7 @@ static void test_layout_bodies_none(void) {
     int parts[5];
     int total = mdc_compose_layout(c, parts);
     /* b: 60 frames at 30 Hz -> floor(59 * 50 / 30) + 1 = 99 at 50 Hz */
-    T_CHECK(parts[0] == 80 && parts[1] == 30 && parts[2] == 99 && parts[3] == 45 &&
-                parts[4] == 80,
+    T_CHECK(parts[0] == 80 && parts[1] == 30 && parts[2] == 99 && parts[3] == 45 && parts[4] == 80,
             "layout %d,%d,%d,%d,%d", parts[0], parts[1], parts[2], parts[3], parts[4]);
     mdc_motion_t *res = NULL;
     T_CHECK(mdc_compose_result(c, 0, &res, &err) == 0, "%s", err.msg);
@@ -162,8 +163,24 @@ static void test_placement(void) {
          * the mean of A's and the turned B's speed, over 41 frames at 50 Hz) */
         const float *al = mdc_motion_at(pa, 99, 0);
         double dist = hypot(o1[0] - al[0], o1[2] - al[2]);
-        printf("  place %s: B starts %.3f m from A's end (expected %.3f)\n",
-               mdc_place_name(place), dist, 1.3 * 41 / 50.0);
+        printf("  place %s: B starts %.3f m from A's end (expected %.3f)\n", mdc_place_name(place),
+               dist, 1.3 * 41 / 50.0);
+        /* mdc_compose_placement: the motion it reports takes b's frames to the placed ones
+         * (p' = R(yaw) p + (dx, 0, dz), x' = c x + s z, z' = -s x + c z); clip 0 got none */
+        mdc_placement_t h0, h1;
+        T_CHECK(mdc_compose_placement(c, 0, &h0) == 0 && mdc_compose_placement(c, 1, &h1) == 0,
+                "placement not reported");
+        T_CHECK(h0.yaw == 0 && h0.dx == 0 && h0.dz == 0, "clip 0 reported as placed");
+        T_CHECK(mdc_compose_placement(c, 2, &h1) == MDC_EINVAL, "clip 2 of 2 accepted");
+        mdc_compose_placement(c, 1, &h1);
+        double wp = 0, cy = cos(h1.yaw), sy = sin(h1.yaw);
+        for (int f = 0; f < 100; f++)
+            for (int j = 0; j < 17; j++) {
+                const float *q0 = mdc_motion_at(b, f, j), *q1 = mdc_motion_at(pb, f, j);
+                double x = cy * q0[0] + sy * q0[2] + h1.dx, z = -sy * q0[0] + cy * q0[2] + h1.dz;
+                wp = fmax(wp, hypot(x - q1[0], z - q1[2]));
+            }
+        T_CHECK(wp < 1e-5, "reported placement misses the placed clip by %g m", wp);
         if (place == MDC_PLACE_ALIGN) {
             double dh = wrap(heading_of(mdc_motion_at(pb, 0, 0)) - heading_of(al));
             T_CHECK(fabs(dh) < 1e-5, "heading not aligned: %g rad", dh);
@@ -225,8 +242,8 @@ static void test_reproducible_and_consistent(void) {
     mdc_compose_new(g_eng, clips, 3, gaps, &q, &c3, &err);
     mdc_motion_t *r3 = NULL;
     if (c3 && run_all(g_eng, c3) == 0) mdc_compose_result(c3, 0, &r3, &err);
-    T_CHECK(r3 && r1 && memcmp(mdc_motion_at(r3, 60, 0), mdc_motion_at(r1, 60, 0),
-                               sizeof(float) * 51 * 20),
+    T_CHECK(r3 && r1 &&
+                memcmp(mdc_motion_at(r3, 60, 0), mdc_motion_at(r1, 60, 0), sizeof(float) * 51 * 20),
             "seed ignored");
     mdc_compose_free(c3);
     mdc_motion_free(r3);
