@@ -55,7 +55,8 @@ static void usage(FILE *f) {
             "  --imu-cutoff HZ  IMU derivative estimator cut-off (default min(6, model rate/3))\n"
             "  --imu-raw        IMU from the motion as given, no estimator (docs/IMU.md)\n"
             "  --plot FILE.svg  IMU plot with the generated junctions shaded\n" MDC_CLI_RIG_USAGE
-            "                   (default none; a = clip 1, b = clip 2)\n" MDC_CLI_RIG_JOINTS_USAGE
+            "                   (default: a when clip 1 and OUT are .bvh, else none;\n"
+            "                   a = clip 1, b = clip 2)\n" MDC_CLI_RIG_JOINTS_USAGE
             "  --threads T      BLAS threads (default: all cores)\n"
             "  --quiet          no progress line\n"
             "Input flags below apply to the clips listed after them (give them again to\n"
