@@ -5,6 +5,7 @@
 #   MDC_BUILD_DIR=build bash clients/js/bench.sh [bench.mjs options, e.g. --reps 5 --json]
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
+. "$here/../../tests/cli/lib/mdcd.sh"
 root=$(cd "$here/../.." && pwd)
 bd=${MDC_BUILD_DIR:-$root/build}
 [[ $bd = /* ]] || bd=$root/$bd
@@ -18,14 +19,7 @@ pid=
 trap '[[ -n $pid ]] && kill -TERM $pid 2>/dev/null && wait $pid; rm -rf "$tmp"' EXIT
 "$mdcd" --listen 127.0.0.1 --port 0 --model "$model" --web_root "$tmp" --workers 1 >"$tmp/log" 2>&1 &
 pid=$!
-port=
-for _ in $(seq 1 400); do
-    if grep -q 'msg="model loaded"' "$tmp/log" 2>/dev/null; then
-        port=$(grep -o 'msg="listening".* port=[0-9]*' "$tmp/log" | grep -o 'port=[0-9]*' | cut -d= -f2)
-        [[ -n $port ]] && break
-    fi
-    sleep 0.05
-done
+port=$(mdcd_port "$tmp/log" 400)
 [[ -n $port ]] || { echo "mdcd did not start:"; cat "$tmp/log"; exit 1; }
 echo "mdcd on 127.0.0.1:$port, model $model; load average $(cut -d' ' -f1-3 /proc/loadavg) on $(nproc) cores"
 node "$here/bench.mjs" --url "ws://127.0.0.1:$port/" "$@"

@@ -8,6 +8,7 @@
 # Screenshot: tests/e2e/artifacts/viewer-imu-real.png (or $MDC_E2E_ARTIFACTS).
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
+. "$(dirname "$0")/lib/mdcd.sh"
 root=$(cd "$here/../.." && pwd)
 chromium=${MDC_CHROMIUM:-/usr/bin/chromium}
 skip() { echo "SKIP: $1"; exit 77; }
@@ -42,14 +43,7 @@ fs.writeFileSync(process.argv[3], JSON.stringify(part(150, m.frames.length)));
 "$mdcd" --listen 127.0.0.1 --port 0 --model "$model" --web_root "$root/clients/web" \
     --workers 1 >"$tmp/mdcd.log" 2>&1 &
 pid=$!
-port=
-for _ in $(seq 1 200); do
-    if grep -q 'msg="model loaded"' "$tmp/mdcd.log" 2>/dev/null; then
-        port=$(grep -o 'msg="listening".* port=[0-9]*' "$tmp/mdcd.log" | grep -o 'port=[0-9]*' | cut -d= -f2)
-        [[ -n $port ]] && break
-    fi
-    sleep 0.05
-done
+port=$(mdcd_port "$tmp/mdcd.log" 200)
 [[ -n $port ]] || { echo "mdcd did not start:"; cat "$tmp/mdcd.log"; exit 1; }
 MDC_VIEWER_URL="http://127.0.0.1:$port/" MDC_CHROMIUM=$chromium MDC_CLIP_A="$tmp/walk_a.json" \
     MDC_CLIP_B="$tmp/walk_b.json" timeout 180 node "$root/tests/e2e/imu.test.mjs"

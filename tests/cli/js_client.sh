@@ -6,6 +6,7 @@
 # clients/js/node_modules (the `ws` package: cd clients/js && npm ci) is missing.
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
+. "$(dirname "$0")/lib/mdcd.sh"
 root=$(cd "$here/../.." && pwd)
 js=$root/clients/js
 skip() { echo "SKIP: $1"; exit 77; }
@@ -29,14 +30,7 @@ trap cleanup EXIT
 "$mdcd" --listen 127.0.0.1 --port 0 --model "$tmp/tiny.safetensors" --web_root "$tmp" \
     --workers 1 --progress_every 1 >"$tmp/mdcd.log" 2>&1 &
 pid=$!
-port=
-for _ in $(seq 1 200); do
-    if grep -q 'msg="model loaded"' "$tmp/mdcd.log" 2>/dev/null; then
-        port=$(grep -o 'msg="listening".* port=[0-9]*' "$tmp/mdcd.log" | grep -o 'port=[0-9]*' | cut -d= -f2)
-        [[ -n $port ]] && break
-    fi
-    sleep 0.05
-done
+port=$(mdcd_port "$tmp/mdcd.log" 200)
 if [[ -z $port ]]; then
     echo "mdcd did not start:"; cat "$tmp/mdcd.log"; exit 1
 fi
@@ -46,18 +40,22 @@ printf 'js-test-token-%s' "$RANDOM$RANDOM" >"$tmp/token"
 "$mdcd" --listen 127.0.0.1 --port 0 --model "$tmp/tiny.safetensors" --web_root "$tmp" \
     --workers 1 --token_file "$tmp/token" >"$tmp/mdcd-token.log" 2>&1 &
 tpid=$!
-tport=
-for _ in $(seq 1 200); do
-    if grep -q 'msg="model loaded"' "$tmp/mdcd-token.log" 2>/dev/null; then
-        tport=$(grep -o 'msg="listening".* port=[0-9]*' "$tmp/mdcd-token.log" | grep -o 'port=[0-9]*' | cut -d= -f2)
-        [[ -n $tport ]] && break
-    fi
-    sleep 0.05
-done
+tport=$(mdcd_port "$tmp/mdcd-token.log" 200)
 [[ -n $tport ]] || { echo "mdcd (token) did not start:"; cat "$tmp/mdcd-token.log"; exit 1; }
 cd "$js" || exit 1
-MDC_TOKEN_URL="ws://127.0.0.1:$tport/" MDC_TOKEN=$(cat "$tmp/token") MDC_URL="ws://127.0.0.1:$port/" timeout 180 node --test --test-reporter=spec test/*.test.mjs
+MDC_TOKEN_URL="ws://127.0.0.1:$tport/" MDC_TOKEN=$(cat "$tmp/token") MDC_URL="ws://127.0.0.1:$port/" timeout 180 node --test --test-reporter=spec test/*.test.mjs >"$tmp/node.log" 2>&1
 rc=$?
+cat "$tmp/node.log"
+# Cases node:test skipped (three.js not vendored, an older server) are counted, not passed:
+# the skip line of tests/cli/lib/skips.sh, and 77 when every case was skipped.
+n_tests=$(sed -n 's/^ℹ tests \([0-9]*\)$/\1/p' "$tmp/node.log" | tail -1)
+n_skip=$(sed -n 's/^ℹ skipped \([0-9]*\)$/\1/p' "$tmp/node.log" | tail -1)
+if [[ ${n_skip:-0} -gt 0 ]]; then
+    # the spec reporter marks a skipped case with "﹣ NAME (TIME) # REASON"
+    names=$(grep '^ *﹣ ' "$tmp/node.log" | sed 's/^ *﹣ //; s/ ([0-9.]*m\{0,1\}s) # .*//' | paste -sd';' - | sed 's/;/; /g')
+    echo "skipped $n_skip of ${n_tests:-?} cases: $names"
+    [[ $rc == 0 && $n_skip == "${n_tests:-}" ]] && rc=77
+fi
 kill -TERM "$pid"
 wait "$pid"
 code=$?

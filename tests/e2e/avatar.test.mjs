@@ -28,7 +28,8 @@ function check(name, ok, detail = '') {
   if (ok) passed++; else failed++;
   console.log(`${ok ? 'ok     ' : 'not ok '} ${name}${detail ? ` (${detail})` : ''}`);
 }
-function skip(name, why) { skipped++; console.log(`skip    ${name} (${why})`); }
+const skippedNames = [];
+function skip(name, why) { skipped++; skippedNames.push(name); console.log(`skip    ${name} (${why})`); }
 
 const browser = await chromium.launch({
   executablePath: exe,
@@ -145,4 +146,6 @@ try {
   await browser.close();
 }
 console.log(`${passed} passed, ${failed} failed, ${skipped} skipped`);
+// the skip line .ci/run collects (tests/testutil.h's form): skipped checks are counted, not passed
+if (skipped) console.log(`skipped ${skipped} of ${passed + failed + skipped} cases: ${skippedNames.join(', ')}`);
 process.exit(failed ? 1 : 0);

@@ -9,6 +9,7 @@
 # Exit: 0 pass, 1 fail, 77 skipped (chromium, node or node_modules missing).
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
+. "$here/../cli/lib/mdcd.sh"
 root=$(cd "$here/../.." && pwd)
 chromium=${MDC_CHROMIUM:-/usr/bin/chromium}
 skip() { echo "SKIP: $1"; exit 77; }
@@ -35,14 +36,7 @@ trap cleanup EXIT
 "$mdcd" --listen 127.0.0.1 --port 0 --model "$tmp/tiny.safetensors" --web_root "$root/clients/web" \
     --workers 1 >"$tmp/mdcd.log" 2>&1 &
 pid=$!
-port=
-for _ in $(seq 1 200); do
-    if grep -q 'msg="model loaded"' "$tmp/mdcd.log" 2>/dev/null; then
-        port=$(grep -o 'msg="listening".* port=[0-9]*' "$tmp/mdcd.log" | grep -o 'port=[0-9]*' | cut -d= -f2)
-        [[ -n $port ]] && break
-    fi
-    sleep 0.05
-done
+port=$(mdcd_port "$tmp/mdcd.log" 200)
 if [[ -z $port ]]; then
     echo "mdcd did not start:"; cat "$tmp/mdcd.log"; exit 1
 fi
@@ -57,14 +51,7 @@ if [[ -f $root/models/default.safetensors ]]; then
     "$mdcd" --listen 127.0.0.1 --port 0 --model "$root/models/default.safetensors" --web_root "$root/clients/web" \
         --workers 1 >"$tmp/mdcd-avatar.log" 2>&1 &
     apid=$!
-    aport=
-    for _ in $(seq 1 400); do
-        if grep -q 'msg="model loaded"' "$tmp/mdcd-avatar.log" 2>/dev/null; then
-            aport=$(grep -o 'msg="listening".* port=[0-9]*' "$tmp/mdcd-avatar.log" | grep -o 'port=[0-9]*' | cut -d= -f2)
-            [[ -n $aport ]] && break
-        fi
-        sleep 0.05
-    done
+    aport=$(mdcd_port "$tmp/mdcd-avatar.log" 400)
     [[ -n $aport ]] || { echo "mdcd (bundled model) did not start:"; cat "$tmp/mdcd-avatar.log"; rc=1; aport=$port; }
     export MDC_AVATAR_TRAINED=1
 fi

@@ -258,7 +258,8 @@ try {
     const back = await V('mdcViewer.clips.a');
     check('the exported rig BVH loads back as a clip', back && back.n === total, back && `${back.n} frames, ${back.source}`);
   } else {
-    console.log(`skip    transition on the uploaded BVH's own rig (the server speaks minor ${hello.minor}; rigs need minor 3)`);
+    // this repository's mdcd speaks minor 3: an older minor here is a regression, not a skip
+    check('the server speaks minor 3 (rigs)', false, `minor ${hello.minor}`);
   }
 
   // --- 800 px wide: the sidebar folds behind the Settings button, the view takes the width
