@@ -46,8 +46,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
-#include <dirent.h>
-#include <sys/resource.h>
 #include <sys/stat.h>
 #include <time.h>
 
@@ -59,6 +57,8 @@
 #include "log.h"
 #include "metrics.h"
 #include "outq.h"
+#include "auth.h"
+#include "fdbudget.h"
 #include "bvhmap.h"
 #include "proto.h"
 #include "rigconn.h"
@@ -85,13 +85,13 @@ typedef struct sess {
     struct lws *wsi;
     uint64_t id;
     int is_ws;
-    int dead; /* closing: drop output, ignore input */
+    int dead;       /* closing: drop output, ignore input */
     int going_away; /* the drain is over: close 1001 sent, counted in srv_t.goodbyes */
     void *bvh;      /* a POST /v1/bvh upload of this connection (bvhmap.h) */
     /* reassembly of one client message */
     char *rx;
     size_t rx_len, rx_cap;
-    int rx_skip;   /* discarding the rest of an oversize message */
+    int rx_skip; /* discarding the rest of an oversize message */
     int rx_binary;
     /* output */
     srv_msg_t *out_head, *out_tail;
@@ -132,8 +132,8 @@ struct srv {
     uint32_t n_slots, n_used;
     uint64_t next_conn_id;
     int n_ws;
-    int max_conns;   /* max_connections, clamped to what the descriptor limit allows */
-    int fd_budget;   /* descriptors lws may hold (fd_limit_per_thread) */
+    int max_conns; /* max_connections, clamped to what the descriptor limit allows */
+    int fd_budget; /* descriptors lws may hold (fd_limit_per_thread) */
     srv_log_limit_t refuse_limit, lws_limit;
     long inflight_total;
 
@@ -278,7 +278,10 @@ static void sess_send(srv_t *s, sess_t *ss, srv_msg_t *m) {
         return;
     }
     m->next = NULL;
-    if (ss->out_tail) ss->out_tail->next = m; else ss->out_head = m;
+    if (ss->out_tail)
+        ss->out_tail->next = m;
+    else
+        ss->out_head = m;
     ss->out_tail = m;
     ss->out_bytes += m->len;
     srv_metrics_gauge_add(SRV_G_OUT_BYTES, (int64_t) m->len);
@@ -377,7 +380,8 @@ static void on_wake(uv_async_t *h) {
 
 static uint64_t pick_seed(srv_t *s) {
     /* splitmix64 over a counter and the clock: distinct per request, reported in accepted */
-    uint64_t z = (uint64_t) time(NULL) * 0x9E3779B97F4A7C15ull + ++s->seed_ctr * 0xBF58476D1CE4E5B9ull;
+    uint64_t z =
+        (uint64_t) time(NULL) * 0x9E3779B97F4A7C15ull + ++s->seed_ctr * 0xBF58476D1CE4E5B9ull;
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
     return (z ^ (z >> 31)) & 0x1FFFFFFFFFFFFFull; /* 53 bits: exact in a JSON double */
@@ -397,7 +401,8 @@ static void fill_model_info(srv_model_t *m, mdc_proto_hello_reply_t *h) {
     h->model.his = c->t_his;
     h->model.fut = c->t_fut;
     h->model.diffusion_steps = c->n_steps;
-    snprintf(h->model.schedule, sizeof h->model.schedule, "%s", mdc_schedule_kind_name(c->schedule));
+    snprintf(h->model.schedule, sizeof h->model.schedule, "%s",
+             mdc_schedule_kind_name(c->schedule));
     h->rate = c->rate_hz;
 }
 
@@ -445,7 +450,8 @@ static void on_complete(srv_t *s, sess_t *ss, mdc_proto_msg_t *msg, double t_rec
         return;
     }
     if (!s->have_model) {
-        refuse(s, ss, SRV_OUT_BUSY, MDC_PROTO_EBUSY, id, "the model is still loading; retry shortly");
+        refuse(s, ss, SRV_OUT_BUSY, MDC_PROTO_EBUSY, id,
+               "the model is still loading; retry shortly");
         return;
     }
     for (int i = 0; i < msg->req.n_imu; i++) {
@@ -474,8 +480,8 @@ static void on_complete(srv_t *s, sess_t *ss, mdc_proto_msg_t *msg, double t_rec
     }
     if (ss->n_inf >= s->cfg->max_inflight) {
         char why[128];
-        snprintf(why, sizeof why, "this connection already has %d requests in flight (max_inflight)",
-                 ss->n_inf);
+        snprintf(why, sizeof why,
+                 "this connection already has %d requests in flight (max_inflight)", ss->n_inf);
         refuse(s, ss, SRV_OUT_BUSY, MDC_PROTO_ELIMIT, id, why);
         return;
     }
@@ -636,12 +642,22 @@ static void on_message(srv_t *s, sess_t *ss, const char *data, size_t len, int b
         return;
     }
     switch (msg.type) {
-    case MDC_PROTO_T_HELLO: on_hello(s, ss, &msg); break;
+    case MDC_PROTO_T_HELLO:
+        on_hello(s, ss, &msg);
+        break;
     case MDC_PROTO_T_COMPLETE:
-    case MDC_PROTO_T_COMPOSE: on_complete(s, ss, &msg, t_recv); break;
-    case MDC_PROTO_T_CANCEL: on_cancel(s, ss, &msg); break;
-    case MDC_PROTO_T_STATUS: on_status(s, ss, &msg); break;
-    case MDC_PROTO_T_RIG: sess_send(s, ss, srv_rigconn_declare(ss->id, &ss->rig, &msg.rig)); break;
+    case MDC_PROTO_T_COMPOSE:
+        on_complete(s, ss, &msg, t_recv);
+        break;
+    case MDC_PROTO_T_CANCEL:
+        on_cancel(s, ss, &msg);
+        break;
+    case MDC_PROTO_T_STATUS:
+        on_status(s, ss, &msg);
+        break;
+    case MDC_PROTO_T_RIG:
+        sess_send(s, ss, srv_rigconn_declare(ss->id, &ss->rig, &msg.rig));
+        break;
     default:
         send_error(s, ss, MDC_PROTO_EUNKNOWN_TYPE, NULL, "message type not handled by the server");
     }
@@ -698,84 +714,6 @@ static void on_receive(srv_t *s, sess_t *ss, const void *in, size_t len) {
 
 /* ------------------------------------------------------------------ security checks */
 
-/* Compares the presented token with the secret in time that depends only on the secret's
- * length, so response timing tells an attacker nothing about how much of a guess matched. */
-static int token_equal(const char *want, size_t wl, const char *got, size_t gl) {
-    unsigned diff = (unsigned) (wl != gl);
-    for (size_t i = 0; i < wl; i++)
-        diff |= (unsigned char) want[i] ^ (unsigned char) (gl ? got[i % gl] : 0);
-    return diff == 0;
-}
-
-/* The prefix of the browser form of the token: a Sec-WebSocket-Protocol value
- * "base64url.bearer.mdcd.<token in base64url without padding>" (PROTOCOL.md, "Browser
- * authentication"), after Kubernetes' "base64url.bearer.authorization.k8s.io.". */
-#define TOKEN_SUBPROTOCOL "base64url.bearer.mdcd."
-
-/* Decodes base64url without padding (RFC 4648 section 5); -1 on a character outside the
- * alphabet, a '=' or an impossible length. */
-static long b64url_decode(const char *in, size_t n, char *out, size_t cap) {
-    unsigned acc = 0;
-    int bits = 0;
-    size_t o = 0;
-    if (n % 4 == 1) return -1;
-    for (size_t i = 0; i < n; i++) {
-        char c = in[i];
-        int v = c >= 'A' && c <= 'Z'   ? c - 'A'
-                : c >= 'a' && c <= 'z' ? c - 'a' + 26
-                : c >= '0' && c <= '9' ? c - '0' + 52
-                : c == '-'             ? 62
-                : c == '_'             ? 63
-                                       : -1;
-        if (v < 0) return -1;
-        acc = (acc << 6) | (unsigned) v;
-        bits += 6;
-        if (bits >= 8) {
-            bits -= 8;
-            if (o >= cap) return -1;
-            out[o++] = (char) ((acc >> bits) & 0xff);
-        }
-    }
-    return (long) o;
-}
-
-/* 1 when a Sec-WebSocket-Protocol value of the list carries the right token. Every value
- * with the prefix is compared (in constant time, like the header), so a wrong one can never
- * pass because a later one is right only by position. */
-static int subprotocol_token_ok(const srv_t *s, const char *list) {
-    const size_t pl = strlen(TOKEN_SUBPROTOCOL);
-    int ok = 0;
-    for (const char *p = list; *p;) {
-        while (*p == ' ' || *p == '\t' || *p == ',') p++;
-        const char *e = p;
-        while (*e && *e != ',' && *e != ' ' && *e != '\t') e++;
-        if ((size_t) (e - p) > pl && memcmp(p, TOKEN_SUBPROTOCOL, pl) == 0) {
-            char tok[1100];
-            long n = b64url_decode(p + pl, (size_t) (e - p) - pl, tok, sizeof tok);
-            if (n > 0 && token_equal(s->token, s->token_len, tok, (size_t) n)) ok = 1;
-            memset(tok, 0, sizeof tok);
-        }
-        p = e;
-    }
-    return ok;
-}
-
-/* The Sec-WebSocket-Protocol list with every token value replaced, for messages and logs. */
-static void redact_protocols(const char *list, char *out, size_t n) {
-    size_t o = 0;
-    const size_t pl = strlen(TOKEN_SUBPROTOCOL);
-    for (const char *p = list; *p && o + 1 < n;) {
-        if (strncmp(p, TOKEN_SUBPROTOCOL, pl) == 0) {
-            o += (size_t) snprintf(out + o, n - o, "%s<token>", TOKEN_SUBPROTOCOL);
-            if (o >= n) o = n - 1;
-            while (*p && *p != ',' && *p != ' ') p++;
-            continue;
-        }
-        out[o++] = *p++;
-    }
-    out[o < n ? o : n - 1] = 0;
-}
-
 /* 1 when no token is configured or the request carries `Authorization: Bearer <token>`. */
 static int authorized(const srv_t *s, struct lws *wsi) {
     if (!s->token) return 1;
@@ -786,7 +724,7 @@ static int authorized(const srv_t *s, struct lws *wsi) {
     while (*t == ' ') t++;
     size_t tl = strlen(t);
     while (tl && (t[tl - 1] == ' ' || t[tl - 1] == '\t')) tl--;
-    return token_equal(s->token, s->token_len, t, tl);
+    return srv_token_equal(s->token, s->token_len, t, tl);
 }
 
 /* 1 when allowed_origins is empty, the request has no Origin (not a browser: browsers always
@@ -797,32 +735,7 @@ static int origin_allowed(const srv_t *s, struct lws *wsi, char *origin, size_t 
     if (!list || !*list) return 1;
     if (lws_hdr_total_length(wsi, WSI_TOKEN_ORIGIN) <= 0) return 1;
     if (lws_hdr_copy(wsi, origin, (int) n, WSI_TOKEN_ORIGIN) < 0) return 0;
-    size_t ol = strlen(origin);
-    for (const char *p = list; *p;) {
-        while (*p == ' ' || *p == ',') p++;
-        const char *e = p;
-        while (*e && *e != ',') e++;
-        const char *t = e;
-        while (t > p && t[-1] == ' ') t--;
-        if ((size_t) (t - p) == ol && ol && strncasecmp(p, origin, ol) == 0) return 1;
-        p = e;
-    }
-    return 0;
-}
-
-/* 1 when addr is one of the comma-separated entries of list (exact match). */
-static int in_list(const char *list, const char *addr) {
-    size_t al = strlen(addr);
-    for (const char *p = list ? list : ""; *p;) {
-        while (*p == ' ' || *p == ',') p++;
-        const char *e = p;
-        while (*e && *e != ',') e++;
-        const char *t = e;
-        while (t > p && t[-1] == ' ') t--;
-        if ((size_t) (t - p) == al && al && strncmp(p, addr, al) == 0) return 1;
-        p = e;
-    }
-    return 0;
+    return srv_in_list(list, origin, 1);
 }
 
 /* The address a connection is counted under: the TCP peer, or, when the peer is one of
@@ -830,7 +743,8 @@ static int in_list(const char *list, const char *addr) {
 static void client_addr(const srv_t *s, struct lws *wsi, char *out, size_t n) {
     out[0] = 0;
     lws_get_peer_simple(wsi, out, (int) n);
-    if (!s->cfg->trusted_proxies || !*s->cfg->trusted_proxies || !in_list(s->cfg->trusted_proxies, out))
+    if (!s->cfg->trusted_proxies || !*s->cfg->trusted_proxies ||
+        !srv_in_list(s->cfg->trusted_proxies, out, 0))
         return;
     char real[64];
     int k = lws_hdr_copy(wsi, real, sizeof real, WSI_TOKEN_HTTP_X_REAL_IP);
@@ -862,31 +776,20 @@ static int refuse_http(srv_t *s, struct lws *wsi, unsigned int status, const cha
     return 1;
 }
 
-/* 1 when the comma-separated Sec-WebSocket-Protocol list offers MDC_PROTO_SUBPROTOCOL. */
-static int offers_subprotocol(const char *list) {
-    const size_t want = strlen(MDC_PROTO_SUBPROTOCOL);
-    for (const char *p = list; *p;) {
-        while (*p == ' ' || *p == '\t' || *p == ',') p++;
-        const char *e = p;
-        while (*e && *e != ',' && *e != ' ' && *e != '\t') e++;
-        if ((size_t) (e - p) == want && memcmp(p, MDC_PROTO_SUBPROTOCOL, want) == 0) return 1;
-        p = e;
-    }
-    return 0;
-}
-
 static int confirm_upgrade(srv_t *s, struct lws *wsi) {
     /* Without this check libwebsockets drops a handshake whose subprotocol list lacks ours
      * with no HTTP status at all; a client deserves a 400 that says what to offer. The list
      * may carry the token (browsers), so it is redacted before it reaches a message. */
     char pl[2048] = "";
     int pn = lws_hdr_copy(wsi, pl, sizeof pl, WSI_TOKEN_PROTOCOL);
-    if (pn <= 0 || !offers_subprotocol(pl)) {
+    if (pn <= 0 || !srv_offers_subprotocol(pl)) {
         char d[320], red[256];
-        redact_protocols(pn > 0 ? pl : "", red, sizeof red);
+        srv_redact_protocols(pn > 0 ? pl : "", red, sizeof red);
         if (pn <= 0)
-            snprintf(d, sizeof d, "no Sec-WebSocket-Protocol header (or longer than %zu bytes); "
-                     "offer %s", sizeof pl - 1, MDC_PROTO_SUBPROTOCOL);
+            snprintf(d, sizeof d,
+                     "no Sec-WebSocket-Protocol header (or longer than %zu bytes); "
+                     "offer %s",
+                     sizeof pl - 1, MDC_PROTO_SUBPROTOCOL);
         else
             snprintf(d, sizeof d, "Sec-WebSocket-Protocol offers '%.200s'; this server speaks %s",
                      red, MDC_PROTO_SUBPROTOCOL);
@@ -895,7 +798,8 @@ static int confirm_upgrade(srv_t *s, struct lws *wsi) {
     }
     /* the header, or (browsers) the token as a subprotocol value; /metrics takes the header
      * only (on_http) */
-    int ok = authorized(s, wsi) || (s->token && subprotocol_token_ok(s, pl));
+    int ok =
+        authorized(s, wsi) || (s->token && srv_subprotocol_token_ok(s->token, s->token_len, pl));
     memset(pl, 0, sizeof pl);
     if (!ok)
         return refuse_http(s, wsi, HTTP_STATUS_UNAUTHORIZED, "token",
@@ -911,68 +815,11 @@ static int confirm_upgrade(srv_t *s, struct lws *wsi) {
         int open = peer_count(s, peer);
         if (open >= cap) {
             char d[128];
-            snprintf(d, sizeof d, "%s has %d connections open (max_connections_per_address)",
-                     peer, open);
+            snprintf(d, sizeof d, "%s has %d connections open (max_connections_per_address)", peer,
+                     open);
             return refuse_http(s, wsi, 429, "max_connections_per_address", d);
         }
     }
-    return 0;
-}
-
-/* Reads the token file: one line, surrounding whitespace ignored, no spaces or control
- * characters inside. 0, or -1 with why. */
-static int load_token(srv_t *s, const char *path, char *why, size_t n) {
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        snprintf(why, n, "token_file %s: %s", path, strerror(errno));
-        return -1;
-    }
-    /* A secret that every local user can read is no secret; say so (the operator may have a
-     * reason, e.g. a read-only mount, so this warns rather than refuses). */
-    struct stat sb;
-    if (fstat(fileno(f), &sb) == 0 && (sb.st_mode & (S_IROTH | S_IWOTH)))
-        srv_log(SRV_LOG_WARN, "token file is readable by other users",
-                "token_file=\"%s\" mode=%04o hint=\"chmod 600 the file, or use systemd "
-                "LoadCredential=\"", path, (unsigned) (sb.st_mode & 07777));
-    char buf[1026];
-    size_t len = fread(buf, 1, sizeof buf - 1, f);
-    int big = !feof(f);
-    fclose(f);
-    if (big) {
-        snprintf(why, n, "token_file %s: longer than 1024 bytes", path);
-        return -1;
-    }
-    buf[len] = 0;
-    char *t = buf;
-    while (*t == ' ' || *t == '\t' || *t == '\r' || *t == '\n') t++;
-    size_t tl = strlen(t);
-    while (tl && (t[tl - 1] == ' ' || t[tl - 1] == '\t' || t[tl - 1] == '\r' || t[tl - 1] == '\n'))
-        tl--;
-    t[tl] = 0;
-    if (tl < 16) {
-        snprintf(why, n, "token_file %s: the token has %zu characters; use at least 16", path, tl);
-        return -1;
-    }
-    for (size_t i = 0; i < tl; i++)
-        if ((unsigned char) t[i] <= ' ' || (unsigned char) t[i] >= 127) {
-            snprintf(why, n, "token_file %s: the token must be printable ASCII without spaces "
-                             "(character %zu is not)", path, i + 1);
-            return -1;
-        }
-    s->token = strdup(t);
-    s->token_len = tl;
-    memset(buf, 0, sizeof buf);
-    return s->token ? 0 : -1;
-}
-
-/* Each TLS file must be readable now: a wrong path is a start-up error naming the file. */
-static int check_readable(const char *key, const char *path, char *why, size_t n) {
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        snprintf(why, n, "%s %s: %s", key, path, strerror(errno));
-        return -1;
-    }
-    fclose(f);
     return 0;
 }
 
@@ -980,7 +827,8 @@ static int check_readable(const char *key, const char *path, char *why, size_t n
 
 static int http_reply(struct lws *wsi, sess_t *ss, unsigned int status, const char *ctype,
                       char *body, size_t len, int head) {
-    unsigned char hdr[LWS_PRE + 512], *start = hdr + LWS_PRE, *p = start, *end = hdr + sizeof hdr - 1;
+    unsigned char hdr[LWS_PRE + 512], *start = hdr + LWS_PRE, *p = start,
+                                      *end = hdr + sizeof hdr - 1;
     ss->http_body = body;
     ss->http_len = len;
     if (lws_add_http_common_headers(wsi, status, ctype, (lws_filepos_t) len, &p, end)) return 1;
@@ -1086,8 +934,8 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
             unsigned long more = 0;
             if (srv_log_allow(&s->refuse_limit, 10.0, 20, &more))
                 srv_log(SRV_LOG_WARN, "connection refused",
-                        "reason=max_connections open=%d max_connections=%d suppressed=%lu",
-                        s->n_ws, s->max_conns, more);
+                        "reason=max_connections open=%d max_connections=%d suppressed=%lu", s->n_ws,
+                        s->max_conns, more);
             return 1;
         }
         return 0;
@@ -1205,10 +1053,9 @@ static void load_done(uv_work_t *req, int status) {
     }
     if (status != 0 || s->load_rc != 0) {
         srv_metrics_count(SRV_C_RELOAD_FAILED, 1);
-        srv_log(SRV_LOG_ERROR, s->have_model ? "model reload failed; keeping the old model"
-                                              : "model load failed",
-                "path=\"%s\" status=%s reason=%s", s->load_path,
-                mdc_status_name(s->load_rc),
+        srv_log(SRV_LOG_ERROR,
+                s->have_model ? "model reload failed; keeping the old model" : "model load failed",
+                "path=\"%s\" status=%s reason=%s", s->load_path, mdc_status_name(s->load_rc),
                 srv_log_quote((char[600]){0}, 600, s->load_err.msg, strlen(s->load_err.msg), 500));
         if (!s->have_model && !s->draining) {
             /* Nothing to serve: exit non-zero so a supervisor sees the failure. */
@@ -1355,7 +1202,9 @@ static void on_signal(uv_signal_t *h, int signum) {
     begin_drain(s, signum == SIGINT ? "SIGINT" : "SIGTERM");
 }
 
-static void watchdog_tick(uv_timer_t *t) { notify("WATCHDOG=1"); }
+static void watchdog_tick(uv_timer_t *t) {
+    notify("WATCHDOG=1");
+}
 
 /* Queued requests whose deadline passes end without waiting for a worker; every 5 s the
  * systemd STATUS line shows the load when it changed (`systemctl status mdcd`). */
@@ -1377,8 +1226,9 @@ static void sweep_tick(uv_timer_t *t) {
     if (++s->sweeps % 50 != 0 || !s->have_model || s->draining || !getenv("NOTIFY_SOCKET")) return;
     char st[200];
     snprintf(st, sizeof st, "STATUS=serving: %lld running, %lld queued, %d connections, %llu done",
-             (long long) srv_metrics_gauge_get(SRV_G_ACTIVE), (long long) srv_metrics_gauge_get(SRV_G_QUEUE),
-             s->n_ws, (unsigned long long) srv_metrics_outcome_get(SRV_OUT_DONE));
+             (long long) srv_metrics_gauge_get(SRV_G_ACTIVE),
+             (long long) srv_metrics_gauge_get(SRV_G_QUEUE), s->n_ws,
+             (unsigned long long) srv_metrics_outcome_get(SRV_OUT_DONE));
     if (strcmp(st, s->last_status) != 0) {
         snprintf(s->last_status, sizeof s->last_status, "%s", st);
         notify(st);
@@ -1397,65 +1247,6 @@ static void lws_emit(int level, const char *line) {
     char q[512];
     srv_log(level == LLL_ERR ? SRV_LOG_ERROR : SRV_LOG_WARN, "lws", "detail=%s suppressed=%lu",
             srv_log_quote(q, sizeof q, line, n, 400), more);
-}
-
-/* Descriptors open in this process now (/proc/self/fd, less the directory's own), or -1. */
-static int count_open_fds(void) {
-    DIR *d = opendir("/proc/self/fd");
-    if (!d) return -1;
-    int n = 0;
-    for (struct dirent *e; (e = readdir(d));)
-        if (e->d_name[0] != '.') n++;
-    closedir(d);
-    return n - 1;
-}
-
-/* The descriptor budget: keeps a reserve for what is open now plus FD_RESERVE (a model
- * reload, TLS files, /proc reads), gives lws room for max_connections WebSockets and
- * FD_HTTP_ROOM HTTP requests (lws stops polling the listening socket when its table is full,
- * so the loop cannot spin on EMFILE), raises the soft RLIMIT_NOFILE towards the hard limit as
- * far as that needs, and when the limit is too small clamps max_connections so that HTTP
- * probes (/healthz, /readyz, /metrics) still find descriptors with every WebSocket slot
- * taken. */
-enum { FD_RESERVE = 16, FD_HTTP_ROOM = 16, FD_HTTP_EXTRA = 240 };
-static void fd_budget(srv_t *s) {
-    int open_now = count_open_fds();
-    if (open_now < 0) open_now = 16;
-    long need = (long) s->cfg->max_connections + FD_HTTP_ROOM + FD_HTTP_EXTRA + open_now +
-                FD_RESERVE;
-    struct rlimit rl;
-    long soft = 1024;
-    if (getrlimit(RLIMIT_NOFILE, &rl) == 0) {
-        long before = rl.rlim_cur == RLIM_INFINITY ? need : (long) rl.rlim_cur;
-        if (before < need && rl.rlim_cur != rl.rlim_max) {
-            rlim_t want = rl.rlim_max == RLIM_INFINITY || (long) rl.rlim_max > need
-                              ? (rlim_t) need
-                              : rl.rlim_max;
-            struct rlimit nr = {want, rl.rlim_max};
-            if (setrlimit(RLIMIT_NOFILE, &nr) == 0) {
-                srv_log(SRV_LOG_INFO, "descriptor limit raised", "soft=%ld was=%ld hard=%ld",
-                        (long) want, before,
-                        rl.rlim_max == RLIM_INFINITY ? -1L : (long) rl.rlim_max);
-                rl.rlim_cur = want;
-            }
-        }
-        soft = rl.rlim_cur == RLIM_INFINITY || (long) rl.rlim_cur > need ? need
-                                                                        : (long) rl.rlim_cur;
-    }
-    long budget = soft - open_now - FD_RESERVE;
-    if (budget < 8) budget = 8;
-    s->fd_budget = (int) budget;
-    long allowed = budget - FD_HTTP_ROOM;
-    if (allowed < 1) allowed = 1;
-    s->max_conns = s->cfg->max_connections;
-    if (s->max_conns > allowed) {
-        s->max_conns = (int) allowed;
-        srv_log(SRV_LOG_WARN, "max_connections lowered to fit the descriptor limit",
-                "max_connections=%d using=%d nofile=%ld open=%d reserve=%d "
-                "hint=\"raise LimitNOFILE (systemd) or ulimit -n\"",
-                s->cfg->max_connections, s->max_conns, soft, open_now,
-                FD_RESERVE + FD_HTTP_ROOM);
-    }
 }
 
 /* ------------------------------------------------------------------ start and free */
@@ -1486,13 +1277,15 @@ int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out) {
 
     char why[600];
     s->tls = cfg->tls_cert && *cfg->tls_cert;
-    if ((cfg->token_file && *cfg->token_file && load_token(s, cfg->token_file, why, sizeof why) < 0) ||
-        (s->tls && (check_readable("tls_cert", cfg->tls_cert, why, sizeof why) < 0 ||
-                    check_readable("tls_key", cfg->tls_key, why, sizeof why) < 0 ||
+    if ((cfg->token_file && *cfg->token_file &&
+         srv_load_token(cfg->token_file, &s->token, &s->token_len, why, sizeof why) < 0) ||
+        (s->tls && (srv_check_readable("tls_cert", cfg->tls_cert, why, sizeof why) < 0 ||
+                    srv_check_readable("tls_key", cfg->tls_key, why, sizeof why) < 0 ||
                     (cfg->tls_ca && *cfg->tls_ca &&
-                     check_readable("tls_ca", cfg->tls_ca, why, sizeof why) < 0)))) {
+                     srv_check_readable("tls_ca", cfg->tls_ca, why, sizeof why) < 0)))) {
         char q[700];
-        srv_log(SRV_LOG_ERROR, "cannot start", "reason=%s", srv_log_quote(q, sizeof q, why, strlen(why), 600));
+        srv_log(SRV_LOG_ERROR, "cannot start", "reason=%s",
+                srv_log_quote(q, sizeof q, why, strlen(why), 600));
         free(s->token);
         free(s);
         g_srv = NULL;
@@ -1564,7 +1357,7 @@ int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out) {
     if (!strchr(cfg->listen, ':')) info.options |= LWS_SERVER_OPTION_DISABLE_IPV6;
     info.foreign_loops = foreign;
     info.count_threads = 1;
-    fd_budget(s);
+    srv_fd_budget(s->cfg->max_connections, &s->fd_budget, &s->max_conns);
     info.fd_limit_per_thread = (unsigned int) s->fd_budget;
     info.protocols = s->protocols;
     info.retry_and_idle_policy = &s->retry;
@@ -1573,8 +1366,10 @@ int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out) {
     if (s->tls) info.options |= LWS_SERVER_OPTION_DO_SSL_GLOBAL_INIT;
     s->ctx = lws_create_context(&info);
     if (!s->ctx) {
-        srv_log(SRV_LOG_ERROR, "could not create the lws context (is libwebsockets-evlib-uv "
-                               "installed?)", NULL);
+        srv_log(SRV_LOG_ERROR,
+                "could not create the lws context (is libwebsockets-evlib-uv "
+                "installed?)",
+                NULL);
         goto fail;
     }
     info.vhost_name = "default";
@@ -1595,13 +1390,17 @@ int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out) {
         if (s->tls && !s->vh)
             srv_log(SRV_LOG_ERROR, "could not set up TLS",
                     "tls_cert=\"%s\" tls_key=\"%s\" reason=\"not PEM, or the key does not match "
-                    "the certificate\"", cfg->tls_cert, cfg->tls_key);
+                    "the certificate\"",
+                    cfg->tls_cert, cfg->tls_key);
         else
-            srv_log(SRV_LOG_ERROR, "could not listen", "address=%s port=%d reason=\"bind failed: "
-                    "in use, bad address or not permitted\"", cfg->listen, cfg->port);
+            srv_log(SRV_LOG_ERROR, "could not listen",
+                    "address=%s port=%d reason=\"bind failed: "
+                    "in use, bad address or not permitted\"",
+                    cfg->listen, cfg->port);
         goto fail;
     }
-    srv_log(SRV_LOG_INFO, "listening", "address=%s port=%d subprotocol=%s workers=%d max_batch=%d "
+    srv_log(SRV_LOG_INFO, "listening",
+            "address=%s port=%d subprotocol=%s workers=%d max_batch=%d "
             "tls=%s token=%s origins=%s per_address=%d",
             cfg->listen, s->port, MDC_PROTO_SUBPROTOCOL, cfg->workers, cfg->max_batch,
             s->tls ? (cfg->tls_ca && *cfg->tls_ca ? "mutual" : "on") : "off",
@@ -1614,7 +1413,8 @@ int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out) {
     if (sd_watchdog_enabled(0, &wd_usec) > 0 && wd_usec > 0) {
         uint64_t every_ms = wd_usec / 2000;
         uv_timer_start(&s->watchdog_timer, watchdog_tick, every_ms, every_ms ? every_ms : 1);
-        srv_log(SRV_LOG_INFO, "systemd watchdog", "interval_ms=%llu", (unsigned long long) every_ms);
+        srv_log(SRV_LOG_INFO, "systemd watchdog", "interval_ms=%llu",
+                (unsigned long long) every_ms);
     }
 #endif
     notify("STATUS=loading the model");
@@ -1662,5 +1462,9 @@ void srv_free(srv_t *s) {
     g_srv = NULL;
 }
 
-int srv_exit_code(const srv_t *s) { return s ? s->exit_code : 1; }
-int srv_port(const srv_t *s) { return s ? s->port : 0; }
+int srv_exit_code(const srv_t *s) {
+    return s ? s->exit_code : 1;
+}
+int srv_port(const srv_t *s) {
+    return s ? s->port : 0;
+}
