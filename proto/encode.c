@@ -302,6 +302,10 @@ int mdc_proto_encode_done(mdc_proto_buf_t *b, const mdc_proto_done_t *m) {
     for (int i = 0; m->rig_seams && i < m->samples; i++)
         if (!isfinite(m->rig_p95[i].vel) || !isfinite(m->rig_p95[i].acc))
             return MDC_PROTO_ENOT_FINITE;
+    for (int i = 0; m->feet && i < m->samples; i++)
+        if (!isfinite(m->feet[i].floor_depth) || !isfinite(m->feet[i].floor_below) ||
+            !isfinite(m->feet[i].skating))
+            return MDC_PROTO_ENOT_FINITE;
     w_head(b, "done");
     w_kstr(b, "id", m->id);
     w_kint(b, "handle", m->handle);
@@ -363,6 +367,18 @@ int mdc_proto_encode_done(mdc_proto_buf_t *b, const mdc_proto_done_t *m) {
             W_LIT(b, s ? ",{" : "{");
             w_kdbl(b, "vel", m->rig_p95[s].vel);
             w_kdbl(b, "acc", m->rig_p95[s].acc);
+            W_LIT(b, "}");
+        }
+        W_LIT(b, "]");
+    }
+    if (m->feet) {
+        W_KEY(b, "feet");
+        W_LIT(b, "[");
+        for (int s = 0; s < m->samples; s++) {
+            W_LIT(b, s ? ",{" : "{");
+            w_kdbl(b, "floor_depth", m->feet[s].floor_depth);
+            w_kdbl(b, "floor_below", m->feet[s].floor_below);
+            w_kdbl(b, "skating", m->feet[s].skating);
             W_LIT(b, "}");
         }
         W_LIT(b, "]");

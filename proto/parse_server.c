@@ -258,6 +258,34 @@ static int parse_rig_quality(mdc__pctx_t *c, const cJSON *q, mdc_proto_done_t *d
     return 0;
 }
 
+/* quality.feet (minor 4), when present: one object per sample. */
+static int parse_feet(mdc__pctx_t *c, const cJSON *q, mdc_proto_done_t *d, mdc_proto_smsg_t *out) {
+    int rc = 0, n = 0;
+    const cJSON *fa = get_arr(c, q, "feet", 0, -1, &n, &rc);
+    if (rc < 0 || !fa) return rc;
+    size_t old = mdc__push_key(c, "feet");
+    if (n != d->samples)
+        return mdc__fail(c, MDC_PROTO_EBAD_FIELD, "%d rows, but \"samples\" says %d", n,
+                         d->samples);
+    mdc_proto_feet_t *f = calloc((size_t) n + 1, sizeof *f);
+    out->own_[4] = f;
+    if (!f) return mdc__fail(c, MDC_PROTO_EINTERNAL, "out of memory");
+    int i = 0;
+    for (const cJSON *it = fa->child; it; it = it->next, i++) {
+        size_t o2 = mdc__push_idx(c, i);
+        if (!cJSON_IsObject(it))
+            return mdc__fail(c, MDC_PROTO_EBAD_TYPE, "expected an object, got %s", mdc__jtype(it));
+        if ((rc = get_d(c, it, "floor_depth", &f[i].floor_depth)) < 0 ||
+            (rc = get_d(c, it, "floor_below", &f[i].floor_below)) < 0 ||
+            (rc = get_d(c, it, "skating", &f[i].skating)) < 0)
+            return rc;
+        mdc__pop(c, o2);
+    }
+    mdc__pop(c, old);
+    d->feet = f;
+    return 0;
+}
+
 static int parse_done(mdc__pctx_t *c, const cJSON *o, mdc_proto_smsg_t *out) {
     mdc_proto_done_t *d = &out->done;
     int rc = 0, n = 0;
@@ -343,6 +371,7 @@ static int parse_done(mdc__pctx_t *c, const cJSON *o, mdc_proto_smsg_t *out) {
             }
         }
         if ((rc = parse_rig_quality(c, q, d, out)) < 0) return rc;
+        if ((rc = parse_feet(c, q, d, out)) < 0) return rc;
         mdc__pop(c, old);
     }
     const cJSON *ct = get_obj(c, o, "counts", &rc);

@@ -56,10 +56,11 @@ extern "C" {
 
 #define MDC_PROTO_SUBPROTOCOL "mdc.v1" /* Sec-WebSocket-Protocol name */
 #define MDC_PROTO_VERSION     1        /* major: bumps only for incompatible changes */
-#define MDC_PROTO_MINOR       3        /* minor: new optional fields / messages (1: compose
+#define MDC_PROTO_MINOR       4        /* minor: new optional fields / messages (1: compose
                                         * served, its "place" field; 2: model_fault; 3: rigs,
                                         * rotation clips and frames, contacts, rig seams, the
-                                        * token as a subprotocol value) */
+                                        * token as a subprotocol value; 4: quality.feet in
+                                        * done) */
 
 #define MDC_PROTO_JOINTS   17 /* Human3.6M layout, names below */
 #define MDC_PROTO_ID_MAX   64 /* request id: 1..64 chars of [A-Za-z0-9_.:-] */
@@ -446,6 +447,14 @@ typedef struct mdc_proto_rig_p95 {
     double vel, acc; /* the clips' own 95th percentiles, deg/s and deg/s^2 */
 } mdc_proto_rig_p95_t;
 
+/* Feet of one sample's generated frames (minor 4; core/tquality.h): against the floor of the
+ * known frames (their lowest ankle). */
+typedef struct mdc_proto_feet {
+    double floor_depth; /* m: deepest ankle under that floor (0 when none) */
+    double floor_below; /* share of generated frames with an ankle more than 1 cm under it */
+    double skating;     /* share of frame steps with a skating ankle */
+} mdc_proto_feet_t;
+
 typedef struct mdc_proto_done {
     char id[MDC_PROTO_ID_MAX + 1];
     uint32_t handle;
@@ -466,6 +475,7 @@ typedef struct mdc_proto_done {
     const mdc_proto_rig_seam_t *rig_seams;
     const mdc_proto_rig_p95_t *rig_p95;
     double rig_ms; /* rig requests: time spent on the rig (clips in, solve out), in compute_ms */
+    const mdc_proto_feet_t *feet; /* minor 4: (samples), NULL when not reported (compose) */
 } mdc_proto_done_t;
 
 /* One of the 17 joints' mapping onto a rig, in the rig reply. */

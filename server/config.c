@@ -98,6 +98,24 @@ static const opt_t opts[] = {
     {"tls_key", OPT_STRING, 0, 0, "", OFF(tls_key), "PEM private key of tls_cert"},
     {"tls_ca", OPT_STRING, 0, 0, "", OFF(tls_ca),
      "PEM CA bundle; when set, clients must present a certificate it signed (mutual TLS)"},
+    /* The defaults are `mdc quality` on ../shared/data (CMU and Bandai, 2283 windows of the
+     * bundled model's layout): docs/SERVER.md, "Quality", has the command and the table. */
+    {"quality_p95_seam_pos", OPT_DOUBLE, 0, 100, "0.09534", OFF(quality_p95_seam_pos),
+     "real motion's 95th percentile of a transition's seam position jump (m); transitions "
+     "above it count in mdcd_transition_above_p95_total"},
+    {"quality_p95_seam_vel", OPT_DOUBLE, 0, 100000, "1.474", OFF(quality_p95_seam_vel),
+     "the same for the seam velocity jump (m/s)"},
+    {"quality_p95_seam_acc", OPT_DOUBLE, 0, 1e7, "70.71", OFF(quality_p95_seam_acc),
+     "the same for the seam acceleration jump (m/s^2)"},
+    {"quality_p95_floor_depth", OPT_DOUBLE, 0, 100, "0.0021", OFF(quality_p95_floor_depth),
+     "the same for the deepest ankle under the known frames' floor (m)"},
+    {"quality_p95_floor_below", OPT_DOUBLE, 0, 1, "0", OFF(quality_p95_floor_below),
+     "the same for the share of generated frames with an ankle more than 1 cm under it"},
+    {"quality_p95_skating", OPT_DOUBLE, 0, 1, "0.4615", OFF(quality_p95_skating),
+     "the same for the share of frame steps with a skating ankle"},
+    {"quality_generations", OPT_INT, 1, 16, "3", OFF(quality_generations),
+     "model generations (the current one and the ones before it) whose quality series "
+     "/metrics keeps"},
 };
 #define N_OPTS (sizeof opts / sizeof opts[0])
 

@@ -60,6 +60,14 @@ typedef struct srv_config {
     char *tls_cert;        /* PEM certificate chain; "" = plain ws:// */
     char *tls_key;         /* PEM private key */
     char *tls_ca;          /* PEM CA bundle: when set, clients must present a cert it signed */
+    /* quality (docs/SERVER.md, "Quality"): real motion's 95th percentiles (`mdc quality`) */
+    double quality_p95_seam_pos;    /* m */
+    double quality_p95_seam_vel;    /* m/s */
+    double quality_p95_seam_acc;    /* m/s^2 */
+    double quality_p95_floor_depth; /* m */
+    double quality_p95_floor_below; /* share of generated frames */
+    double quality_p95_skating;     /* share of frame steps */
+    int quality_generations;        /* model generations whose quality series /metrics keeps */
 } srv_config_t;
 
 typedef enum srv_config_action {

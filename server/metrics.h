@@ -10,6 +10,20 @@
  * a scrape reads the atomics one by one (a scrape may see a histogram count one ahead of its
  * sum, which Prometheus tolerates). Names follow Prometheus conventions: `mdcd_` prefix, base
  * units in the name, `_total` for counters, no per-request labels.
+ *
+ * Quality (docs/SERVER.md, "Quality"): each generated transition's figures (core/tquality.h)
+ * go into histograms labelled by model generation, and are counted when above real motion's
+ * 95th percentile (config quality_p95_*):
+ *
+ *   srv_metrics_quality_setup(p95, cfg->quality_generations);   // start, before workers
+ *   srv_metrics_quality_generation(m->generation);               // each model installed
+ *   srv_metrics_quality_observe(r->model->generation, fig);      // a worker, per sample
+ *
+ * Only the last `generations` generations are kept (the current one and the ones before it);
+ * installing a newer one drops the oldest one's series, and a transition of a generation no
+ * longer kept is counted in mdcd_transition_quality_dropped_total. These series sit behind one
+ * mutex (one lock per finished transition, and per scrape), not atomics: a slot is reused for
+ * a new generation, and an observation must not land in a slot being reset.
  */
 #ifndef MDC_SERVER_METRICS_H
 #define MDC_SERVER_METRICS_H
@@ -55,6 +69,8 @@ typedef enum srv_gauge {
     SRV_G_OUT_BYTES,   /* bytes queued for writing, all connections */
     SRV_G_MODEL_PARAMS,/* parameters of the current model (0 = none loaded) */
     SRV_G_READY,       /* 1 when /readyz would say 200 */
+    SRV_G_QUEUE_CAP,   /* queue_size: requests the queue holds before `busy` */
+    SRV_G_WORKERS,     /* compute worker threads */
     SRV_G_COUNT
 } srv_gauge_t;
 
@@ -66,6 +82,29 @@ typedef enum srv_hist {
     SRV_H_BATCH,          /* rows per batched step */
     SRV_H_COUNT
 } srv_hist_t;
+
+/* Per-transition quality figures, in the order of mdc_tquality_t (core/tquality.h). */
+typedef enum srv_qfig {
+    SRV_Q_SEAM_POS = 0, /* m */
+    SRV_Q_SEAM_VEL,     /* m/s */
+    SRV_Q_SEAM_ACC,     /* m/s^2 */
+    SRV_Q_FLOOR_DEPTH,  /* m */
+    SRV_Q_FLOOR_BELOW,  /* share of generated frames */
+    SRV_Q_SKATING,      /* share of frame steps */
+    SRV_Q_COUNT
+} srv_qfig_t;
+
+/* The most generations a config may keep (quality_generations). */
+#define SRV_Q_MAX_GENERATIONS 16
+
+/* Sets the p95 reference of each figure and how many generations to keep (1..16, clamped).
+ * Call before any model is installed. */
+void srv_metrics_quality_setup(const double p95[SRV_Q_COUNT], int generations);
+/* A model of this generation (1, 2, ...) now serves new requests: it becomes the current
+ * generation, and the oldest kept one is dropped when more than `generations` would be kept. */
+void srv_metrics_quality_generation(int generation);
+/* One finished transition of a model of this generation. */
+void srv_metrics_quality_observe(int generation, const double fig[SRV_Q_COUNT]);
 
 void srv_metrics_request_outcome(int outcome);
 void srv_metrics_count(int counter, uint64_t n);

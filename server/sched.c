@@ -22,6 +22,7 @@
 
 #include "imu.h"
 #include "skeleton.h"
+#include "tquality.h"
 
 #include <math.h>
 #include <pthread.h>
@@ -285,6 +286,7 @@ void srv_sched_set_model(srv_sched_t *s, srv_model_t *m) {
     pthread_cond_broadcast(&s->wake);
     pthread_mutex_unlock(&s->lock);
     srv_metrics_gauge_set(SRV_G_MODEL_PARAMS, m ? (int64_t) mdc_model_n_params(m->eng->model) : 0);
+    if (m) srv_metrics_quality_generation(m->generation);
     srv_model_release(old);
 }
 
@@ -548,16 +550,21 @@ static void finish_request(worker_t *w, srv_request_t *r) {
     d.rate = mdc_transition_rate(r->tr);
     d.n_samples = r->tp.n_samples;
     mdc_seam_stats_t *seams = calloc((size_t) d.n_samples, sizeof *seams);
-    if (!seams) {
+    /* quality of each sample (core/tquality.h): feet in `done`, every figure to /metrics */
+    mdc_proto_feet_t *feet = calloc((size_t) d.n_samples, sizeof *feet);
+    double(*qfig)[SRV_Q_COUNT] = calloc((size_t) d.n_samples, sizeof *qfig);
+    if (!seams || !feet || !qfig) {
+        free(seams), free(feet), free(qfig);
         end_request(s, r, SRV_OUT_FAILED, "out of memory");
         return;
     }
     d.seams = seams;
+    d.feet = feet;
     int on_rig = r->rig && r->preq.output != MDC_PROTO_OUT_POSITIONS;
     mdc_proto_rig_seam_t *rseams = on_rig ? calloc((size_t) d.n_samples * 2, sizeof *rseams) : NULL;
     mdc_proto_rig_p95_t *rp95 = on_rig ? calloc((size_t) d.n_samples, sizeof *rp95) : NULL;
     if (on_rig && (!rseams || !rp95)) {
-        free(seams), free(rseams), free(rp95);
+        free(seams), free(rseams), free(rp95), free(feet), free(qfig);
         end_request(s, r, SRV_OUT_FAILED, "out of memory");
         return;
     }
@@ -570,12 +577,21 @@ static void finish_request(worker_t *w, srv_request_t *r) {
         mdc_error_t err = {{0}};
         int rc = mdc_transition_result(r->tr, smp, &m, &err);
         if (rc < 0) {
-            free(seams), free(rseams), free(rp95);
+            free(seams), free(rseams), free(rp95), free(feet), free(qfig);
             end_request(s, r, SRV_OUT_FAILED, err.msg[0] ? err.msg : mdc_strerror(rc));
             return;
         }
         d.n_frames = m->n_frames;
         mdc_transition_seams(m, his, gap, &seams[smp]);
+        mdc_tquality_t tq;
+        if (mdc_tquality(m, his, gap, &tq) == 0) {
+            feet[smp] = (mdc_proto_feet_t){tq.floor_depth, tq.floor_below, tq.skating};
+            double v[SRV_Q_COUNT] = {tq.seam_pos,    tq.seam_vel,    tq.seam_acc,
+                                     tq.floor_depth, tq.floor_below, tq.skating};
+            memcpy(qfig[smp], v, sizeof v);
+        } else {
+            qfig[smp][0] = NAN; /* out of memory for the floor's slices: not scored */
+        }
         srv_rig_sample_t rs;
         memset(&rs, 0, sizeof rs);
         unsigned char *contacts = r->preq.contacts ? malloc((size_t) m->n_frames) : NULL;
@@ -588,7 +604,7 @@ static void finish_request(worker_t *w, srv_request_t *r) {
         if (rc < 0) {
             mdc_motion_free(m);
             free(contacts);
-            free(seams), free(rseams), free(rp95);
+            free(seams), free(rseams), free(rp95), free(feet), free(qfig);
             end_request(s, r, SRV_OUT_FAILED, err.msg[0] ? err.msg : mdc_strerror(rc));
             return;
         }
@@ -619,7 +635,7 @@ static void finish_request(worker_t *w, srv_request_t *r) {
                 mdc_motion_free(m);
                 free(contacts);
                 srv_rig_sample_close(&rs);
-                free(seams), free(rseams), free(rp95);
+                free(seams), free(rseams), free(rp95), free(feet), free(qfig);
                 end_request(s, r, SRV_OUT_FAILED, "out of memory encoding frames");
                 return;
             }
@@ -638,7 +654,7 @@ static void finish_request(worker_t *w, srv_request_t *r) {
             long long n = stream_imu(s, r, m, smp, his, gap, &err);
             if (n < 0) {
                 mdc_motion_free(m);
-                free(seams), free(rseams), free(rp95);
+                free(seams), free(rseams), free(rp95), free(feet), free(qfig);
                 end_request(s, r, SRV_OUT_FAILED, err.msg[0] ? err.msg : mdc_strerror((int) n));
                 return;
             }
@@ -648,7 +664,7 @@ static void finish_request(worker_t *w, srv_request_t *r) {
     }
     int stop = atomic_load(&r->stop);
     if (stop) {
-        free(seams), free(rseams), free(rp95);
+        free(seams), free(rseams), free(rp95), free(feet), free(qfig);
         end_request(s, r, stop, outcome_message(stop));
         return;
     }
@@ -661,7 +677,10 @@ static void finish_request(worker_t *w, srv_request_t *r) {
     d.rig_ms = r->rig_s * 1e3;
     d.mean_batch = r->n_batches ? (double) r->rows_sum / (double) r->n_batches : 0;
     srv_msg_t *msg = srv_wire_done(r, &d);
-    free(seams), free(rseams), free(rp95);
+    for (int smp = 0; smp < d.n_samples; smp++)
+        if (!isnan(qfig[smp][0]))
+            srv_metrics_quality_observe(r->model ? r->model->generation : 0, qfig[smp]);
+    free(seams), free(rseams), free(rp95), free(feet), free(qfig);
     if (msg) msg->flags |= SRV_MSG_FINAL;
     emit(s, msg);
     srv_metrics_request_outcome(SRV_OUT_DONE);
@@ -930,6 +949,8 @@ srv_sched_t *srv_sched_new(const srv_sched_params_t *p, srv_outq_t *out) {
     if (s->p.progress_every < 1) s->p.progress_every = 1;
     if (s->p.frames_per_chunk < 1) s->p.frames_per_chunk = 32;
     s->out = out;
+    srv_metrics_gauge_set(SRV_G_QUEUE_CAP, p->queue_size);
+    srv_metrics_gauge_set(SRV_G_WORKERS, p->workers);
     pthread_mutex_init(&s->lock, NULL);
     pthread_cond_init(&s->wake, NULL);
     s->threads = calloc((size_t) p->workers, sizeof *s->threads);

@@ -1312,6 +1312,10 @@ int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out) {
 
     srv_sched_params_t sp = {cfg->workers, cfg->max_batch, cfg->queue_size, cfg->progress_every,
                              cfg->frames_per_chunk};
+    const double qp95[SRV_Q_COUNT] = {cfg->quality_p95_seam_pos,    cfg->quality_p95_seam_vel,
+                                      cfg->quality_p95_seam_acc,    cfg->quality_p95_floor_depth,
+                                      cfg->quality_p95_floor_below, cfg->quality_p95_skating};
+    srv_metrics_quality_setup(qp95, cfg->quality_generations);
     s->sched = srv_sched_new(&sp, &s->outq);
     if (!s->sched) {
         srv_log(SRV_LOG_ERROR, "could not start the compute workers", NULL);

@@ -190,6 +190,7 @@ srv_msg_t *srv_wire_done(const srv_request_t *r, const srv_done_info_t *d) {
     o.rig_seams = d->rig_seams;
     o.rig_p95 = d->rig_p95;
     o.rig_ms = d->rig_ms;
+    o.feet = d->feet;
     o.steps = d->steps;
     o.frames_sent = d->frames_sent;
     o.imu_sent = d->imu_sent;

@@ -64,6 +64,7 @@ typedef struct srv_done_info {
     const mdc_proto_rig_seam_t *rig_seams;
     const mdc_proto_rig_p95_t *rig_p95;
     double rig_ms;
+    const mdc_proto_feet_t *feet; /* minor 4: (n_samples) complete only, else NULL */
 } srv_done_info_t;
 srv_msg_t *srv_wire_done(const srv_request_t *r, const srv_done_info_t *d);
 

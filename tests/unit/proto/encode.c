@@ -277,6 +277,40 @@ static void test_done(void) {
     mdc_proto_buf_free(&b);
 }
 
+/* quality.feet (minor 4): encoded per sample, parsed back, absent when NULL, NaN refused. */
+static void test_done_feet(void) {
+    mdc_proto_buf_t b;
+    mdc_proto_buf_init(&b, 0);
+    int layout[3] = {20, 30, 15};
+    mdc_proto_seam_t seams[4] = {{0.01, 0.2, 3.5}, {0.02, 0.25, 1}, {0, 0, 0}, {0.5, 1, 2}};
+    mdc_proto_feet_t feet[2] = {{0.0125, 0.25, 0.5}, {0, 0, 1.0 / 3}};
+    mdc_proto_done_t d = {.handle = 1, .samples = 2, .frames = 65, .rate = 50, .n_layout = 3,
+                          .layout = layout, .n_seams = 2, .seams = seams, .feet = feet};
+    snprintf(d.id, sizeof d.id, "f1");
+    int rc = mdc_proto_encode_done(&b, &d);
+    T_CHECK(rc == 0 && strstr((const char *) b.data, "\"feet\":[{\"floor_depth\":0.0125"),
+            "rc %d: %s", rc, b.data);
+    printf("  %s\n", b.data);
+    mdc_proto_smsg_t m;
+    mdc_proto_err_t e;
+    rc = parse_s(&b, &m, &e);
+    T_CHECK(rc == 0 && m.type == MDC_PROTO_T_DONE, "rc %d: %s", rc, e.msg);
+    if (rc == 0)
+        T_CHECK(m.done.feet && memcmp(m.done.feet, feet, sizeof feet) == 0, "feet round trip");
+    mdc_proto_smsg_free(&m);
+    d.feet = NULL;
+    rc = mdc_proto_encode_done(&b, &d);
+    T_CHECK(rc == 0 && !strstr((const char *) b.data, "feet"), "no feet when NULL: %s", b.data);
+    rc = parse_s(&b, &m, &e);
+    T_CHECK(rc == 0 && !m.done.feet, "parsed without feet: rc %d", rc);
+    mdc_proto_smsg_free(&m);
+    d.feet = feet;
+    feet[1].skating = NAN;
+    rc = mdc_proto_encode_done(&b, &d);
+    T_CHECK(rc == MDC_PROTO_ENOT_FINITE && b.len == 0, "NaN skating: rc %d len %zu", rc, b.len);
+    mdc_proto_buf_free(&b);
+}
+
 static void test_errors_roundtrip(void) {
     mdc_proto_buf_t b;
     mdc_proto_buf_init(&b, 0);
@@ -477,6 +511,7 @@ int main(void) {
     T_RUN(test_small_messages);
     T_RUN(test_frames_imu);
     T_RUN(test_done);
+    T_RUN(test_done_feet);
     T_RUN(test_errors_roundtrip);
     T_RUN(test_request_roundtrip);
     T_RUN(test_client_small);
