@@ -11,14 +11,16 @@ set -euo pipefail
 #        dpkg-dev + file + lintian (CPack .deb and its lint), strace (unit syscall check), python3-yaml (k8s
 #        manifest check), openssl (TLS test certificates), python3-numpy (the Human3.6M
 #        converter), libxml2-utils (xmllint: the IMU plot is well-formed), npm (the two
-#        node_modules below), blender (tests/cli/rig_blender.sh opens mdc's rig output)
+#        node_modules below), blender (tests/cli/rig_blender.sh opens mdc's rig output),
+#        prometheus (promtool: tests/cli/prometheus.sh checks and unit-tests deploy/prometheus/
+#        and lints /metrics)
 # Every part a test leaves out for a missing tool is a package here, so CI's run has no skip
 # that this step could have avoided (scripts/test.sh lists what was skipped).
 pkgs=(build-essential cmake pkg-config clang
       libopenblas-dev libuv1-dev libwebsockets-dev libwebsockets-evlib-uv libcjson-dev zlib1g-dev
       libsystemd-dev python3 python3-numpy
       chromium nodejs nginx systemd dpkg-dev lintian strace python3-yaml file openssl
-      libxml2-utils blender)
+      libxml2-utils blender prometheus)
 # npm: Debian's nodejs comes without it; a nodejs that bundles its own npm conflicts with
 # Debian's npm package, so it is asked for only when no npm is there.
 command -v npm >/dev/null || pkgs+=(npm)

@@ -146,6 +146,8 @@ typedef struct itest_result {
     float *sample0;      /* frames of sample 0, (done_frames, 17, 3) when complete */
     int sample0_cap;
     mdc_proto_done_t d;  /* copy of done's scalars (pointers cleared) */
+    int n_feet;          /* done.quality.feet rows copied (minor 4) */
+    mdc_proto_feet_t feet[ITEST_MAX_SAMPLES];
     double t_first_frame, t_end;
 } itest_result_t;
 
@@ -249,6 +251,9 @@ static ITEST_UNUSED int itest_feed(itest_result_t *res, const char *id, const ws
             res->d = s.done;
             res->d.layout = NULL;
             res->d.seams = NULL;
+            for (int k = 0; s.done.feet && k < s.done.samples && k < ITEST_MAX_SAMPLES; k++)
+                res->feet[res->n_feet++] = s.done.feet[k];
+            res->d.feet = NULL;
             ended = 1;
         }
         break;

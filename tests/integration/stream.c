@@ -105,6 +105,13 @@ static void run_one(const itest_opt_t *o, const char *id) {
     T_CHECK(r.d.imu_sent == imu_rows, "done.imu_sent %lld, rows received %lld", r.d.imu_sent, imu_rows);
     T_CHECK(r.d.frames_sent == (long long) expect * o->samples, "done.frames_sent %lld",
             r.d.frames_sent);
+    /* quality.feet (minor 4): one row per sample, shares in [0, 1], depth >= 0 */
+    T_CHECK(r.n_feet == o->samples, "done.quality.feet rows %d, samples %d", r.n_feet, o->samples);
+    for (int s = 0; s < r.n_feet; s++)
+        T_CHECK(r.feet[s].floor_depth >= 0 && r.feet[s].floor_below >= 0 &&
+                    r.feet[s].floor_below <= 1 && r.feet[s].skating >= 0 && r.feet[s].skating <= 1,
+                "sample %d feet: depth %g below %g skating %g", s, r.feet[s].floor_depth,
+                r.feet[s].floor_below, r.feet[s].skating);
     if (o->n_imu) T_CHECK(r.n_imu_msgs > 0 && r.d.imu_sent > 0, "imu messages %d, done.imu_sent %lld",
                           r.n_imu_msgs, r.d.imu_sent);
     if (o->binary) T_CHECK(r.n_binary == r.n_frame_msgs + r.n_imu_msgs && r.n_binary > 0,
