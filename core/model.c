@@ -692,24 +692,14 @@ int mdc_model_forward(const mdc_model_t *m, mdc_ctx_t *ctx, int B, const float *
     const size_t D = c->latent, T = c->n_coef, F = c->n_feat, L = c->n_blocks;
     const size_t M = (size_t) B * T, Bs = (size_t) B;
 
-    /* emb (B, D) = time MLP(sinusoid(t)) [+ cond_embed(cond)] */
-    mdc_nn_timestep_forward(ctx->tsin, t, Bs, D, c->temb);
-    mdc_nn_linear_forward(ctx->th, ctx->tsin, m->te0_w, m->te0_b, Bs, D, D);
-    mdc_nn_silu_forward(ctx->th, ctx->th, Bs * D);
-    mdc_nn_linear_forward(ctx->emb, ctx->th, m->te2_w, m->te2_b, Bs, D, D);
-    int any_cond = 0;
-    if (c->cond && cond) {
-        for (int b = 0; b < B; b++) any_cond |= !has_cond || has_cond[b];
-    }
-    if (any_cond) {
-        mdc_nn_linear_forward(ctx->cemb, cond, m->ce_w, m->ce_b, Bs, T * F, D);
-        for (int b = 0; b < B; b++)
-            if (!has_cond || has_cond[b])
-                for (size_t k = 0; k < D; k++) ctx->emb[b * D + k] += ctx->cemb[b * D + k];
-    }
-    /* scale|shift of all 2L Stylization blocks in one GEMM */
-    mdc_nn_silu_forward(ctx->semb, ctx->emb, Bs * D);
-    mdc_nn_linear_forward(ctx->E, ctx->semb, m->emb_w_all, m->emb_b_all, Bs, D, 4 * L * D);
+    /* emb (B, D) = time MLP(sinusoid(t)) [+ cond_embed(cond)]; E = every Stylization
+     * block's scale|shift in one GEMM (the stage train.c runs too) */
+    const mdc_nn_embed_weights_t ew = {m->te0_w,   m->te0_b,     m->te2_w,
+                                       m->te2_b,   c->cond ? m->ce_w : NULL,
+                                       m->ce_b,    m->emb_w_all, m->emb_b_all};
+    const mdc_nn_embed_bufs_t eb = {ctx->tsin, ctx->th,   ctx->th, ctx->emb,
+                                    ctx->cemb, ctx->semb, ctx->E};
+    mdc_nn_embed_forward(&ew, &eb, t, cond, has_cond, Bs, D, T * F, L, c->temb);
 
     /* h (M, D) = joint_embed(x) + sequence_embedding */
     for (size_t b = 0; b < Bs; b++)

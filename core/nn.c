@@ -387,3 +387,25 @@ void mdc_nn_timestep_forward_ref(float *y, const int *t, size_t B, size_t D, int
             }
         }
 }
+
+/* ------------------------------------------------------------------ conditioning stage */
+
+void mdc_nn_embed_forward(const mdc_nn_embed_weights_t *w, const mdc_nn_embed_bufs_t *io,
+                          const int *t, const float *cond, const unsigned char *has_cond,
+                          size_t B, size_t D, size_t KF, size_t L, int kind) {
+    mdc_nn_timestep_forward(io->tsin, t, B, D, kind);
+    mdc_nn_linear_forward(io->th_pre, io->tsin, w->te0_w, w->te0_b, B, D, D);
+    mdc_nn_silu_forward(io->th, io->th_pre, B * D);
+    mdc_nn_linear_forward(io->emb, io->th, w->te2_w, w->te2_b, B, D, D);
+    int any = 0;
+    if (cond && w->ce_w)
+        for (size_t b = 0; b < B && !any; b++) any = !has_cond || has_cond[b];
+    if (any) {
+        mdc_nn_linear_forward(io->cemb, cond, w->ce_w, w->ce_b, B, KF, D);
+        for (size_t b = 0; b < B; b++)
+            if (!has_cond || has_cond[b])
+                for (size_t k = 0; k < D; k++) io->emb[b * D + k] += io->cemb[b * D + k];
+    }
+    mdc_nn_silu_forward(io->semb, io->emb, B * D);
+    mdc_nn_linear_forward(io->E, io->semb, w->sty_w, w->sty_b, B, D, 4 * L * D);
+}

@@ -115,6 +115,31 @@ void mdc_nn_gate_forward_ref(float *out, const float *z, const float *a, const f
 void mdc_nn_timestep_forward(float *y, const int *t, size_t B, size_t D, int kind);
 void mdc_nn_timestep_forward_ref(float *y, const int *t, size_t B, size_t D, int kind);
 
+/* ------------------------------------------------------------------ conditioning stage */
+
+/* The network's conditioning stage, composed of the ops above (so it has no _ref twin), run
+ * by both forwards (model.c for inference, train.c for training, which keeps th_pre, emb and
+ * semb for its backward):
+ *   emb (B, D) = te2(SiLU(te0(sinusoid(t))))  [+ cond_embed(cond) on rows with has_cond]
+ *   E (B, 4 L D) = sty(SiLU(emb))             (every Stylization block's scale|shift at once)
+ * Weights are PyTorch's (out, in). Buffers (B, D) each: tsin, th_pre (te0's output), th (its
+ * SiLU; th == th_pre runs in place), emb, cemb (scratch for cond), semb; E (B, 4 L D). */
+typedef struct mdc_nn_embed_weights {
+    const float *te0_w, *te0_b, *te2_w, *te2_b; /* time MLP: (D, D), (D) each */
+    const float *ce_w, *ce_b;                   /* cond_embed: (D, K F), (D); NULL: no cond */
+    const float *sty_w, *sty_b;                 /* Stylization emb layers stacked: (4 L D, D) */
+} mdc_nn_embed_weights_t;
+
+typedef struct mdc_nn_embed_bufs {
+    float *tsin, *th_pre, *th, *emb, *cemb, *semb, *E;
+} mdc_nn_embed_bufs_t;
+
+/* cond (B, KF) or NULL (nothing added); has_cond (B) or NULL (every row has it); kind as
+ * mdc_nn_timestep_forward; L blocks. */
+void mdc_nn_embed_forward(const mdc_nn_embed_weights_t *w, const mdc_nn_embed_bufs_t *io,
+                          const int *t, const float *cond, const unsigned char *has_cond,
+                          size_t B, size_t D, size_t KF, size_t L, int kind);
+
 #ifdef __cplusplus
 }
 #endif

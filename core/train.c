@@ -764,18 +764,14 @@ static void train_forward(mdc_trainer_t *tr, size_t B, int use_cond) {
     const size_t D = c->latent, T = c->n_coef, F = c->n_feat, L = c->n_blocks, M = B * T;
     const size_t n_skip = c->skips ? L / 2 : 0;
 
-    mdc_nn_timestep_forward(tr->tsin, tr->tt, B, D, c->temb);
-    mdc_nn_linear_forward(tr->th_pre, tr->tsin, tr->te0_w, tr->te0_b, B, D, D);
-    mdc_nn_silu_forward(tr->th, tr->th_pre, B * D);
-    mdc_nn_linear_forward(tr->emb, tr->th, tr->te2_w, tr->te2_b, B, D, D);
-    if (use_cond) {
-        mdc_nn_linear_forward(tr->cemb, tr->cond, tr->ce_w, tr->ce_b, B, T * F, D);
-        for (size_t b = 0; b < B; b++)
-            if (tr->hc[b])
-                for (size_t k = 0; k < D; k++) tr->emb[b * D + k] += tr->cemb[b * D + k];
-    }
-    mdc_nn_silu_forward(tr->semb, tr->emb, B * D);
-    mdc_nn_linear_forward(tr->E, tr->semb, tr->emb_w_all, tr->emb_b_all, B, D, 4 * L * D);
+    /* The conditioning stage is the inference forward's (nn.h); th_pre, emb and semb stay
+     * for the backward. */
+    const mdc_nn_embed_weights_t ew = {tr->te0_w, tr->te0_b, tr->te2_w,     tr->te2_b,
+                                       tr->ce_w,  tr->ce_b,  tr->emb_w_all, tr->emb_b_all};
+    const mdc_nn_embed_bufs_t eb = {tr->tsin, tr->th_pre, tr->th, tr->emb,
+                                    tr->cemb, tr->semb,   tr->E};
+    mdc_nn_embed_forward(&ew, &eb, tr->tt, use_cond ? tr->cond : NULL, tr->hc, B, D, T * F, L,
+                         c->temb);
 
     float *h0 = tr->ba[0].hin;
     for (size_t b = 0; b < B; b++)

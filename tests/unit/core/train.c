@@ -205,6 +205,43 @@ static void check_grads_t(const char *name, int threads, int split_gemm) {
     fx_close(&f);
 }
 
+/* The training forward (dropout 0) is the inference forward: its loss against the eps of
+ * mdc_model_forward on the same inputs is zero to rounding, and a 1e-3 change of one eps
+ * entry shows. */
+static void test_forward_matches_inference(void) {
+    fx_t f;
+    if (fx_open(&f, "small") < 0) {
+        T_CHECK(0, "fixture small unusable");
+        return;
+    }
+    const mdc_model_config_t *c = mdc_model_get_config(f.m);
+    size_t n = (size_t) f.B * c->n_coef * c->n_feat;
+    float *eps = malloc(n * sizeof(float));
+    mdc_ctx_t *ctx = mdc_ctx_new(f.m, f.B);
+    T_CHECK(eps && ctx, "out of memory");
+    T_CHECK(mdc_model_forward(f.m, ctx, f.B, f.x, f.t, f.cond, f.has, eps) == 0, "forward failed");
+    mdc_train_params_t p = fixture_params();
+    mdc_trainer_t *tr = NULL;
+    mdc_error_t err = {0};
+    T_CHECK(mdc_trainer_new(f.m, f.B, &p, &tr, &err) == 0, "%s", err.msg);
+    double same = 1, real = 1, moved = 0;
+    if (tr && eps && ctx) {
+        mdc_trainer_grad(tr, f.B, f.x, f.t, f.cond, f.has, eps, &same, &err);
+        mdc_trainer_grad(tr, f.B, f.x, f.t, f.cond, f.has, f.target, &real, &err);
+        eps[n / 2] += 1e-3f;
+        mdc_trainer_grad(tr, f.B, f.x, f.t, f.cond, f.has, eps, &moved, &err);
+    }
+    printf("  training forward vs inference forward: loss %.3g (against the real target %.3g; "
+           "one eps entry moved by 1e-3: %.3g)\n",
+           same, real, moved);
+    T_CHECK(same <= 1e-12 * real, "the training forward differs from the inference forward");
+    T_CHECK(moved > 1e3 * same && moved > 0, "the check cannot see a 1e-3 difference");
+    mdc_trainer_free(tr);
+    mdc_ctx_free(ctx);
+    free(eps);
+    fx_close(&f);
+}
+
 static void test_grad_tiny(void) {
     check_grads_t("tiny", 1, 0);
 }
@@ -569,6 +606,7 @@ int main(void) {
     T_RUN(test_grad_tiny);
     T_RUN(test_grad_small);
     T_RUN(test_grad_threads);
+    T_RUN(test_forward_matches_inference);
     T_RUN(test_threads_deterministic);
     T_RUN(test_zero_init_dynamics);
     T_RUN(test_cond_dropped_policy);
