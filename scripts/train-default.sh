@@ -62,6 +62,13 @@ for ((target = segment; ; target += segment)); do
     else
         "$mdc" train --config default --out "$run" "${args[@]}" --steps "$target" --seed 0
     fi
+    # mdc train exits 0 when a signal stops it (checkpoint written): keep a snapshot only
+    # for a segment that reached its step, and stop the chain otherwise.
+    reached=$(tail -1 "$run/log.csv" | cut -d, -f1)
+    if [[ $reached != "$target" ]]; then
+        echo "train-default: stopped at step $reached of $target; run the script again to resume" >&2
+        exit 1
+    fi
     cp "$run/model.safetensors" "$run/snap/model-$target.safetensors"
     echo "train-default: step $target of $steps at $(date -u +%H:%M) UTC; snapshot kept"
     ((target == steps)) && break
