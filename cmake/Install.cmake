@@ -12,7 +12,8 @@
 #   /usr/share/mdcd/web/                        browser viewer, when clients/web/ exists
 #   /usr/share/mdcd/skeletons/*.map             skeleton mapping tables (mdc convert --skeleton)
 #   /usr/share/doc/mdcd/                        docs, PROTOCOL.md, MODEL_CARD.md, nginx and
-#                                               Kubernetes examples, copyright, changelog.gz
+#                                               Kubernetes and Prometheus examples, copyright,
+#                                               changelog.gz
 #   /usr/share/man/man8/mdcd.8.gz, man1/mdc*.1.gz  manual pages (scripts/gen-man.sh)
 #
 #   cmake --install build --prefix /usr                        the real thing (as root)
@@ -150,7 +151,7 @@ endforeach()
 install(FILES ${MDC_DOCS} DESTINATION ${MDC_INSTALL_DOCDIR})
 install(FILES ${CMAKE_SOURCE_DIR}/debian/copyright ${MDC_DEB_CHANGELOG}
         DESTINATION ${MDC_INSTALL_DOCDIR})
-foreach(d nginx k8s)
+foreach(d nginx k8s prometheus)
     if(IS_DIRECTORY ${CMAKE_SOURCE_DIR}/deploy/${d})
         install(DIRECTORY ${CMAKE_SOURCE_DIR}/deploy/${d} DESTINATION ${MDC_INSTALL_DOCDIR}/examples
                )

@@ -8,6 +8,16 @@
 # is enough (it pulls libwebsockets-evlib-uv). Probes use the HTTP endpoints on the WebSocket
 # port: /healthz (the loop runs) for liveness, /readyz (model loaded, not draining) for
 # readiness, so a pod leaves the Service endpoints as soon as SIGTERM starts its drain.
+#
+# The replica count is the HorizontalPodAutoscaler's (deploy/k8s/hpa.yaml: 2 to 10 pods on the
+# mean queue wait), so the Deployment sets none: a `replicas:` here would reset the HPA's count
+# on every apply. Without the HPA, add `replicas: 2` under spec.
+#
+# Scale-in and rolling updates lose no accepted request: the terminating pod leaves the
+# endpoints, preStop waits 5 s for that to reach every proxy, then SIGTERM drains (new
+# requests on connections still open to it get `shutting_down`, which clients retry on a new
+# connection; accepted ones finish within drain_timeout), all inside
+# terminationGracePeriodSeconds >= preStop + drain_timeout + 5 s.
 apiVersion: v1
 kind: ConfigMap
 metadata:
@@ -32,7 +42,7 @@ metadata:
   name: mdcd
   labels: {app: mdcd}
 spec:
-  replicas: 2
+  # replicas: set by deploy/k8s/hpa.yaml
   selector:
     matchLabels: {app: mdcd}
   strategy:
