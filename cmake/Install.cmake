@@ -11,7 +11,7 @@
 #   /usr/share/mdcd/models/default.safetensors  bundled model, when models/ holds one
 #   /usr/share/mdcd/web/                        browser viewer, when clients/web/ exists
 #   /usr/share/mdcd/skeletons/*.map             skeleton mapping tables (mdc convert --skeleton)
-#   /usr/share/doc/mdcd/                        docs, PROTOCOL.md, MODEL_CARD.md, nginx and
+#   /usr/share/doc/mdcd/                        docs, PROTOCOL.md, MODEL_CARD.md, nginx,
 #                                               Kubernetes and Prometheus examples, copyright,
 #                                               changelog.gz
 #   /usr/share/man/man8/mdcd.8.gz, man1/mdc*.1.gz  manual pages (scripts/gen-man.sh)
