@@ -87,22 +87,34 @@ void srv_metrics_observe(int h, double v) {
  * 0.088 / 0.46 / 0.57. */
 static const hist_def_t qhist_defs[SRV_Q_COUNT] = {
     {"mdcd_transition_seam_position_meters",
-     "Worse seam position jump of a generated transition (max over joints).", 1, 12,
+     "Worse seam position jump of a generated transition (max over joints).",
+     1,
+     12,
      {0.005, 0.01, 0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.15, 0.2, 0.3, 0.5}},
     {"mdcd_transition_seam_velocity_meters_per_second",
-     "Worse seam velocity jump of a generated transition (max over joints).", 1, 11,
+     "Worse seam velocity jump of a generated transition (max over joints).",
+     1,
+     11,
      {0.1, 0.25, 0.5, 0.75, 1, 1.25, 1.5, 2, 3, 5, 10}},
     {"mdcd_transition_seam_acceleration_meters_per_second_squared",
-     "Worse seam acceleration jump of a generated transition (max over joints).", 1, 12,
+     "Worse seam acceleration jump of a generated transition (max over joints).",
+     1,
+     12,
      {5, 10, 20, 30, 45, 60, 70, 80, 100, 150, 250, 500}},
     {"mdcd_transition_floor_depth_meters",
-     "Deepest ankle of a generated transition under the known frames' floor.", 1, 10,
+     "Deepest ankle of a generated transition under the known frames' floor.",
+     1,
+     10,
      {0.0005, 0.001, 0.002, 0.003, 0.005, 0.01, 0.02, 0.05, 0.1, 0.25}},
     {"mdcd_transition_floor_below_ratio",
-     "Share of a transition's generated frames with an ankle more than 1 cm under the floor.", 1,
-     7, {0, 0.01, 0.05, 0.1, 0.25, 0.5, 1}},
+     "Share of a transition's generated frames with an ankle more than 1 cm under the floor.",
+     1,
+     7,
+     {0, 0.01, 0.05, 0.1, 0.25, 0.5, 1}},
     {"mdcd_transition_skating_ratio",
-     "Share of a transition's frame steps with a skating ankle.", 1, 10,
+     "Share of a transition's frame steps with a skating ankle.",
+     1,
+     10,
      {0.05, 0.1, 0.2, 0.3, 0.4, 0.45, 0.5, 0.6, 0.75, 1}},
 };
 static const char *const qfig_names[SRV_Q_COUNT] = {"seam_pos",    "seam_vel",    "seam_acc",
@@ -125,8 +137,9 @@ static uint64_t g_qdropped;
 void srv_metrics_quality_setup(const double p95[SRV_Q_COUNT], int generations) {
     pthread_mutex_lock(&g_qlock);
     memcpy(g_qp95, p95, sizeof g_qp95);
-    g_qkeep = generations < 1 ? 1 : generations > SRV_Q_MAX_GENERATIONS ? SRV_Q_MAX_GENERATIONS
-                                                                       : generations;
+    g_qkeep = generations < 1                       ? 1
+              : generations > SRV_Q_MAX_GENERATIONS ? SRV_Q_MAX_GENERATIONS
+                                                    : generations;
     pthread_mutex_unlock(&g_qlock);
 }
 
@@ -239,16 +252,19 @@ static void render_quality(out_t *o) {
             }
             order[k] = i;
         }
-    put(o, "# HELP mdcd_model_generation Generation of the serving model (1 for the first load, "
-           "+1 per successful reload; 0 before the first).\n"
-           "# TYPE mdcd_model_generation gauge\nmdcd_model_generation %d\n",
+    put(o,
+        "# HELP mdcd_model_generation Generation of the serving model (1 for the first load, "
+        "+1 per successful reload; 0 before the first).\n"
+        "# TYPE mdcd_model_generation gauge\nmdcd_model_generation %d\n",
         g_qcurrent);
     put(o, "# HELP mdcd_quality_generation The generations whose quality series are kept, by "
            "role: current, previous, older.\n# TYPE mdcd_quality_generation gauge\n");
     for (int k = n - 1; k >= 0; k--) {
         int g = g_qslots[order[k]].generation;
         put(o, "mdcd_quality_generation{generation=\"%d\",role=\"%s\"} 1\n", g,
-            g == g_qcurrent ? "current" : k == n - 2 && g < g_qcurrent ? "previous" : "older");
+            g == g_qcurrent                ? "current"
+            : k == n - 2 && g < g_qcurrent ? "previous"
+                                           : "older");
     }
     put(o, "# HELP mdcd_transition_quality_p95 Real motion's 95th percentile of each quality "
            "figure (config quality_p95_*).\n# TYPE mdcd_transition_quality_p95 gauge\n");
@@ -270,10 +286,11 @@ static void render_quality(out_t *o) {
             put(o, "mdcd_transition_above_p95_total{figure=\"%s\",generation=\"%d\"} %llu\n",
                 qfig_names[f], q->generation, (unsigned long long) q->above[f]);
         }
-    put(o, "# HELP mdcd_transition_quality_dropped_total Transitions of a generation no longer "
-           "kept (quality_generations), not scored.\n"
-           "# TYPE mdcd_transition_quality_dropped_total counter\n"
-           "mdcd_transition_quality_dropped_total %llu\n",
+    put(o,
+        "# HELP mdcd_transition_quality_dropped_total Transitions of a generation no longer "
+        "kept (quality_generations), not scored.\n"
+        "# TYPE mdcd_transition_quality_dropped_total counter\n"
+        "mdcd_transition_quality_dropped_total %llu\n",
         (unsigned long long) g_qdropped);
     for (int f = 0; f < SRV_Q_COUNT; f++) {
         const hist_def_t *d = &qhist_defs[f];
@@ -284,15 +301,14 @@ static void render_quality(out_t *o) {
             for (int b = 0; b <= d->n; b++) {
                 cum += q->buckets[f][b];
                 if (b < d->n)
-                    put(o, "%s_bucket{generation=\"%d\",le=\"%g\"} %llu\n", d->name,
-                        q->generation, d->le[b], (unsigned long long) cum);
+                    put(o, "%s_bucket{generation=\"%d\",le=\"%g\"} %llu\n", d->name, q->generation,
+                        d->le[b], (unsigned long long) cum);
                 else
                     put(o, "%s_bucket{generation=\"%d\",le=\"+Inf\"} %llu\n", d->name,
                         q->generation, (unsigned long long) cum);
             }
-            put(o, "%s_sum{generation=\"%d\"} %.9g\n%s_count{generation=\"%d\"} %llu\n",
-                d->name, q->generation, q->sum[f], d->name, q->generation,
-                (unsigned long long) cum);
+            put(o, "%s_sum{generation=\"%d\"} %.9g\n%s_count{generation=\"%d\"} %llu\n", d->name,
+                q->generation, q->sum[f], d->name, q->generation, (unsigned long long) cum);
         }
     }
     pthread_mutex_unlock(&g_qlock);

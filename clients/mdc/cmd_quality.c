@@ -24,7 +24,7 @@
 #define MAX_DATA 64
 #define N_FIG    6
 
-static const char *const fig_key[N_FIG] = {"seam_pos", "seam_vel", "seam_acc",
+static const char *const fig_key[N_FIG] = {"seam_pos",    "seam_vel",    "seam_acc",
                                            "floor_depth", "floor_below", "skating"};
 static const char *const fig_unit[N_FIG] = {"m", "m/s", "m/s^2", "m", "share", "share"};
 
@@ -81,8 +81,10 @@ static int run(int argc, char **argv) {
         } else if (!strcmp(a, "--stride")) {
             if (mdc_cli_int("quality", a, v, 1, 100000, &stride) < 0) return 2;
         } else if (!strcmp(a, "--split")) {
-            split = !strcmp(v, "all") ? 2 : !strcmp(v, "train") ? MDC_SPLIT_TRAIN
-                  : !strcmp(v, "val")  ? MDC_SPLIT_VAL : -1;
+            split = !strcmp(v, "all")     ? 2
+                    : !strcmp(v, "train") ? MDC_SPLIT_TRAIN
+                    : !strcmp(v, "val")   ? MDC_SPLIT_VAL
+                                          : -1;
             if (split < 0) {
                 fprintf(stderr, "mdc quality: --split: expected all, train or val, got '%s'\n", v);
                 return 2;
@@ -139,8 +141,9 @@ static int run(int argc, char **argv) {
                 if (nf >= L) n_win += (nf - L) / stride + 1;
             }
     if (n_win == 0) {
-        fprintf(stderr, "mdc quality: no clip holds a %ld-frame window (his %ld + gap %ld + fut %ld)\n",
-                L, his, gap, fut);
+        fprintf(stderr,
+                "mdc quality: no clip holds a %ld-frame window (his %ld + gap %ld + fut %ld)\n", L,
+                his, gap, fut);
         goto done;
     }
     for (int k = 0; k < N_FIG; k++)
@@ -204,6 +207,7 @@ done:
     return status;
 }
 
-MDC_COMMAND(quality, "real motion's per-transition quality figures and their 95th percentiles "
-                     "(mdcd's quality_p95_* keys)",
+MDC_COMMAND(quality,
+            "real motion's per-transition quality figures and their 95th percentiles "
+            "(mdcd's quality_p95_* keys)",
             run)

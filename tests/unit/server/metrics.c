@@ -87,8 +87,8 @@ static void test_quality_generations(void) {
         if (*p != '#') {
             lines++;
             char *sp = memchr(p, ' ', (size_t) (e - p));
-            bad_lines += !sp || (memchr(p, '{', (size_t) (e - p)) &&
-                                 !memchr(p, '}', (size_t) (e - p)));
+            bad_lines +=
+                !sp || (memchr(p, '{', (size_t) (e - p)) && !memchr(p, '}', (size_t) (e - p)));
         }
         p = e + 1;
     }
