@@ -123,8 +123,8 @@ check "Maintainer: a name and an address, not on localhost" \
 for p in man8/mdcd.8.gz man1/mdc.1.gz man1/mdc-load.1.gz man1/mdc-stream.1.gz; do
     check "contains /usr/share/man/$p" test -s "$tmp/root/usr/share/man/$p"
 done
-"$tmp/root/usr/sbin/mdcd" --help | grep -oE '^  --[a-z_]+' | sed 's/^  --//' >"$tmp/options.txt"
-zcat "$tmp/root/usr/share/man/man8/mdcd.8.gz" | sed -n 's/^\\fB\\-\\-\([a-z_]*\)\\fR.*/\1/p' >"$tmp/man-options.txt"
+"$tmp/root/usr/sbin/mdcd" --help | grep -oE '^  --[a-z0-9_]+' | sed 's/^  --//' >"$tmp/options.txt"
+zcat "$tmp/root/usr/share/man/man8/mdcd.8.gz" | sed -n 's/^\\fB\\-\\-\([a-z0-9_]*\)\\fR.*/\1/p' >"$tmp/man-options.txt"
 missing=$(grep -vxF -f "$tmp/man-options.txt" "$tmp/options.txt" | tr '\n' ' ')
 check "mdcd.8 names all $(wc -l <"$tmp/options.txt") options of mdcd --help${missing:+ (missing: $missing)}" \
     test -z "$missing" -a -s "$tmp/options.txt"
