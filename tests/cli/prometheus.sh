@@ -28,7 +28,8 @@ check() { # check DESCRIPTION COMMAND... : the command must succeed
 finish() { skip_summary $((passed + failed)); echo "$passed passed, $failed failed"; exit $fail; }
 src=${MDC_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
 rules=$src/deploy/prometheus/mdcd.rules.yml
-promtool=$(command -v promtool || true)
+# MDC_PROMTOOL overrides the lookup (MDC_PROMTOOL= runs the test as on a machine without it)
+promtool=${MDC_PROMTOOL-$(command -v promtool || true)}
 tmp=$(mktemp -d)
 pid=""
 cleanup() {
