@@ -1,7 +1,10 @@
 # Programs that use the system. `mdc` is the offline CLI over core; each subcommand is one
 # file in clients/mdc/ that registers itself (see clients/mdc/cmd.h).
+# Its option tables are clients/common/opts.c, compiled in (the rest of common/ needs the
+# network libraries, which mdc does not).
 mdc_glob_sources(MDC_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/mdc)
-add_executable(mdc ${MDC_CLI_SOURCES})
+add_executable(mdc ${MDC_CLI_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/common/opts.c)
+target_include_directories(mdc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_link_libraries(mdc PRIVATE mdc_core Threads::Threads m)
 # `mdc info` finds the default model in the source tree when run from this build folder
 # (clients/mdc/cmd_info.c); an installed mdc looks beside itself instead.

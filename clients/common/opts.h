@@ -1,7 +1,7 @@
 /*
- * clients/common/opts.h - option tables for the network clients (mdc-load, mdc-stream): one
- * table gives the flags, their parsing with range checks, and the option part of --help, the
- * way server/config.c's table does for mdcd.
+ * clients/common/opts.h - option tables for the clients (mdc-load, mdc-stream and every `mdc`
+ * subcommand): one table gives the flags, their parsing with range checks, and the option part
+ * of --help, the way server/config.c's table does for mdcd.
  *
  *   static int n; static double eta; static const char *out;
  *   static const mdcc_opt_t table[] = {
@@ -21,10 +21,17 @@
  * the help: with a label it is laid out like an option ("(default)", "--from A --to B"), without
  * one its text is printed as it is (a section heading). An option whose label is NULL is parsed
  * but not listed (its help is on another row). Help text: lines separated by '\n', the first
- * beside the label (padded to `width` after two spaces), the others under it.
+ * beside the label (padded to `width` after two spaces, or two spaces after a longer label),
+ * the others under it.
  *
- * Messages go to stderr in the programs' form "PROG: FLAG: expected ..., got 'VALUE'". This is
- * client code: it prints, and never exits.
+ * Messages go to stderr in the programs' form "PROG: FLAG: expected ..., got 'VALUE'". A
+ * program whose messages have another form (the `mdc` subcommands: "mdc CMD: FLAG: V is out of
+ * range [LO, HI]", "mdc CMD: FLAG needs a value") describes it once in an mdcc_opt_style_t and
+ * calls mdcc_opt_take_style. Rows several programs share (the sampler flags, the motion-input
+ * flags) are a table of their own, placed into a program's table by an MDCC_GROUP row, which
+ * may carry the group's own style; the first row whose name matches wins, so a program's own
+ * row placed before a group takes that flag from the group. This is client code: it prints,
+ * and never exits.
  */
 #ifndef MDC_CLIENTS_COMMON_OPTS_H
 #define MDC_CLIENTS_COMMON_OPTS_H
@@ -41,7 +48,31 @@ typedef enum mdcc_opt_kind {
     MDCC_OPT_STRING, /* *(const char **) dst = the argument (borrowed from argv) */
     MDCC_OPT_CHOICE, /* *(int *) dst = values[k] for the k-th of choices (NULL-terminated) */
     MDCC_OPT_FN,     /* fn(value, user): 0, or -1 with its message printed */
+    MDCC_OPT_SET,    /* no value: *(int *) dst = (int) lo */
+    MDCC_OPT_GROUP,  /* the rows of another table (group), parsed and listed in its place */
 } mdcc_opt_kind_t;
+
+/* How numbers are checked and reported. */
+typedef enum mdcc_opt_numbers {
+    MDCC_NUM_CLIENTS, /* "PROG: FLAG: expected an integer in [LO, HI], got 'S'" (mdcc_parse_int) */
+    MDCC_NUM_MDC,     /* "PROG: FLAG: expected an integer, got 'S'" or "PROG: FLAG: V is out of
+                         range [LO, HI]" (mdcc_parse_long, mdcc_parse_number) */
+} mdcc_opt_numbers_t;
+
+/* The messages of one program (or one group of rows). Formats take (prog, flag or argument).
+ * A NULL format means the clients' default, except where said. */
+typedef struct mdcc_opt_style {
+    const char *prog;         /* "mdc compose" */
+    mdcc_opt_numbers_t numbers;
+    int equals;               /* value rows also accept --flag=VALUE */
+    const char *missing;      /* a value row last on the line: "%s: %s needs a value\n" */
+    const char *unknown;      /* "%s: unknown option %s\n"; NULL: nothing is printed and
+                                 mdcc_opt_take_style returns MDCC_OPT_UNKNOWN */
+    const char *stray;        /* an argument not starting with "--"; NULL: as an unknown one */
+    int unknown_last_missing; /* an unknown option last on the line gets `missing` (the `mdc`
+                                 commands read the value before they look at the name) */
+    void (*usage)(FILE *);    /* printed to stderr after `unknown` when set */
+} mdcc_opt_style_t;
 
 typedef struct mdcc_opt {
     mdcc_opt_kind_t kind;
@@ -54,6 +85,10 @@ typedef struct mdcc_opt {
     const int *values;                        /* CHOICE: NULL means the index itself */
     int (*fn)(const char *value, void *user); /* FN */
     void *user;                               /* FN; U64: int *seen */
+    int size;                                 /* INT: sizeof *dst (0: int; 8: int64_t) */
+    const struct mdcc_opt *group;             /* GROUP: its rows */
+    int n_group;                              /* GROUP */
+    const mdcc_opt_style_t *style;            /* GROUP: its messages; NULL: the caller's */
 } mdcc_opt_t;
 
 #define MDCC_N(table) ((int) (sizeof(table) / sizeof *(table)))
@@ -66,6 +101,12 @@ typedef struct mdcc_opt {
     {                                                                                              \
         .kind = MDCC_OPT_INT, .name = name_, .label = label_, .help = help_, .dst = dst_,          \
         .lo = lo_, .hi = hi_                                                                       \
+    }
+/* An integer into a long, int64_t or uint64_t (a range within int64_t). */
+#define MDCC_INT64(name_, label_, help_, dst_, lo_, hi_)                                           \
+    {                                                                                              \
+        .kind = MDCC_OPT_INT, .name = name_, .label = label_, .help = help_, .dst = dst_,          \
+        .lo = lo_, .hi = hi_, .size = (int) sizeof *(dst_)                                         \
     }
 #define MDCC_DOUBLE(name_, label_, help_, dst_, lo_, hi_)                                          \
     {                                                                                              \
@@ -87,13 +128,23 @@ typedef struct mdcc_opt {
 #define MDCC_FN(name_, label_, help_, fn_, user_)                                                  \
     { .kind = MDCC_OPT_FN, .name = name_, .label = label_, .help = help_, .fn = fn_, .user = user_ }
 
-enum { MDCC_OPT_HELP = 1 };
+/* No value: *(int *) dst = value (a --no-X flag that clears, --ground / --no-ground). */
+#define MDCC_SET(name_, label_, help_, dst_, value_)                                               \
+    { .kind = MDCC_OPT_SET, .name = name_, .label = label_, .help = help_, .dst = dst_, .lo = value_ }
+#define MDCC_GROUP(rows_, n_, style_)                                                              \
+    { .kind = MDCC_OPT_GROUP, .group = rows_, .n_group = n_, .style = style_ }
+
+enum { MDCC_OPT_HELP = 1, MDCC_OPT_UNKNOWN = 2 };
 
 /* Takes argv[*i] (and its value, advancing *i): 0 done; MDCC_OPT_HELP for --help or -h (the
  * program prints its usage to stdout and exits 0); -1 with the message printed for an
  * unknown option ("PROG: unknown option --x (see --help)"), a non-option argument, a missing
  * value or a bad one. */
 int mdcc_opt_take(const char *prog, const mdcc_opt_t *t, int n, int argc, char **argv, int *i);
+/* The same with a program's messages (see mdcc_opt_style_t); returns MDCC_OPT_UNKNOWN, with
+ * nothing printed and *i unchanged, for an unknown option when style->unknown is NULL. */
+int mdcc_opt_take_style(const mdcc_opt_style_t *style, const mdcc_opt_t *t, int n, int argc,
+                        char **argv, int *i);
 
 /* The option rows of a usage text. */
 void mdcc_opt_help(FILE *f, const mdcc_opt_t *t, int n, int width);
@@ -102,6 +153,13 @@ void mdcc_opt_help(FILE *f, const mdcc_opt_t *t, int n, int width);
  * "PROG: FLAG: expected an integer in [LO, HI], got 'S'" (or "a number") on stderr. */
 int mdcc_parse_int(const char *prog, const char *flag, const char *s, long lo, long hi, int *out);
 int mdcc_parse_double(const char *prog, const char *flag, const char *s, double lo, double hi,
+                      double *out);
+/* The same with the `mdc` commands' messages (MDCC_NUM_MDC): 0, or -1 with
+ * "PROG: FLAG: expected an integer, got 'S'" (or "a number"; NaN is not one) or
+ * "PROG: FLAG: V is out of range [LO, HI]" on stderr. */
+int mdcc_parse_long(const char *prog, const char *flag, const char *s, long lo, long hi,
+                    long *out);
+int mdcc_parse_number(const char *prog, const char *flag, const char *s, double lo, double hi,
                       double *out);
 /* "PROG: FLAG: expected an unsigned integer, got 'S'": no sign, no overflow. */
 int mdcc_parse_u64(const char *prog, const char *flag, const char *s, uint64_t *out);

@@ -26,31 +26,100 @@
 #include "sampleopts.h"
 #include "transition.h"
 
-static void usage(FILE *f) {
-    fprintf(f, "usage: mdc complete --model M --from A --to B --gap N --out OUT [options]\n"
-               "  --model FILE     model weights (.safetensors)\n"
-               "  --from FILE      clip A (.bvh, .json, .csv); its last frames lead in\n"
-               "  --to FILE        clip B; its first frames lead out\n"
-               "  --gap N          frames to generate at the model rate\n"
-               "  --out FILE       result: .bvh, .json or .csv (A tail + transition + B head);\n"
-               "                   the frame layout goes beside it as NAME_layout.json\n"
-               "options:\n"
-               "  --place MODE     where clip B stands: align (default: moved on the ground and\n"
-               "                   turned so it continues A's last heading and motion, as mdc\n"
-               "                   compose does), translate (moved, not turned), none (where its\n"
-               "                   recording put it; a warning when that is far from A's end)\n"
-               "  --whole          write all of A and B around the transition, not only the\n"
-               "                   context frames\n"
-               "  --report F.json  also the report (placement, layout, seams) as JSON\n"
-               "  --samples K      independent samples (default 1)\n" MDC_CLI_TRANSITION_OPTS_USAGE
-               "                   (--his / --fut: also the frames of A / B in the "
-               "output)\n" MDC_CLI_RIG_USAGE "                   (default: a when A and OUT are "
-               ".bvh, else none)\n" MDC_CLI_RIG_JOINTS_USAGE
-               "  --threads T      BLAS threads (default: all cores)\n"
-               "  --quiet          no progress line\n" MDC_CLI_READ_OPTS_USAGE);
+static int quiet;
+
+/* The command line: rows point into opt (filled by parse_args); usage() lists them. */
+static struct {
+    const char *model, *from, *to, *out, *rig_spec, *rig_joints, *report;
+    int place, whole, threads;
+    long gap;
+    mdc_transition_params_t p;
+    mdc_read_opts_t ro;
+    mdc_cli_read_rows_t rr;
+    mdc_cli_sample_rows_t sr;
+} opt;
+
+static int opt_place(const char *v, void *user) {
+    (void) user;
+    if ((opt.place = mdc_place_parse(v)) < 0) {
+        fprintf(stderr, "mdc complete: --place %s: expected align, translate or none\n", v);
+        return -1;
+    }
+    return 0;
 }
 
-static int quiet;
+static const mdcc_opt_t options[] = {
+    MDCC_STRING("--model", "--model FILE", "model weights (.safetensors)", &opt.model),
+    MDCC_STRING("--from", "--from FILE", "clip A (.bvh, .json, .csv); its last frames lead in",
+                &opt.from),
+    MDCC_STRING("--to", "--to FILE", "clip B; its first frames lead out", &opt.to),
+    MDCC_INT64("--gap", "--gap N", "frames to generate at the model rate", &opt.gap, 1, 100000),
+    MDCC_STRING("--out", "--out FILE",
+                "result: .bvh, .json or .csv (A tail + transition + B head);\n"
+                "the frame layout goes beside it as NAME_layout.json",
+                &opt.out),
+    MDCC_TEXT(NULL, "options:"),
+    MDCC_FN("--place", "--place MODE",
+            "where clip B stands: align (default: moved on the ground and\n"
+            "turned so it continues A's last heading and motion, as mdc\n"
+            "compose does), translate (moved, not turned), none (where its\n"
+            "recording put it; a warning when that is far from A's end)",
+            opt_place, NULL),
+    MDCC_FLAG("--whole", "--whole",
+              "write all of A and B around the transition, not only the\n"
+              "context frames",
+              &opt.whole),
+    MDCC_STRING("--report", "--report F.json", "also the report (placement, layout, seams) as JSON",
+                &opt.report),
+    MDCC_TEXT("--samples K", "independent samples (default 1)"),
+    MDC_CLI_SAMPLE_GROUP(opt.sr),
+    MDCC_TEXT("", "(--his / --fut: also the frames of A / B in the output)"),
+    MDCC_STRING("--rig", MDC_CLI_RIG_LABEL,
+                MDC_CLI_RIG_HELP "\n(default: a when A and OUT are .bvh, else none)", &opt.rig_spec),
+    MDCC_STRING("--rig-joints", MDC_CLI_RIG_JOINTS_LABEL, MDC_CLI_RIG_JOINTS_HELP, &opt.rig_joints),
+    MDCC_INT("--threads", "--threads T", "BLAS threads (default: all cores)", &opt.threads, 1, 256),
+    MDCC_FLAG("--quiet", "--quiet", "no progress line", &quiet),
+    MDC_CLI_READ_GROUPS(opt.rr),
+};
+
+static void usage(FILE *f) {
+    fprintf(f, "usage: mdc complete --model M --from A --to B --gap N --out OUT [options]\n");
+    mdcc_opt_help(f, options, MDCC_N(options), 17);
+}
+
+static const mdcc_opt_style_t style = {
+    .prog = "mdc complete",
+    .numbers = MDCC_NUM_MDC,
+    .missing = "%s: %s needs a value\n",
+    .unknown = "%s: unknown option %s\n",
+    .unknown_last_missing = 1,
+    .usage = usage,
+};
+
+/* 0 parsed, 1 --help printed, -1 usage error (printed). */
+static int parse_args(int argc, char **argv) {
+    opt.place = MDC_PLACE_ALIGN;
+    opt.gap = -1;
+    opt.p = mdc_transition_default_params();
+    opt.ro = mdc_read_opts_default();
+    mdc_cli_read_rows(&opt.rr, &opt.ro);
+    mdc_cli_sample_rows(&opt.sr, &opt.p, 1024);
+    for (int i = 1; i < argc; i++) {
+        int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_HELP) {
+            usage(stdout);
+            return 1;
+        }
+        if (rc != 0) return -1;
+    }
+    if (!opt.model || !opt.from || !opt.to || !opt.out || opt.gap < 0) {
+        fprintf(stderr, "mdc complete: --model, --from, --to, --gap and --out are required\n");
+        usage(stderr);
+        return -1;
+    }
+    return 0;
+}
+
 
 /* A live step counter on a terminal; on a pipe or file, one line per 25% so logs stay short. */
 static void on_progress(void *user, int done, int total) {
@@ -81,73 +150,14 @@ static void sample_path(const char *out, int k, char *buf, size_t n) {
 #define APART_TURN  90  /* degrees */
 
 static int run(int argc, char **argv) {
-    const char *model = NULL, *from = NULL, *to = NULL, *out = NULL, *rig_spec = NULL,
-               *rig_joints = NULL, *report = NULL;
-    int place = MDC_PLACE_ALIGN, whole = 0;
-    mdc_transition_params_t p = mdc_transition_default_params();
-    long gap = -1, v;
-    int threads = 0;
-    mdc_read_opts_t ro = mdc_read_opts_default();
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        int r = mdc_cli_read_opt(argc, argv, &i, &ro);
-        if (r == 0) r = mdc_cli_transition_opt("complete", argc, argv, &i, &p, 1024);
-        if (r < 0) return 2;
-        if (r > 0) continue;
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            usage(stdout);
-            return 0;
-        }
-        if (!strcmp(a, "--quiet")) {
-            quiet = 1;
-            continue;
-        }
-        if (!strcmp(a, "--whole")) {
-            whole = 1;
-            continue;
-        }
-        if (i + 1 >= argc) {
-            fprintf(stderr, "mdc complete: %s needs a value\n", a);
-            return 2;
-        }
-        const char *val = argv[++i];
-        if (!strcmp(a, "--model"))
-            model = val;
-        else if (!strcmp(a, "--from"))
-            from = val;
-        else if (!strcmp(a, "--to"))
-            to = val;
-        else if (!strcmp(a, "--out"))
-            out = val;
-        else if (!strcmp(a, "--rig"))
-            rig_spec = val;
-        else if (!strcmp(a, "--rig-joints"))
-            rig_joints = val;
-        else if (!strcmp(a, "--report"))
-            report = val;
-        else if (!strcmp(a, "--place")) {
-            place = mdc_place_parse(val);
-            if (place < 0) {
-                fprintf(stderr, "mdc complete: --place %s: expected align, translate or none\n",
-                        val);
-                return 2;
-            }
-        } else if (!strcmp(a, "--gap")) {
-            if (mdc_cli_int("complete", a, val, 1, 100000, &gap)) return 2;
-        } else if (!strcmp(a, "--threads")) {
-            if (mdc_cli_int("complete", a, val, 1, 256, &v)) return 2;
-            threads = (int) v;
-        } else {
-            fprintf(stderr, "mdc complete: unknown option %s\n", a);
-            usage(stderr);
-            return 2;
-        }
-    }
-    if (!model || !from || !to || !out || gap < 0) {
-        fprintf(stderr, "mdc complete: --model, --from, --to, --gap and --out are required\n");
-        usage(stderr);
-        return 2;
-    }
+    int pr = parse_args(argc, argv);
+    if (pr != 0) return pr > 0 ? 0 : 2;
+    const char *model = opt.model, *from = opt.from, *to = opt.to, *out = opt.out,
+               *rig_spec = opt.rig_spec, *rig_joints = opt.rig_joints, *report = opt.report;
+    int place = opt.place, whole = opt.whole, threads = opt.threads;
+    long gap = opt.gap;
+    mdc_transition_params_t p = opt.p;
+    mdc_read_opts_t ro = opt.ro;
     p.gap = (int) gap;
     if (report && access(report, F_OK) != 0) {
         /* the folder must exist: checked before sampling, so nothing is written on a typo */

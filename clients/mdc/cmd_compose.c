@@ -31,38 +31,6 @@
 
 #define MAX_SENSORS 16
 
-static void usage(FILE *f) {
-    fprintf(f,
-            "usage: mdc compose --model M CLIP [--gap N] [--trim A:B] CLIP ... --out OUT "
-            "[options]\n"
-            "  CLIP             a motion file (.bvh, .json, .csv); at least two\n"
-            "  --gap N          after a clip: frames generated between it and the next clip;\n"
-            "                   before the first clip: the default for every junction (60)\n"
-            "  --trim A:B       after a clip: use only its frames [A, B); A or B may be empty\n"
-            "                   (start / end), a value with an 's' suffix is in seconds, else\n"
-            "                   in frames at the model rate (e.g. --trim 1.5s:6s)\n"
-            "  --out FILE       the whole sequence: .bvh, .json or .csv\n"
-            "options:\n"
-            "  --place MODE     align (default: turn and move each clip to continue the last)\n"
-            "                   | translate (move only) | none (clips stay where they are)\n"
-            "  --samples K      independent samples (sample k > 0 goes to "
-            "NAME_sK.EXT)\n" MDC_CLI_TRANSITION_OPTS_USAGE
-            "                   (junction k draws from a seed derived from --seed)\n"
-            "  --sensor SPEC    virtual IMU over the whole sequence (repeatable; grammar of\n"
-            "                   `mdc imu --help`), e.g. --sensor l_wrist:bmi160\n"
-            "  --imu-out FILE   IMU output .csv (default OUT stem + _imu.csv)\n"
-            "  --imu-rate HZ    sensor rate (default 100)\n"
-            "  --imu-cutoff HZ  IMU derivative estimator cut-off (default min(6, model rate/3))\n"
-            "  --imu-raw        IMU from the motion as given, no estimator (docs/IMU.md)\n"
-            "  --plot FILE.svg  IMU plot with the generated junctions shaded\n" MDC_CLI_RIG_USAGE
-            "                   (default: a when clip 1 and OUT are .bvh, else none;\n"
-            "                   a = clip 1, b = clip 2)\n" MDC_CLI_RIG_JOINTS_USAGE
-            "  --threads T      BLAS threads (default: all cores)\n"
-            "  --quiet          no progress line\n"
-            "Input flags below apply to the clips listed after them (give them again to\n"
-            "change them for later clips).\n" MDC_CLI_READ_OPTS_USAGE);
-}
-
 static int quiet;
 
 static void on_progress(void *user, int done, int total) {
@@ -176,123 +144,200 @@ static int write_plot(const mdc_imu_output_t *o, const int *parts, int n_parts, 
     return rc;
 }
 
-static int run(int argc, char **argv) {
-    const char *model = NULL, *out = NULL, *imu_out = NULL, *plot = NULL;
-    const char *rig_spec = NULL, *rig_joints = NULL;
+/* The command line: rows point into opt (filled by parse_args); usage() lists them. Clips
+ * and the --gap / --trim after them are read in order, each clip with the input flags in
+ * force where it was listed. */
+static struct {
+    const char *model, *out, *imu_out, *plot, *rig_spec, *rig_joints;
     const char *specs[MAX_SENSORS];
-    int n_specs = 0, threads = 0, place = MDC_PLACE_ALIGN;
-    double imu_rate = 100.0, imu_cutoff = 0.0;
-    int imu_raw = 0;
-    long default_gap = 60, v;
-    mdc_transition_params_t tp = mdc_transition_default_params();
-    clip_arg_t *ca = calloc((size_t) argc, sizeof *ca);
-    int n_clips = 0;
-    mdc_read_opts_t ro = mdc_read_opts_default();
-    if (!ca) return 1;
+    int n_specs, threads, place, imu_raw;
+    double imu_rate, imu_cutoff;
+    long default_gap;
+    mdc_transition_params_t tp;
+    clip_arg_t *ca;
+    int n_clips;
+    mdc_read_opts_t ro;
+    mdc_cli_read_rows_t rr;
+    mdc_cli_sample_rows_t sr;
+} opt;
+
+static int opt_gap(const char *val, void *user) {
+    (void) user;
+    long v;
+    if (mdc_cli_int("compose", "--gap", val, 1, MDC_TRANSITION_MAX_GAP, &v)) return -1;
+    if (opt.n_clips == 0)
+        opt.default_gap = v;
+    else if (opt.ca[opt.n_clips - 1].gap >= 0) {
+        fprintf(stderr, "mdc compose: two --gap after clip %s\n", opt.ca[opt.n_clips - 1].path);
+        return -1;
+    } else
+        opt.ca[opt.n_clips - 1].gap = v;
+    return 0;
+}
+
+static int opt_trim(const char *val, void *user) {
+    (void) user;
+    if (opt.n_clips == 0 || opt.ca[opt.n_clips - 1].trim) {
+        fprintf(stderr, "mdc compose: --trim must follow a clip (once per clip)\n");
+        return -1;
+    }
+    opt.ca[opt.n_clips - 1].trim = val;
+    return 0;
+}
+
+static int opt_place(const char *val, void *user) {
+    (void) user;
+    if ((opt.place = mdc_place_parse(val)) < 0) {
+        fprintf(stderr, "mdc compose: --place: expected align, translate or none, got '%s'\n", val);
+        return -1;
+    }
+    return 0;
+}
+
+static int opt_sensor(const char *val, void *user) {
+    (void) user;
+    if (opt.n_specs == MAX_SENSORS) {
+        fprintf(stderr, "mdc compose: at most %d sensors\n", MAX_SENSORS);
+        return -1;
+    }
+    opt.specs[opt.n_specs++] = val;
+    return 0;
+}
+
+static int opt_imu_cutoff(const char *val, void *user) {
+    (void) user;
+    return mdc_cli_imu_cutoff("compose", "--imu-cutoff", val, &opt.imu_cutoff);
+}
+
+static const mdcc_opt_t options[] = {
+    MDCC_TEXT("CLIP", "a motion file (.bvh, .json, .csv); at least two"),
+    MDCC_FN("--gap", "--gap N",
+            "after a clip: frames generated between it and the next clip;\n"
+            "before the first clip: the default for every junction (60)",
+            opt_gap, NULL),
+    MDCC_FN("--trim", "--trim A:B",
+            "after a clip: use only its frames [A, B); A or B may be empty\n"
+            "(start / end), a value with an 's' suffix is in seconds, else\n"
+            "in frames at the model rate (e.g. --trim 1.5s:6s)",
+            opt_trim, NULL),
+    MDCC_STRING("--out", "--out FILE", "the whole sequence: .bvh, .json or .csv", &opt.out),
+    MDCC_TEXT(NULL, "options:"),
+    MDCC_FN("--place", "--place MODE",
+            "align (default: turn and move each clip to continue the last)\n"
+            "| translate (move only) | none (clips stay where they are)",
+            opt_place, NULL),
+    MDCC_TEXT("--samples K", "independent samples (sample k > 0 goes to NAME_sK.EXT)"),
+    MDC_CLI_SAMPLE_GROUP(opt.sr),
+    MDCC_TEXT("", "(junction k draws from a seed derived from --seed)"),
+    MDCC_FN("--sensor", "--sensor SPEC",
+            "virtual IMU over the whole sequence (repeatable; grammar of\n"
+            "`mdc imu --help`), e.g. --sensor l_wrist:bmi160",
+            opt_sensor, NULL),
+    MDCC_STRING("--imu-out", "--imu-out FILE", "IMU output .csv (default OUT stem + _imu.csv)",
+                &opt.imu_out),
+    MDCC_DOUBLE("--imu-rate", "--imu-rate HZ", "sensor rate (default 100)", &opt.imu_rate, 1,
+                10000),
+    MDCC_FN("--imu-cutoff", "--imu-cutoff HZ",
+            "IMU derivative estimator cut-off (default min(6, model rate/3))", opt_imu_cutoff,
+            NULL),
+    MDCC_FLAG("--imu-raw", "--imu-raw", "IMU from the motion as given, no estimator (docs/IMU.md)",
+              &opt.imu_raw),
+    MDCC_STRING("--plot", "--plot FILE.svg", "IMU plot with the generated junctions shaded",
+                &opt.plot),
+    MDCC_STRING("--rig", MDC_CLI_RIG_LABEL,
+                MDC_CLI_RIG_HELP "\n(default: a when clip 1 and OUT are .bvh, else none;\n"
+                                 "a = clip 1, b = clip 2)",
+                &opt.rig_spec),
+    MDCC_STRING("--rig-joints", MDC_CLI_RIG_JOINTS_LABEL, MDC_CLI_RIG_JOINTS_HELP,
+                &opt.rig_joints),
+    MDCC_INT("--threads", "--threads T", "BLAS threads (default: all cores)", &opt.threads, 1,
+             256),
+    MDCC_FLAG("--quiet", "--quiet", "no progress line", &quiet),
+    MDCC_TEXT(NULL, "Input flags below apply to the clips listed after them (give them again to\n"
+                    "change them for later clips)."),
+    MDC_CLI_READ_GROUPS(opt.rr),
+    /* --model is in the usage line */
+    MDCC_STRING("--model", NULL, NULL, &opt.model),
+};
+
+static void usage(FILE *f) {
+    fprintf(f, "usage: mdc compose --model M CLIP [--gap N] [--trim A:B] CLIP ... --out OUT "
+               "[options]\n");
+    mdcc_opt_help(f, options, MDCC_N(options), 17);
+}
+
+static const mdcc_opt_style_t style = {
+    .prog = "mdc compose",
+    .numbers = MDCC_NUM_MDC,
+    .missing = "%s: %s needs a value\n",
+    .unknown = "%s: unknown option %s\n",
+    .unknown_last_missing = 1,
+    .usage = usage,
+};
+
+/* 0 parsed, 1 --help printed, -1 usage error (printed); opt.ca is allocated in every case. */
+static int parse_args(int argc, char **argv) {
+    opt.place = MDC_PLACE_ALIGN;
+    opt.imu_rate = 100.0;
+    opt.default_gap = 60;
+    opt.tp = mdc_transition_default_params();
+    opt.ro = mdc_read_opts_default();
+    mdc_cli_read_rows(&opt.rr, &opt.ro);
+    mdc_cli_sample_rows(&opt.sr, &opt.tp, 64);
+    if (!(opt.ca = calloc((size_t) argc, sizeof *opt.ca))) return -2;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (a[0] != '-' || a[1] == 0) {
+            if (opt.n_clips == MDC_COMPOSE_MAX_CLIPS) {
+                fprintf(stderr, "mdc compose: at most %d clips\n", MDC_COMPOSE_MAX_CLIPS);
+                return -1;
+            }
+            opt.ca[opt.n_clips++] = (clip_arg_t){a, NULL, -1, opt.ro};
+            continue;
+        }
+        int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_HELP) {
+            usage(stdout);
+            return 1;
+        }
+        if (rc != 0) return -1;
+    }
+    if (!opt.model || !opt.out || opt.n_clips < 2) {
+        fprintf(stderr, "mdc compose: --model, --out and at least two clips are required\n");
+        usage(stderr);
+        return -1;
+    }
+    if (opt.imu_raw && opt.imu_cutoff > 0) {
+        fprintf(stderr, "mdc compose: --imu-raw and --imu-cutoff exclude each other\n");
+        return -1;
+    }
+    if ((opt.imu_out || opt.plot) && opt.n_specs == 0) {
+        fprintf(stderr, "mdc compose: --imu-out and --plot need at least one --sensor\n");
+        return -1;
+    }
+    return 0;
+}
+
+static int run(int argc, char **argv) {
+    int pr = parse_args(argc, argv);
+    clip_arg_t *ca = opt.ca;
+    if (pr != 0) {
+        free(ca);
+        return pr == 1 ? 0 : pr == -2 ? 1 : 2;
+    }
+    const char *model = opt.model, *out = opt.out, *imu_out = opt.imu_out, *plot = opt.plot;
+    const char *rig_spec = opt.rig_spec, *rig_joints = opt.rig_joints;
+    const char *const *specs = opt.specs;
+    int n_specs = opt.n_specs, threads = opt.threads, place = opt.place, imu_raw = opt.imu_raw;
+    double imu_rate = opt.imu_rate, imu_cutoff = opt.imu_cutoff;
+    long default_gap = opt.default_gap;
+    mdc_transition_params_t tp = opt.tp;
+    int n_clips = opt.n_clips;
 #define FAIL2()                                                                                    \
     do {                                                                                           \
         free(ca);                                                                                  \
         return 2;                                                                                  \
     } while (0)
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            usage(stdout);
-            free(ca);
-            return 0;
-        }
-        if (!strcmp(a, "--quiet")) {
-            quiet = 1;
-            continue;
-        }
-        if (!strcmp(a, "--imu-raw")) {
-            imu_raw = 1;
-            continue;
-        }
-        if (a[0] != '-' || a[1] == 0) {
-            if (n_clips == MDC_COMPOSE_MAX_CLIPS) {
-                fprintf(stderr, "mdc compose: at most %d clips\n", MDC_COMPOSE_MAX_CLIPS);
-                FAIL2();
-            }
-            ca[n_clips++] = (clip_arg_t){a, NULL, -1, ro};
-            continue;
-        }
-        int r = mdc_cli_read_opt(argc, argv, &i, &ro);
-        if (r == 0) r = mdc_cli_transition_opt("compose", argc, argv, &i, &tp, 64);
-        if (r < 0) FAIL2();
-        if (r > 0) continue;
-        if (i + 1 >= argc) {
-            fprintf(stderr, "mdc compose: %s needs a value\n", a);
-            FAIL2();
-        }
-        const char *val = argv[++i];
-        if (!strcmp(a, "--model"))
-            model = val;
-        else if (!strcmp(a, "--out"))
-            out = val;
-        else if (!strcmp(a, "--rig"))
-            rig_spec = val;
-        else if (!strcmp(a, "--rig-joints"))
-            rig_joints = val;
-        else if (!strcmp(a, "--gap")) {
-            if (mdc_cli_int("compose", a, val, 1, MDC_TRANSITION_MAX_GAP, &v)) FAIL2();
-            if (n_clips == 0)
-                default_gap = v;
-            else if (ca[n_clips - 1].gap >= 0) {
-                fprintf(stderr, "mdc compose: two --gap after clip %s\n", ca[n_clips - 1].path);
-                FAIL2();
-            } else
-                ca[n_clips - 1].gap = v;
-        } else if (!strcmp(a, "--trim")) {
-            if (n_clips == 0 || ca[n_clips - 1].trim) {
-                fprintf(stderr, "mdc compose: --trim must follow a clip (once per clip)\n");
-                FAIL2();
-            }
-            ca[n_clips - 1].trim = val;
-        } else if (!strcmp(a, "--place")) {
-            if ((place = mdc_place_parse(val)) < 0) {
-                fprintf(stderr,
-                        "mdc compose: --place: expected align, translate or none, got "
-                        "'%s'\n",
-                        val);
-                FAIL2();
-            }
-        } else if (!strcmp(a, "--sensor")) {
-            if (n_specs == MAX_SENSORS) {
-                fprintf(stderr, "mdc compose: at most %d sensors\n", MAX_SENSORS);
-                FAIL2();
-            }
-            specs[n_specs++] = val;
-        } else if (!strcmp(a, "--imu-out"))
-            imu_out = val;
-        else if (!strcmp(a, "--imu-rate")) {
-            if (mdc_cli_double("compose", a, val, 1, 10000, &imu_rate)) FAIL2();
-        } else if (!strcmp(a, "--imu-cutoff")) {
-            if (mdc_cli_imu_cutoff("compose", a, val, &imu_cutoff)) FAIL2();
-        } else if (!strcmp(a, "--plot"))
-            plot = val;
-        else if (!strcmp(a, "--threads")) {
-            if (mdc_cli_int("compose", a, val, 1, 256, &v)) FAIL2();
-            threads = (int) v;
-        } else {
-            fprintf(stderr, "mdc compose: unknown option %s\n", a);
-            usage(stderr);
-            FAIL2();
-        }
-    }
-    if (!model || !out || n_clips < 2) {
-        fprintf(stderr, "mdc compose: --model, --out and at least two clips are required\n");
-        usage(stderr);
-        FAIL2();
-    }
-    if (imu_raw && imu_cutoff > 0) {
-        fprintf(stderr, "mdc compose: --imu-raw and --imu-cutoff exclude each other\n");
-        FAIL2();
-    }
-    if ((imu_out || plot) && n_specs == 0) {
-        fprintf(stderr, "mdc compose: --imu-out and --plot need at least one --sensor\n");
-        FAIL2();
-    }
     mdc_imu_sensor_t sensors[MAX_SENSORS];
     mdc_error_t err = {{0}};
     for (int i = 0; i < n_specs; i++)

@@ -13,6 +13,15 @@
  *   }
  *   mdc_motion_read_opts(path, &ro, model_rate, &m, &err);
  *
+ * The table way (every command): the flags as rows of an option table (clients/common/opts.h),
+ * with their help rows and their own messages ("mdc: --rate ..."):
+ *
+ *   mdc_cli_read_rows_t rr;
+ *   mdc_cli_read_rows(&rr, &ro);
+ *   mdcc_opt_t table[] = { ...the command's rows..., MDC_CLI_READ_GROUPS(rr) };
+ *
+ * A command's own row for a flag (mdc imu's --rate) goes before the groups and wins.
+ *
  * Flags (each also as --flag=VALUE): --skeleton MAP (the BVH mapping table, for every BVH
  * the process reads: mdc_skelmap_set_preferred), --rate HZ and --in-rate HZ (rate of a file
  * that carries none), --units m|cm|mm|FACTOR, --axes yup|zup|camera, --key NAME, --smooth HZ, --center,
@@ -23,7 +32,22 @@
 #ifndef MDC_CLI_READOPTS_H
 #define MDC_CLI_READOPTS_H
 
+#include "opts.h"
 #include "pose_input.h"
+
+/* The rows: skeleton (the "BVH input" heading and --skeleton), pose (the position-file
+ * heading and the other flags); they point into the mdc_read_opts_t given. */
+typedef struct mdc_cli_read_rows {
+    mdcc_opt_t skeleton[2];
+    mdcc_opt_t pose[10];
+} mdc_cli_read_rows_t;
+void mdc_cli_read_rows(mdc_cli_read_rows_t *r, mdc_read_opts_t *o);
+/* "mdc: --flag needs a value", --flag=VALUE accepted. */
+extern const mdcc_opt_style_t mdc_cli_read_style;
+#define MDC_CLI_READ_GROUPS(r)                                                                     \
+    MDCC_GROUP((r).skeleton, MDCC_N((r).skeleton), &mdc_cli_read_style),                           \
+        MDCC_GROUP((r).pose, MDCC_N((r).pose), &mdc_cli_read_style)
+#define MDC_CLI_POSE_GROUP(r) MDCC_GROUP((r).pose, MDCC_N((r).pose), &mdc_cli_read_style)
 
 /* Consumes argv[*i] (and its value) when it is one of the flags above: returns 1 and leaves
  * *i on the last consumed argument; 0 when argv[*i] is not one of them; -1 on a bad or

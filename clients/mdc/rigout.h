@@ -73,11 +73,15 @@ int mdc_cli_rig_write_compose(const char *cmd, const mdc_cli_rig_t *r, const str
                               int n_clips, int sample, const char *path, const char *joints_path,
                               int verbose);
 
-#define MDC_CLI_RIG_USAGE                                                                          \
-    "  --rig a|b|none|FILE.bvh  skeleton of a .bvh output: clip A's (a) or B's (b) own rig,\n"     \
-    "                   any humanoid BVH, or none (mdc's 17 joints at the model rate);\n"          \
-    "                   a rig output runs at the rig's frame rate (docs/RIGS.md)\n"
-#define MDC_CLI_RIG_JOINTS_USAGE                                                                   \
-    "  --rig-joints F.json  also every rig joint's position per frame, and the 17 points\n"        \
-    "                   against the solve's targets (for checks in other tools)\n"
+/* The help of --rig (label MDC_CLI_RIG_LABEL; a command adds its default as a line) and of
+ * --rig-joints, as option-row help (clients/common/opts.h). */
+#define MDC_CLI_RIG_LABEL "--rig a|b|none|FILE.bvh"
+#define MDC_CLI_RIG_HELP                                                                           \
+    "skeleton of a .bvh output: clip A's (a) or B's (b) own rig,\n"                                \
+    "any humanoid BVH, or none (mdc's 17 joints at the model rate);\n"                             \
+    "a rig output runs at the rig's frame rate (docs/RIGS.md)"
+#define MDC_CLI_RIG_JOINTS_LABEL "--rig-joints F.json"
+#define MDC_CLI_RIG_JOINTS_HELP                                                                    \
+    "also every rig joint's position per frame, and the 17 points\n"                               \
+    "against the solve's targets (for checks in other tools)"
 #endif

@@ -1,5 +1,8 @@
 /*
  * sampleopts.c - shared transition and sampler flags (see sampleopts.h).
+ *
+ * Design. The rows and mdc_cli_transition_opt take the same flags with the same ranges and
+ * messages; the rows are the table way, the function the loop way for code without a table.
  */
 #include "sampleopts.h"
 
@@ -78,4 +81,41 @@ int mdc_cli_transition_opt(const char *cmd, int argc, char **argv, int *i,
         p->fut = (int) v;
     }
     return 1;
+}
+
+static const char *const sampler_names[] = {"ddim", "ddpm", NULL};
+static const int sampler_values[] = {MDC_SAMPLER_DDIM, MDC_SAMPLER_DDPM};
+/* In the order of the message; mdc_pad_parse's names. */
+static const char *const pad_names[] = {"both", "last", "repeat", "zero", "linear", NULL};
+static const int pad_values[] = {MDC_PAD_BOTH_ENDS, MDC_PAD_LAST_FRAME, MDC_PAD_REPEAT,
+                                 MDC_PAD_ZERO, MDC_PAD_LINEAR};
+
+void mdc_cli_sample_rows(mdc_cli_sample_rows_t *r, mdc_transition_params_t *p, int max_samples) {
+    const mdc_cli_sample_rows_t rows = {{
+        MDCC_INT("--samples", NULL, NULL, &p->n_samples, 1, max_samples),
+        MDCC_INT("--steps", "--steps S", "sampler steps (default 100)", &p->sample.steps, 1,
+                 100000),
+        MDCC_CHOICE("--sampler", "--sampler NAME", "ddim (default) | ddpm", &p->sample.sampler,
+                    sampler_names, sampler_values),
+        MDCC_DOUBLE("--eta", "--eta E", "DDIM eta in [0, 1] (default 0)", &p->sample.eta, 0, 1),
+        MDCC_INT64("--seed", "--seed S", "seed (default 0)", &p->sample.seed, 0, 0x7fffffffL),
+        MDCC_CHOICE("--pad", "--pad NAME", "both (default) | last | repeat | zero | linear",
+                    &p->pad, pad_names, pad_values),
+        MDCC_INT("--his", "--his H", "context frames before each gap (default: the model's t_his)",
+                 &p->his, 1, 100000),
+        MDCC_INT("--fut", "--fut F", "context frames after each gap (default: the model's t_fut)",
+                 &p->fut, 1, 100000),
+        MDCC_SET("--no-blend", "--no-blend", "the network's frames without seam blending",
+                 &p->seam_blend, 0),
+        MDCC_SET("--no-bone-fix", "--no-bone-fix", "the network's bone lengths (default: the clips')",
+                 &p->bone_fix, 0),
+        MDCC_SET("--no-foot-fix", "--no-foot-fix",
+                 "no contact-aware foot solve (default: feet pinned, above the floor)",
+                 &p->foot_fix, 0),
+        MDCC_SET("--no-limits", "--no-limits",
+                 "knees and elbows as generated (default: no backward knee, no elbow\n"
+                 "folded below 36 degrees; core/poselimits.h)",
+                 &p->limits, 0),
+    }};
+    *r = rows;
 }

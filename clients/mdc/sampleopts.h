@@ -13,11 +13,27 @@
  * --pad both|last|repeat|zero|linear, --his H, --fut F, --no-blend, --no-bone-fix,
  * --no-foot-fix, --no-limits.
  * MDC_CLI_TRANSITION_OPTS_USAGE is their help text.
+ *
+ * The table way: mdc_cli_sample_rows fills a group of option rows (clients/common/opts.h)
+ * whose help is MDC_CLI_TRANSITION_OPTS_USAGE; --samples is parsed but not listed (each
+ * command says what its samples are). The rows print in the command's style.
+ *
+ *   mdc_cli_sample_rows_t sr;
+ *   mdc_cli_sample_rows(&sr, &p, 1024);
+ *   mdcc_opt_t table[] = { ..., MDC_CLI_SAMPLE_GROUP(sr), ... };
  */
 #ifndef MDC_CLI_SAMPLEOPTS_H
 #define MDC_CLI_SAMPLEOPTS_H
 
+#include "opts.h"
 #include "transition.h"
+
+typedef struct mdc_cli_sample_rows {
+    mdcc_opt_t rows[12];
+} mdc_cli_sample_rows_t;
+/* Rows into *p; --samples K in [1, max_samples]. */
+void mdc_cli_sample_rows(mdc_cli_sample_rows_t *r, mdc_transition_params_t *p, int max_samples);
+#define MDC_CLI_SAMPLE_GROUP(r) MDCC_GROUP((r).rows, MDCC_N((r).rows), NULL)
 
 /* 1: argv[*i] (and its value) consumed, *i on the last one; 0: not one of these flags;
  * -1: bad or missing value, after printing "mdc CMD: --flag: ..." to stderr. */
