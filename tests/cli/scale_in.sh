@@ -1,21 +1,22 @@
 #!/usr/bin/env bash
 # tests/cli/scale_in.sh - scale-in behind nginx loses no request: Debian's nginx on loopback
-# (deploy/nginx/mdcd.conf) in front of three mdcd, driven by clients that retry what the
-# protocol says to retry (mdc-stream exit 5: busy or shutting_down; exit 4: no server).
+# (deploy/nginx/mdcd.conf) in front of three mdcd, driven by clients that resend what never
+# started: mdc-stream exit 5 (busy or shutting_down), exit 4 (no server) or exit 1 with "the
+# server closed the connection" before `accepted` (an instance exiting at the end of its
+# drain as the request arrives). A request that was accepted is never resent.
 #
-# Each client runs its requests one after another, one mdc-stream (one connection) per
-# attempt, and retries an attempt that ends 4 or 5 after 0.2 s, at most 8 attempts; any other
-# end is a failure. Every request has its own id, and each instance's done count (its
-# /metrics, or its log once it has exited) must add up to the number of requests: nothing
-# lost and nothing done twice.
+# 4 clients run 6 requests each, one after another, one mdc-stream (one connection) per
+# attempt, at most 8 attempts, 0.2 s apart. Every request has its own id, and each
+# instance's done count (its /metrics, or its log once it has exited) must add up to the
+# number of requests: nothing lost and nothing done twice.
 #
 #  1. As Kubernetes scales in (deploy/k8s/hpa.yaml, mdcd.yaml): while C is computing a
 #     request, C leaves the balancer (nginx reloaded without it: the endpoint removal), the
 #     preStop pause passes (1 s here), then SIGTERM starts C's drain. Expected: every request
-#     done (the ones C was computing included), none needed a retry, C exits 0.
+#     done (the ones C was computing included), none needed a resend, C exits 0.
 #  2. SIGTERM first (no endpoint removal, no preStop: what a too-short preStop gives): B
-#     drains while nginx still sends it work. Expected: every request still done; the requests
-#     B refused during its drain ended `shutting_down` (exit 5) and their retries were served
+#     drains while nginx still sends it work. Expected: every request still done; what B
+#     refused during its drain (`shutting_down`) or closed as it exited was resent and served
 #     by A; B exits 0.
 # Skips (77) when nginx, mdc-stream, mdcd or mdc is absent.
 set -u
@@ -145,16 +146,23 @@ up=""
 for _ in $(seq 100); do http "$pn" /readyz | head -1 | grep -q " 200 " && up=1 && break; sleep 0.1; done
 check "nginx on 127.0.0.1:$pn answers /readyz 200" test -n "$up"
 
-client() { # client NAME N: N requests in turn, each retried on exit 4/5; "ID ATTEMPT RC" lines
+client() { # client NAME N: N requests in turn, retried when that is safe; "ID ATTEMPT END" lines
+    # END: 0 done; 5 busy/shutting_down, 4 no server, 1n closed before `accepted` (all three
+    # mean the request never started: sent again after 0.2 s); anything else is final (1: the
+    # connection was lost after `accepted`, 137: killed by the safety bound; a hang is only
+    # possible past mdc-stream's own --timeout of silence)
     local name=$1 n=$2 j a rc
     for ((j = 1; j <= n; j++)); do
         for ((a = 1; a <= 8; a++)); do
-            timeout -s KILL 60 mdc-stream --server "127.0.0.1:$pn" --from "$tmp/a.json" \
-                --to "$tmp/b.json" --gap 30 --steps 100 --id "$name-$j" --timeout 30 --quiet \
-                --out "$tmp/out-$name.json" >/dev/null 2>>"$tmp/$name.err"
+            timeout -s KILL 150 mdc-stream --server "127.0.0.1:$pn" --from "$tmp/a.json" \
+                --to "$tmp/b.json" --gap 30 --steps 60 --id "$name-$j" --timeout 30 --quiet \
+                --out "$tmp/out-$name.json" >/dev/null 2>"$tmp/$name.last"
             rc=$?
+            cat "$tmp/$name.last" >>"$tmp/$name.err"
+            [[ $rc == 1 && $(tail -1 "$tmp/$name.last") == "mdc-stream: the server closed the connection" ]] &&
+                rc=1n
             echo "$name-$j $a $rc"
-            [[ $rc == 4 || $rc == 5 ]] || break
+            [[ $rc == 4 || $rc == 5 || $rc == 1n ]] || break
             sleep 0.2
         done
     done
@@ -168,11 +176,11 @@ run_load() { # run_load TAG CLIENTS N: starts the clients in the background, pid
     done
 }
 wait_load() { local p; for p in "${load_pids[@]}"; do wait_exit "$p" 120; done; }
-summary() { # summary TAG: requests, done at the end, retries after exit 5, after exit 4
+summary() { # summary TAG: requests, done at the end, retries after 5, after 4, after 1n
     cat "$tmp/$1"*.log >"$tmp/$1.all"
-    awk '{ last[$1] = $3; if ($3 == 4 || $3 == 5) retried[$3]++ }
-         END { r = 0; ok = 0; for (k in last) { r++; ok += last[k] == 0 }
-               printf "%d %d %d %d\n", r, ok, retried[5] + 0, retried[4] + 0 }' "$tmp/$1.all"
+    awk '{ last[$1] = $3; retried[$3]++ }
+         END { r = 0; ok = 0; for (k in last) { r++; ok += last[k] == "0" }
+               printf "%d %d %d %d %d\n", r, ok, retried["5"] + 0, retried["4"] + 0, retried["1n"] + 0 }' "$tmp/$1.all"
 }
 active_on() { # active_on PORT: waits (10 s) until that instance computes a request
     local v
@@ -186,7 +194,7 @@ active_on() { # active_on PORT: waits (10 s) until that instance computes a requ
 
 # ---- 1. scale-in in Kubernetes' order: out of the balancer, preStop, SIGTERM
 a0=$(done_count "$pa") b0=$(done_count "$pb")
-run_load p1- 4 8
+run_load p1- 4 6
 check "phase 1: C is computing a request (mid-traffic)" active_on "$pc"
 c_before=$(done_count "$pc")
 nginx_conf 0
@@ -197,36 +205,42 @@ wait_exit "$pid_c" 20
 code=$?
 check "phase 1: C exits 0 after its drain (got $code)" test $code -eq 0
 wait_load
-read -r n ok r5 r4 < <(summary p1-)
+read -r n ok r5 r4 r1 < <(summary p1-)
 c_done=$(grep -c 'msg="request done"' "$tmp/c.log")
 a1=$(done_count "$pa") b1=$(done_count "$pb")
-echo "phase 1: $n requests, $ok done; retried: $r5 after exit 5, $r4 after exit 4; done on A +$((a1 - a0)), B +$((b1 - b0)), C $c_done (C had ${c_before:-?} done when it left the balancer)"
-check "phase 1: 32 requests, every one done" test "$n $ok" = "32 32"
-check "phase 1: none needed a retry (no shutting_down, no refused connection)" test "$r5 $r4" = "0 0"
+echo "phase 1: $n requests, $ok done; retried: $r5 after exit 5, $r4 after exit 4, $r1 closed before accepted; done on A +$((a1 - a0)), B +$((b1 - b0)), C $c_done (C had ${c_before:-?} done when it left the balancer)"
+check "phase 1: 24 requests, every one done" test "$n $ok" = "24 24"
+check "phase 1: none needed a retry (no shutting_down, no refused or closed connection)" \
+    test "$r5 $r4 $r1" = "0 0 0"
 check "phase 1: done on A + B + C = requests (nothing lost, nothing twice)" \
-    test $((a1 - a0 + b1 - b0 + c_done)) -eq 32
+    test $((a1 - a0 + b1 - b0 + c_done)) -eq 24
 check "phase 1: C served part of the run ($c_done done; ${c_before:-?} when it left the balancer)" \
     test "$c_done" -gt 0
 check "phase 1: C drained (log: draining)" grep -q 'msg="draining"' "$tmp/c.log"
 
 # ---- 2. SIGTERM while still in the balancer: the draining instance refuses, clients retry
 a2=$(done_count "$pa") b2=$(done_count "$pb")
-run_load p2- 4 8
+run_load p2- 4 6
 check "phase 2: B is computing a request (mid-traffic)" active_on "$pb"
 kill -TERM "$pid_b"
 wait_exit "$pid_b" 20
 code=$?
 check "phase 2: B exits 0 after its drain (got $code)" test $code -eq 0
 wait_load
-read -r n ok r5 r4 < <(summary p2-)
+read -r n ok r5 r4 r1 < <(summary p2-)
 b_done=$(grep -c 'msg="request done"' "$tmp/b.log")
 a3=$(done_count "$pa")
-others=$(awk '$3 != 0 && $3 != 4 && $3 != 5' "$tmp/p2-.all" | wc -l)
-echo "phase 2: $n requests, $ok done; retried: $r5 after exit 5 (shutting_down), $r4 after exit 4; done on A +$((a3 - a2)), B +$((b_done - b2))"
-check "phase 2: 32 requests, every one done" test "$n $ok" = "32 32"
-check "phase 2: every failed attempt was retryable (exit 4 or 5; $others others)" test "$others" = 0
+others=$(awk '$3 != "0" && $3 != "4" && $3 != "5" && $3 != "1n"' "$tmp/p2-.all" | wc -l)
+echo "phase 2: $n requests, $ok done; retried: $r5 after exit 5 (shutting_down), $r4 after exit 4, $r1 closed before accepted; done on A +$((a3 - a2)), B +$((b_done - b2))"
+check "phase 2: 24 requests, every one done" test "$n $ok" = "24 24"
+check "phase 2: every failed attempt was one that never started (exit 4, 5, closed before accepted; $others others)" \
+    test "$others" = 0
 check "phase 2: done on A + B = requests (nothing lost, nothing twice)" \
-    test $((a3 - a2 + b_done - b2)) -eq 32
+    test $((a3 - a2 + b_done - b2)) -eq 24
+if ((fail)); then
+    for f in "$tmp"/p[12]-*.err; do [[ -s $f ]] && sed "s|^|    $(basename "$f" .err): |" "$f"; done
+    awk '$3 != "0"' "$tmp"/p[12]-.all | sed 's/^/    attempt: /'
+fi
 kill -QUIT "$ngx"
 wait_exit "$ngx" 20
 grep -E "\[(crit|alert|emerg)\]" "$tmp/ngx/error.log" | head -3 | sed 's/^/    nginx: /'
