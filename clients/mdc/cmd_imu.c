@@ -28,39 +28,6 @@
 
 #define MAX_SENSORS 32
 
-static void usage(FILE *f) {
-    fprintf(f, "usage: mdc imu --in MOTION --sensor SPEC [--sensor SPEC ...] --out OUT [options]\n"
-               "       mdc imu --bench [--rate HZ]      time 6 sensors on a 10 s clip\n"
-               "       mdc imu --list                   presets and segments\n"
-               "  --in FILE        motion: .bvh, .json, .csv, .npy or .npz (17-joint layout)\n"
-               "  --sensor SPEC    JOINT[:PRESET][@key=value]...  e.g. l_wrist:bmi160\n"
-               "                   keys: offset=x,y,z (m, segment frame), rot=ax,ay,az (deg),\n"
-               "                   seg=SEGMENT, name=NAME, temp=C, acc_range=G, gyro_range=DPS\n"
-               "  --out FILE       .csv (default layout) or .json\n"
-               "options:\n"
-               "  --rate HZ        sensor rate (default 100), independent of the motion rate\n"
-               "  --seed S         noise seed (default 0)\n"
-               "  --mag            add magnetometer channels (uT)\n"
-               "  --mag-field X,Y,Z  Earth field in the world frame, uT (default 0,-36,30)\n"
-               "  --free-accel     world-frame free acceleration (DIP/TransPose) instead of\n"
-               "                   specific force in the sensor frame\n"
-               "  --orientation    also write each sensor's orientation quaternion (w,x,y,z)\n"
-               "  --imu-cutoff HZ  derivative estimator cut-off (default: min(6, motion rate/3);\n"
-               "                   above 0, below half the motion's frame rate; --lowpass is\n"
-               "                   the old name)\n"
-               "  --imu-raw        no estimator: differentiate the motion as given\n"
-               "  --skip N         drop the first N frames (CMU BVH: 1, a synthetic T-pose)\n"
-               "  --band K,W[,FIRST,COUNT]  the motion's generated part: K DCT coefficients over\n"
-               "                   W frames, frames [FIRST, FIRST+COUNT); reported as band limit\n"
-               "  --plot FILE.svg  acceleration and angular velocity over time, per sensor\n"
-               "  --quiet          no summary line\n"
-               "%s"
-               "  (in mdc imu --rate is the sensor rate: give a position file's rate with\n"
-               "  --in-rate HZ)\n"
-               "Definitions: docs/IMU.md.\n",
-            MDC_CLI_READ_OPTS_USAGE);
-}
-
 static void list(void) {
     printf("presets:\n");
     for (int i = 0; i < mdc_imu_hw_preset_count(); i++)
@@ -165,103 +132,152 @@ static int write_plot(const mdc_imu_output_t *o, const char *in, const char *pat
     return rc;
 }
 
-static int run_imu(int argc, char **argv) {
-    const char *in = NULL, *out = NULL, *plot = NULL;
+/* The command line: rows point into opt (filled by parse_args); usage() lists them. */
+static struct {
+    const char *in, *out, *plot;
     const char *specs[MAX_SENSORS];
-    int n_specs = 0, quiet = 0, bench = 0;
-    long skip = 0;
-    double rate = 100.0;
-    long seed = 0;
-    mdc_imu_params_t p = mdc_imu_default_params();
-    mdc_read_opts_t ro = mdc_read_opts_default();
+    int n_specs, quiet, bench, list;
+    long skip, seed;
+    double rate;
+    mdc_imu_params_t p;
+    mdc_read_opts_t ro;
+    mdc_cli_read_rows_t rr;
+} opt;
+
+static int opt_sensor(const char *val, void *user) {
+    (void) user;
+    if (opt.n_specs == MAX_SENSORS) {
+        fprintf(stderr, "mdc imu: at most %d sensors\n", MAX_SENSORS);
+        return -1;
+    }
+    opt.specs[opt.n_specs++] = val;
+    return 0;
+}
+
+static int opt_cutoff(const char *val, void *flag) {
+    return mdc_cli_imu_cutoff("imu", flag, val, &opt.p.cutoff_hz);
+}
+
+static int opt_mag_field(const char *val, void *user) {
+    (void) user;
+    if (parse_list(val, opt.p.mag_field, 3, 3) != 3) {
+        fprintf(stderr, "mdc imu: --mag-field: expected X,Y,Z in uT, got '%s'\n", val);
+        return -1;
+    }
+    return 0;
+}
+
+static int opt_band(const char *val, void *user) {
+    (void) user;
+    double b[4];
+    int nb = parse_list(val, b, 2, 4);
+    if ((nb != 2 && nb != 4) || b[0] < 1 || b[1] < b[0] || b[0] != floor(b[0]) ||
+        b[1] != floor(b[1]) || (nb == 4 && (b[2] < 0 || b[3] < 1))) {
+        fprintf(stderr,
+                "mdc imu: --band: expected K,W or K,W,FIRST,COUNT with "
+                "1 <= K <= W, got '%s'\n",
+                val);
+        return -1;
+    }
+    opt.p.band.n_coef = (int) b[0];
+    opt.p.band.n_window = (int) b[1];
+    if (nb == 4) opt.p.band.gen_first = (int) b[2], opt.p.band.gen_count = (int) b[3];
+    return 0;
+}
+
+static const mdcc_opt_t options[] = {
+    MDCC_STRING("--in", "--in FILE", "motion: .bvh, .json, .csv, .npy or .npz (17-joint layout)",
+                &opt.in),
+    MDCC_FN("--sensor", "--sensor SPEC",
+            "JOINT[:PRESET][@key=value]...  e.g. l_wrist:bmi160\n"
+            "keys: offset=x,y,z (m, segment frame), rot=ax,ay,az (deg),\n"
+            "seg=SEGMENT, name=NAME, temp=C, acc_range=G, gyro_range=DPS",
+            opt_sensor, NULL),
+    MDCC_STRING("--out", "--out FILE", ".csv (default layout) or .json", &opt.out),
+    MDCC_TEXT(NULL, "options:"),
+    MDCC_DOUBLE("--rate", "--rate HZ", "sensor rate (default 100), independent of the motion rate",
+                &opt.rate, 1.0, 100000.0),
+    MDCC_INT64("--seed", "--seed S", "noise seed (default 0)", &opt.seed, 0, 0x7fffffffL),
+    MDCC_FLAG("--mag", "--mag", "add magnetometer channels (uT)", &opt.p.magnetometer),
+    MDCC_FN("--mag-field", "--mag-field X,Y,Z",
+            "Earth field in the world frame, uT (default 0,-36,30)", opt_mag_field, NULL),
+    MDCC_FLAG("--free-accel", "--free-accel",
+              "world-frame free acceleration (DIP/TransPose) instead of\n"
+              "specific force in the sensor frame",
+              &opt.p.free_accel),
+    MDCC_FLAG("--orientation", "--orientation",
+              "also write each sensor's orientation quaternion (w,x,y,z)", &opt.p.orientation),
+    MDCC_FN("--imu-cutoff", "--imu-cutoff HZ",
+            "derivative estimator cut-off (default: min(6, motion rate/3);\n"
+            "above 0, below half the motion's frame rate; --lowpass is\n"
+            "the old name)",
+            opt_cutoff, "--imu-cutoff"),
+    MDCC_FN("--lowpass", NULL, NULL, opt_cutoff, "--lowpass"),
+    MDCC_FLAG("--imu-raw", "--imu-raw", "no estimator: differentiate the motion as given",
+              &opt.p.raw),
+    MDCC_INT64("--skip", "--skip N", "drop the first N frames (CMU BVH: 1, a synthetic T-pose)",
+               &opt.skip, 0, 100000000L),
+    MDCC_FN("--band", "--band K,W[,FIRST,COUNT]",
+            "the motion's generated part: K DCT coefficients over\n"
+            "W frames, frames [FIRST, FIRST+COUNT); reported as band limit",
+            opt_band, NULL),
+    MDCC_STRING("--plot", "--plot FILE.svg",
+                "acceleration and angular velocity over time, per sensor", &opt.plot),
+    MDCC_FLAG("--quiet", "--quiet", "no summary line", &opt.quiet),
+    MDCC_FLAG("--bench", NULL, NULL, &opt.bench),
+    MDCC_FLAG("--list", NULL, NULL, &opt.list),
+    MDC_CLI_READ_GROUPS(opt.rr),
+    MDCC_TEXT(NULL, "  (in mdc imu --rate is the sensor rate: give a position file's rate with\n"
+                    "  --in-rate HZ)\n"
+                    "Definitions: docs/IMU.md."),
+};
+
+static void usage(FILE *f) {
+    fprintf(f, "usage: mdc imu --in MOTION --sensor SPEC [--sensor SPEC ...] --out OUT [options]\n"
+               "       mdc imu --bench [--rate HZ]      time 6 sensors on a 10 s clip\n"
+               "       mdc imu --list                   presets and segments\n");
+    mdcc_opt_help(f, options, MDCC_N(options), 17);
+}
+
+static const mdcc_opt_style_t style = {
+    .prog = "mdc imu",
+    .numbers = MDCC_NUM_MDC,
+    .missing = "%s: %s needs a value\n",
+    .unknown = "%s: unknown option %s (see mdc imu --help)\n",
+    .unknown_last_missing = 1,
+};
+
+/* 0 parsed, 1 done (--help or --list printed), -1 usage error (printed). */
+static int parse_args(int argc, char **argv) {
+    opt.rate = 100.0;
+    opt.p = mdc_imu_default_params();
+    opt.ro = mdc_read_opts_default();
+    mdc_cli_read_rows(&opt.rr, &opt.ro);
     for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+        int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_HELP) {
             usage(stdout);
-            return 0;
+            return 1;
         }
-        if (!strcmp(a, "--list")) {
+        if (rc != 0) return -1;
+        if (opt.list) {
             list();
-            return 0;
-        }
-        if (!strcmp(a, "--quiet")) {
-            quiet = 1;
-            continue;
-        }
-        if (!strcmp(a, "--mag")) {
-            p.magnetometer = 1;
-            continue;
-        }
-        if (!strcmp(a, "--free-accel")) {
-            p.free_accel = 1;
-            continue;
-        }
-        if (!strcmp(a, "--orientation")) {
-            p.orientation = 1;
-            continue;
-        }
-        if (!strcmp(a, "--imu-raw")) {
-            p.raw = 1;
-            continue;
-        }
-        if (!strcmp(a, "--bench")) {
-            bench = 1;
-            continue;
-        }
-        if (strcmp(a, "--rate") && strncmp(a, "--rate=", 7)) { /* ours: the sensor rate */
-            int got = mdc_cli_read_opt(argc, argv, &i, &ro);
-            if (got < 0) return 2;
-            if (got > 0) continue;
-        }
-        if (i + 1 >= argc) {
-            fprintf(stderr, "mdc imu: %s needs a value\n", a);
-            return 2;
-        }
-        const char *val = argv[++i];
-        if (!strcmp(a, "--in"))
-            in = val;
-        else if (!strcmp(a, "--out"))
-            out = val;
-        else if (!strcmp(a, "--plot"))
-            plot = val;
-        else if (!strcmp(a, "--sensor")) {
-            if (n_specs == MAX_SENSORS) {
-                fprintf(stderr, "mdc imu: at most %d sensors\n", MAX_SENSORS);
-                return 2;
-            }
-            specs[n_specs++] = val;
-        } else if (!strcmp(a, "--rate")) {
-            if (mdc_cli_double("imu", a, val, 1.0, 100000.0, &rate)) return 2;
-        } else if (!strcmp(a, "--seed")) {
-            if (mdc_cli_int("imu", a, val, 0, 0x7fffffffL, &seed)) return 2;
-        } else if (!strcmp(a, "--skip")) {
-            if (mdc_cli_int("imu", a, val, 0, 100000000L, &skip)) return 2;
-        } else if (!strcmp(a, "--imu-cutoff") || !strcmp(a, "--lowpass")) {
-            if (mdc_cli_imu_cutoff("imu", a, val, &p.cutoff_hz)) return 2;
-        } else if (!strcmp(a, "--mag-field")) {
-            if (parse_list(val, p.mag_field, 3, 3) != 3) {
-                fprintf(stderr, "mdc imu: --mag-field: expected X,Y,Z in uT, got '%s'\n", val);
-                return 2;
-            }
-        } else if (!strcmp(a, "--band")) {
-            double b[4];
-            int nb = parse_list(val, b, 2, 4);
-            if ((nb != 2 && nb != 4) || b[0] < 1 || b[1] < b[0] || b[0] != floor(b[0]) ||
-                b[1] != floor(b[1]) || (nb == 4 && (b[2] < 0 || b[3] < 1))) {
-                fprintf(stderr,
-                        "mdc imu: --band: expected K,W or K,W,FIRST,COUNT with "
-                        "1 <= K <= W, got '%s'\n",
-                        val);
-                return 2;
-            }
-            p.band.n_coef = (int) b[0];
-            p.band.n_window = (int) b[1];
-            if (nb == 4) p.band.gen_first = (int) b[2], p.band.gen_count = (int) b[3];
-        } else {
-            fprintf(stderr, "mdc imu: unknown option %s (see mdc imu --help)\n", a);
-            return 2;
+            return 1;
         }
     }
+    return 0;
+}
+
+static int run_imu(int argc, char **argv) {
+    int pr = parse_args(argc, argv);
+    if (pr != 0) return pr > 0 ? 0 : 2;
+    const char *in = opt.in, *out = opt.out, *plot = opt.plot;
+    const char *const *specs = opt.specs;
+    int n_specs = opt.n_specs, quiet = opt.quiet, bench = opt.bench;
+    long skip = opt.skip, seed = opt.seed;
+    double rate = opt.rate;
+    mdc_imu_params_t p = opt.p;
+    mdc_read_opts_t ro = opt.ro;
     p.seed = (uint64_t) seed;
     mdc_error_t err = {0};
     if (bench) {

@@ -21,43 +21,6 @@
 #include "readopts.h"
 #include "svg_skeleton.h"
 
-static void usage(FILE *f) {
-    fprintf(f,
-            "usage: mdc render MOTION --out FILE.svg [options]\n"
-            "\n"
-            "Draws poses of a motion side by side as one self-contained SVG: left and right\n"
-            "limbs in two shades, a ground line, each pose labelled with its time, a timeline\n"
-            "under the strip. With --layout the generated parts of a composed motion are\n"
-            "orange, the clips blue-grey (docs/CLIENTS.md, mdc render).\n"
-            "\n"
-            "  MOTION           .bvh, .json or .csv (also --in FILE)\n"
-            "  --out FILE       the SVG to write (- for stdout)\n"
-            "  --frames N       N poses evenly spaced over the range, both ends drawn (12)\n"
-            "  --every K        every K-th frame from --from instead of --frames\n"
-            "  --from F --to F  frame range, inclusive (default: the whole motion)\n"
-            "  --view V         side (heading to the right, the default), front, top;\n"
-            "                   the heading is the mean facing direction of the hips\n"
-            "  --heading DEG    fixed heading instead: degrees about +Y, 0 = +Z, 90 = +X\n"
-            "  --spread S       strip: each pose in its own cell (default); world: poses at\n"
-            "                   their world positions, so the distance travelled shows\n"
-            "  --layout A,B,..  frame counts clip,gap,clip,... as mdc compose reports them;\n"
-            "                   must sum to the motion's frames at --rate (default: the\n"
-            "                   NAME_layout.json mdc complete / compose wrote beside it)\n"
-            "  --trail          add the pelvis path seen from above\n"
-            "  --width PX       picture width (default: 100 px per pose, 640..2400)\n"
-            "  --height PX      picture height (default: from a 240 px pose row)\n"
-            "  --rate HZ        read the motion at HZ (default 50; 0 = the file's own rate);\n"
-            "                   --in-rate HZ gives the rate of a file that carries none\n"
-            "  --title TEXT     title line (default: file name, frames, rate, duration;\n"
-            "                   \"\" for none)\n"
-            "  --quiet          no summary line\n"
-            "\n%s"
-            "\n"
-            "Exit status: 0 done, 1 runtime failure (bad file, I/O), 2 usage error.\n"
-            "Example: mdc render show.json --layout 120,90,200,60,150 --trail --out show.svg\n",
-            MDC_CLI_READ_OPTS_USAGE);
-}
-
 /* "120,90,200" -> counts; -1 with a message on anything else. */
 static int parse_layout(const char *s, int *v, int max) {
     int n = 0;
@@ -76,102 +39,179 @@ static int parse_layout(const char *s, int *v, int max) {
     return n;
 }
 
-static int run_render(int argc, char **argv) {
-    const char *in = NULL, *out = NULL, *title = NULL;
-    int quiet = 0, got_frames = 0;
-    long frames = 12, every = 0, from = 0, to = -1, width = 0, height = 0;
-    double rate = 50.0;
-    static int layout[MDC_SVG_SKEL_MAX_PARTS];
-    int n_layout = 0;
-    mdc_svg_skel_params_t p = mdc_svg_skel_default_params();
-    mdc_read_opts_t ro = mdc_read_opts_default();
+/* The command line: rows point into opt (filled by parse_args); usage() lists them. */
+static struct {
+    const char *in, *out, *title;
+    int quiet, got_frames;
+    long frames, every, from, to, width, height;
+    double rate;
+    int layout[MDC_SVG_SKEL_MAX_PARTS];
+    int n_layout;
+    mdc_svg_skel_params_t p;
+    mdc_read_opts_t ro;
+    mdc_cli_read_rows_t rr;
+} opt;
+
+static int opt_frames(const char *val, void *user) {
+    (void) user;
+    if (mdc_cli_int("render", "--frames", val, 1, MDC_SVG_SKEL_MAX_POSES, &opt.frames)) return -1;
+    opt.got_frames = 1;
+    return 0;
+}
+
+static int opt_view(const char *val, void *user) {
+    (void) user;
+    if ((opt.p.view = mdc_svg_skel_view_parse(val)) < 0) {
+        fprintf(stderr, "mdc render: --view: '%s' is not side, front or top\n", val);
+        return -1;
+    }
+    return 0;
+}
+
+static int opt_heading(const char *val, void *user) {
+    (void) user;
+    if (strcmp(val, "auto")) {
+        if (mdc_cli_double("render", "--heading", val, -360.0, 360.0, &opt.p.heading_deg))
+            return -1;
+        opt.p.fixed_heading = 1;
+    }
+    return 0;
+}
+
+static int opt_spread(const char *val, void *user) {
+    (void) user;
+    if ((opt.p.spread = mdc_svg_skel_spread_parse(val)) < 0) {
+        fprintf(stderr, "mdc render: --spread: '%s' is not strip or world\n", val);
+        return -1;
+    }
+    return 0;
+}
+
+static int opt_layout(const char *val, void *user) {
+    (void) user;
+    opt.n_layout = parse_layout(val, opt.layout, MDC_SVG_SKEL_MAX_PARTS);
+    if (opt.n_layout < 1) {
+        fprintf(stderr,
+                "mdc render: --layout: expected up to %d frame counts clip,gap,clip,... "
+                "(e.g. 120,90,200), got '%s'\n",
+                MDC_SVG_SKEL_MAX_PARTS, val);
+        return -1;
+    }
+    return 0;
+}
+
+static const mdcc_opt_t options[] = {
+    MDCC_TEXT("MOTION", ".bvh, .json or .csv (also --in FILE)"),
+    MDCC_STRING("--in", NULL, NULL, &opt.in),
+    MDCC_STRING("--out", "--out FILE", "the SVG to write (- for stdout)", &opt.out),
+    MDCC_FN("--frames", "--frames N",
+            "N poses evenly spaced over the range, both ends drawn (12)", opt_frames, NULL),
+    MDCC_INT64("--every", "--every K", "every K-th frame from --from instead of --frames",
+               &opt.every, 1, 100000000L),
+    MDCC_INT64("--from", "--from F --to F", "frame range, inclusive (default: the whole motion)",
+               &opt.from, 0, 100000000L),
+    MDCC_INT64("--to", NULL, NULL, &opt.to, 0, 100000000L),
+    MDCC_FN("--view", "--view V",
+            "side (heading to the right, the default), front, top;\n"
+            "the heading is the mean facing direction of the hips",
+            opt_view, NULL),
+    MDCC_FN("--heading", "--heading DEG",
+            "fixed heading instead: degrees about +Y, 0 = +Z, 90 = +X", opt_heading, NULL),
+    MDCC_FN("--spread", "--spread S",
+            "strip: each pose in its own cell (default); world: poses at\n"
+            "their world positions, so the distance travelled shows",
+            opt_spread, NULL),
+    MDCC_FN("--layout", "--layout A,B,..",
+            "frame counts clip,gap,clip,... as mdc compose reports them;\n"
+            "must sum to the motion's frames at --rate (default: the\n"
+            "NAME_layout.json mdc complete / compose wrote beside it)",
+            opt_layout, NULL),
+    MDCC_FLAG("--trail", "--trail", "add the pelvis path seen from above", &opt.p.trail),
+    MDCC_INT64("--width", "--width PX", "picture width (default: 100 px per pose, 640..2400)",
+               &opt.width, 200, 20000),
+    MDCC_INT64("--height", "--height PX", "picture height (default: from a 240 px pose row)",
+               &opt.height, 100, 20000),
+    MDCC_DOUBLE("--rate", "--rate HZ",
+                "read the motion at HZ (default 50; 0 = the file's own rate);\n"
+                "--in-rate HZ gives the rate of a file that carries none",
+                &opt.rate, 0.0, 10000.0),
+    MDCC_STRING("--title", "--title TEXT",
+                "title line (default: file name, frames, rate, duration;\n"
+                "\"\" for none)",
+                &opt.title),
+    MDCC_FLAG("--quiet", "--quiet", "no summary line", &opt.quiet),
+    MDCC_TEXT(NULL, ""),
+    MDC_CLI_READ_GROUPS(opt.rr),
+    MDCC_TEXT(NULL, "\n"
+                    "Exit status: 0 done, 1 runtime failure (bad file, I/O), 2 usage error.\n"
+                    "Example: mdc render show.json --layout 120,90,200,60,150 --trail --out "
+                    "show.svg"),
+};
+
+static void usage(FILE *f) {
+    fprintf(f, "usage: mdc render MOTION --out FILE.svg [options]\n"
+               "\n"
+               "Draws poses of a motion side by side as one self-contained SVG: left and right\n"
+               "limbs in two shades, a ground line, each pose labelled with its time, a timeline\n"
+               "under the strip. With --layout the generated parts of a composed motion are\n"
+               "orange, the clips blue-grey (docs/CLIENTS.md, mdc render).\n"
+               "\n");
+    mdcc_opt_help(f, options, MDCC_N(options), 17);
+}
+
+static const mdcc_opt_style_t style = {
+    .prog = "mdc render",
+    .numbers = MDCC_NUM_MDC,
+    .missing = "%s: %s needs a value\n",
+    .unknown = "%s: unknown option %s (see mdc render --help)\n",
+    .unknown_last_missing = 1,
+};
+
+/* 0 parsed, 1 --help printed, -1 usage error (printed). */
+static int parse_args(int argc, char **argv) {
+    opt.frames = 12;
+    opt.to = -1;
+    opt.rate = 50.0;
+    opt.p = mdc_svg_skel_default_params();
+    opt.ro = mdc_read_opts_default();
+    mdc_cli_read_rows(&opt.rr, &opt.ro);
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            usage(stdout);
-            return 0;
-        }
-        if (!strcmp(a, "--trail")) {
-            p.trail = 1;
-            continue;
-        }
-        if (!strcmp(a, "--quiet")) {
-            quiet = 1;
-            continue;
-        }
         if (a[0] != '-' || !a[1]) {
-            if (in) {
-                fprintf(stderr, "mdc render: one motion only ('%s' and '%s')\n", in, a);
-                return 2;
+            if (opt.in) {
+                fprintf(stderr, "mdc render: one motion only ('%s' and '%s')\n", opt.in, a);
+                return -1;
             }
-            in = a;
+            opt.in = a;
             continue;
         }
-        if (strcmp(a, "--rate") && strncmp(a, "--rate=", 7)) { /* ours: the drawing rate */
-            int got = mdc_cli_read_opt(argc, argv, &i, &ro);
-            if (got < 0) return 2;
-            if (got > 0) continue;
+        int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_HELP) {
+            usage(stdout);
+            return 1;
         }
-        if (i + 1 >= argc) {
-            fprintf(stderr, "mdc render: %s needs a value\n", a);
-            return 2;
-        }
-        const char *val = argv[++i];
-        if (!strcmp(a, "--in")) {
-            in = val;
-        } else if (!strcmp(a, "--out")) {
-            out = val;
-        } else if (!strcmp(a, "--title")) {
-            title = val;
-        } else if (!strcmp(a, "--frames")) {
-            if (mdc_cli_int("render", a, val, 1, MDC_SVG_SKEL_MAX_POSES, &frames)) return 2;
-            got_frames = 1;
-        } else if (!strcmp(a, "--every")) {
-            if (mdc_cli_int("render", a, val, 1, 100000000L, &every)) return 2;
-        } else if (!strcmp(a, "--from")) {
-            if (mdc_cli_int("render", a, val, 0, 100000000L, &from)) return 2;
-        } else if (!strcmp(a, "--to")) {
-            if (mdc_cli_int("render", a, val, 0, 100000000L, &to)) return 2;
-        } else if (!strcmp(a, "--width")) {
-            if (mdc_cli_int("render", a, val, 200, 20000, &width)) return 2;
-        } else if (!strcmp(a, "--height")) {
-            if (mdc_cli_int("render", a, val, 100, 20000, &height)) return 2;
-        } else if (!strcmp(a, "--rate")) {
-            if (mdc_cli_double("render", a, val, 0.0, 10000.0, &rate)) return 2;
-        } else if (!strcmp(a, "--view")) {
-            if ((p.view = mdc_svg_skel_view_parse(val)) < 0) {
-                fprintf(stderr, "mdc render: --view: '%s' is not side, front or top\n", val);
-                return 2;
-            }
-        } else if (!strcmp(a, "--heading")) {
-            if (strcmp(val, "auto")) {
-                if (mdc_cli_double("render", a, val, -360.0, 360.0, &p.heading_deg)) return 2;
-                p.fixed_heading = 1;
-            }
-        } else if (!strcmp(a, "--spread")) {
-            if ((p.spread = mdc_svg_skel_spread_parse(val)) < 0) {
-                fprintf(stderr, "mdc render: --spread: '%s' is not strip or world\n", val);
-                return 2;
-            }
-        } else if (!strcmp(a, "--layout")) {
-            n_layout = parse_layout(val, layout, MDC_SVG_SKEL_MAX_PARTS);
-            if (n_layout < 1) {
-                fprintf(stderr,
-                        "mdc render: --layout: expected up to %d frame counts clip,gap,clip,... "
-                        "(e.g. 120,90,200), got '%s'\n",
-                        MDC_SVG_SKEL_MAX_PARTS, val);
-                return 2;
-            }
-        } else {
-            fprintf(stderr, "mdc render: unknown option %s (see mdc render --help)\n", a);
-            return 2;
-        }
+        if (rc != 0) return -1;
     }
-    if (!in || !out) {
+    if (!opt.in || !opt.out) {
         fprintf(stderr, "mdc render: a MOTION file and --out FILE.svg are required\n");
         usage(stderr);
-        return 2;
+        return -1;
     }
+    return 0;
+}
+
+static int run_render(int argc, char **argv) {
+    int pr = parse_args(argc, argv);
+    if (pr != 0) return pr > 0 ? 0 : 2;
+    const char *in = opt.in, *out = opt.out, *title = opt.title;
+    int quiet = opt.quiet, got_frames = opt.got_frames;
+    long frames = opt.frames, every = opt.every, from = opt.from, to = opt.to,
+         width = opt.width, height = opt.height;
+    double rate = opt.rate;
+    int *layout = opt.layout;
+    int n_layout = opt.n_layout;
+    mdc_svg_skel_params_t p = opt.p;
+    mdc_read_opts_t ro = opt.ro;
     if (got_frames && every) {
         fprintf(stderr, "mdc render: --frames and --every exclude each other\n");
         return 2;
