@@ -223,6 +223,7 @@ int mdcc_opt_take_style(const mdcc_opt_style_t *style, const mdcc_opt_t *t, int 
     if (!o) {
         if (style->unknown_last_missing && *i + 1 >= argc) {
             fprintf(stderr, style->missing, prog, a);
+            if (style->usage && style->usage_on_missing) style->usage(stderr);
             return -1;
         }
         if (!style->unknown) return MDCC_OPT_UNKNOWN;
@@ -237,6 +238,7 @@ int mdcc_opt_take_style(const mdcc_opt_style_t *style, const mdcc_opt_t *t, int 
     if (!v) {
         if (*i + 1 >= argc) {
             fprintf(stderr, os->missing ? os->missing : clients_style.missing, os->prog, o->name);
+            if (style->usage && style->usage_on_missing) style->usage(stderr);
             return -1;
         }
         v = argv[++*i];

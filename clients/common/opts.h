@@ -72,6 +72,7 @@ typedef struct mdcc_opt_style {
     int unknown_last_missing; /* an unknown option last on the line gets `missing` (the `mdc`
                                  commands read the value before they look at the name) */
     void (*usage)(FILE *);    /* printed to stderr after `unknown` when set */
+    int usage_on_missing;     /* and after `missing` too */
 } mdcc_opt_style_t;
 
 typedef struct mdcc_opt {
@@ -92,6 +93,9 @@ typedef struct mdcc_opt {
 } mdcc_opt_t;
 
 #define MDCC_N(table) ((int) (sizeof(table) / sizeof *(table)))
+/* A numeric macro as a string, for help text: MDCC_STR(MDC_TRANSITION_MAX_GAP) is "3000". */
+#define MDCC_STR_(x) #x
+#define MDCC_STR(x)  MDCC_STR_(x)
 /* One row each; fields not named stay zero. */
 #define MDCC_TEXT(label_, help_)                                                                   \
     { .kind = MDCC_OPT_TEXT, .label = label_, .help = help_ }

@@ -62,54 +62,6 @@
 #define MAX_GAPS 32
 #define PD       MDC_METRIC_POSE_DIM
 
-static void usage(FILE *f) {
-    fprintf(f,
-            "usage: mdc eval --model M --data DIR [--data DIR ...] [options]\n"
-            "  --model FILE     model weights (.safetensors)\n"
-            "  --data PATH      BVH/CSV clips: a file or a directory tree (repeatable)\n"
-            "options:\n"
-            "  --skeleton MAP   BVH mapping table: built-in name, table file or 'auto'\n"
-            "                   (default: the built-in that fits, else automatic; docs/RIGS.md)\n"
-            "  --his H          known frames before the gap (default: the model's t_his)\n"
-            "  --gap N          generated frames, 1..%d (default: window - his - fut)\n"
-            "  --gaps LIST      a sweep: one evaluation per gap (10,30,90,250,1000) and a\n"
-            "                   summary table; gaps no clip is long enough for are skipped\n"
-            "  --fut F          known frames after the gap (default: the model's t_fut)\n"
-            "  --samples K      samples per window, best of K (default 10)\n"
-            "  --windows N      score at most N windows, spread evenly (default: all)\n"
-            "  --stride S       frames between window starts (default: his)\n"
-            "  --steps S        DDIM steps (default 100)\n"
-            "  --sampler NAME   ddim (default) | ddpm\n"
-            "  --eta E          DDIM eta in [0, 1] (default 0)\n"
-            "  --seed S         seed (default 0)\n"
-            "  --split NAME     val (default) | train | all\n"
-            "  --split-scheme S stratified | hash: how clips were split (default: the model\n"
-            "                   file's train.split; hash when it has none, as the bundled model)\n"
-            "  --csv PREFIX     also write PREFIX.windows.csv and PREFIX.clips.csv (every\n"
-            "                   method's figures per window and per clip; the folder must exist)\n"
-            "  --by-action      a table per action (the clip's source and action)\n"
-            "  --no-zero        skip the zero-model baseline (halves the network time)\n"
-            "  --no-mmatch      skip the motion-matching baseline\n"
-            "  --mm-stride N    frames between motion-matching candidates (default 2)\n"
-            "  --mm-blend N     motion-matching crossfade frames at each seam (default 10);\n"
-            "                   its frames get the model's foot solve and pose limits unless\n"
-            "                   --no-foot-fix / --no-limits\n"
-            "  --batch B        jobs per network evaluation (default 64)\n"
-            "  --threads T      BLAS threads (default: all cores)\n"
-            "  --json           one JSON object per method instead of the tables\n"
-            "  --list           print the clips of the split (split, stratum, name, key, frames,\n"
-            "                   gaps they fit), the clips too short for the model, and exit\n"
-            "  --rig            write each transition on its clip's own BVH rig and score the\n"
-            "                   seams in rotation space (angular velocity/acceleration of every\n"
-            "                   joint against the clip's own p95; one gap, 1 sample; docs/RIGS.md)\n"
-            "  --no-blend       the network's frames without seam blending (core/transition.h)\n"
-            "  --no-bone-fix    the network's bone lengths (default: the clips', transition.h)\n"
-            "  --no-foot-fix    no contact-aware foot solve (core/footfix.h)\n"
-            "  --no-limits      no pose limits: backward knees, folded elbows (core/poselimits.h)\n"
-            "  --quiet          no progress on stderr\n",
-            MDC_TRANSITION_MAX_GAP);
-}
-
 /* ------------------------------------------------------------------ windows */
 
 typedef struct window {
@@ -671,157 +623,193 @@ typedef struct opts {
     long mm_stride, mm_blend;
 } opts_t;
 
+/* The command line: rows point into opt; parse() copies it out. */
+static opts_t opt;
+
+static int opt_skeleton(const char *v, void *user) {
+    (void) user;
+    return mdc_cli_skeleton("eval", v);
+}
+
+static int opt_data(const char *v, void *user) {
+    (void) user;
+    if (opt.n_data == MAX_DATA) {
+        fprintf(stderr, "mdc eval: at most %d --data paths\n", MAX_DATA);
+        return -1;
+    }
+    opt.data[opt.n_data++] = v;
+    return 0;
+}
+
+static int opt_split(const char *v, void *user) {
+    (void) user;
+    if (!strcmp(v, "val"))
+        opt.split = MDC_SPLIT_VAL;
+    else if (!strcmp(v, "train"))
+        opt.split = MDC_SPLIT_TRAIN;
+    else if (!strcmp(v, "all"))
+        opt.split = 2;
+    else {
+        fprintf(stderr, "mdc eval: --split: expected val, train or all, got '%s'\n", v);
+        return -1;
+    }
+    opt.split_name = v;
+    return 0;
+}
+
+static int opt_scheme(const char *v, void *user) {
+    (void) user;
+    if ((opt.scheme = mdc_split_scheme_parse(v)) < 0) {
+        fprintf(stderr, "mdc eval: --split-scheme: expected stratified or hash, got '%s'\n", v);
+        return -1;
+    }
+    return 0;
+}
+
+static int opt_gap(const char *v, void *user) {
+    (void) user;
+    if (mdc_cli_int("eval", "--gap", v, 1, MDC_TRANSITION_MAX_GAP, &opt.gaps[0])) return -1;
+    opt.n_gaps = 1;
+    return 0;
+}
+
+/* "10,30,90,250,1000": a sweep, one evaluation per gap */
+static int opt_gaps(const char *v, void *user) {
+    (void) user;
+    char buf[512], *save = NULL;
+    snprintf(buf, sizeof buf, "%s", v);
+    opt.n_gaps = 0;
+    for (char *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
+        if (opt.n_gaps == MAX_GAPS) {
+            fprintf(stderr, "mdc eval: --gaps: at most %d gaps\n", MAX_GAPS);
+            return -1;
+        }
+        if (mdc_cli_int("eval", "--gaps", t, 1, MDC_TRANSITION_MAX_GAP, &opt.gaps[opt.n_gaps]))
+            return -1;
+        opt.n_gaps++;
+    }
+    if (opt.n_gaps == 0) {
+        fprintf(stderr, "mdc eval: --gaps: expected a list like 10,30,90\n");
+        return -1;
+    }
+    return 0;
+}
+
+static const char *const sampler_names[] = {"ddim", "ddpm", NULL};
+static const int sampler_values[] = {MDC_SAMPLER_DDIM, MDC_SAMPLER_DDPM};
+
+static const mdcc_opt_t options[] = {
+    MDCC_STRING("--model", "--model FILE", "model weights (.safetensors)", &opt.model),
+    MDCC_FN("--data", "--data PATH", "BVH/CSV clips: a file or a directory tree (repeatable)",
+            opt_data, NULL),
+    MDCC_TEXT(NULL, "options:"),
+    MDCC_FN("--skeleton", "--skeleton MAP",
+            "BVH mapping table: built-in name, table file or 'auto'\n"
+            "(default: the built-in that fits, else automatic; docs/RIGS.md)",
+            opt_skeleton, NULL),
+    MDCC_INT64("--his", "--his H", "known frames before the gap (default: the model's t_his)",
+               &opt.his, 1, 100000),
+    MDCC_FN("--gap", "--gap N",
+            "generated frames, 1.." MDCC_STR(MDC_TRANSITION_MAX_GAP) " (default: window - his - "
+                                                                    "fut)",
+            opt_gap, NULL),
+    MDCC_FN("--gaps", "--gaps LIST",
+            "a sweep: one evaluation per gap (10,30,90,250,1000) and a\n"
+            "summary table; gaps no clip is long enough for are skipped",
+            opt_gaps, NULL),
+    MDCC_INT64("--fut", "--fut F", "known frames after the gap (default: the model's t_fut)",
+               &opt.fut, 1, 100000),
+    MDCC_INT64("--samples", "--samples K", "samples per window, best of K (default 10)",
+               &opt.samples, 1, 1024),
+    MDCC_INT64("--windows", "--windows N", "score at most N windows, spread evenly (default: all)",
+               &opt.windows, 1, 1000000),
+    MDCC_INT64("--stride", "--stride S", "frames between window starts (default: his)",
+               &opt.stride, 1, 1000000),
+    MDCC_INT64("--steps", "--steps S", "DDIM steps (default 100)", &opt.steps, 1, 100000),
+    MDCC_CHOICE("--sampler", "--sampler NAME", "ddim (default) | ddpm", &opt.sampler,
+                sampler_names, sampler_values),
+    MDCC_DOUBLE("--eta", "--eta E", "DDIM eta in [0, 1] (default 0)", &opt.eta, 0, 1),
+    MDCC_INT64("--seed", "--seed S", "seed (default 0)", &opt.seed, 0, 0x7fffffffL),
+    MDCC_FN("--split", "--split NAME", "val (default) | train | all", opt_split, NULL),
+    MDCC_FN("--split-scheme", "--split-scheme S",
+            "stratified | hash: how clips were split (default: the model\n"
+            "file's train.split; hash when it has none, as the bundled model)",
+            opt_scheme, NULL),
+    MDCC_STRING("--csv", "--csv PREFIX",
+                "also write PREFIX.windows.csv and PREFIX.clips.csv (every\n"
+                "method's figures per window and per clip; the folder must exist)",
+                &opt.csv),
+    MDCC_FLAG("--by-action", "--by-action", "a table per action (the clip's source and action)",
+              &opt.by_action),
+    MDCC_FLAG("--no-zero", "--no-zero", "skip the zero-model baseline (halves the network time)",
+              &opt.no_zero),
+    MDCC_FLAG("--no-mmatch", "--no-mmatch", "skip the motion-matching baseline", &opt.no_mmatch),
+    MDCC_INT64("--mm-stride", "--mm-stride N",
+               "frames between motion-matching candidates (default 2)", &opt.mm_stride, 1, 1000),
+    MDCC_INT64("--mm-blend", "--mm-blend N",
+               "motion-matching crossfade frames at each seam (default 10);\n"
+               "its frames get the model's foot solve and pose limits unless\n"
+               "--no-foot-fix / --no-limits",
+               &opt.mm_blend, 0, 1000),
+    MDCC_INT64("--batch", "--batch B", "jobs per network evaluation (default 64)", &opt.batch, 1,
+               4096),
+    MDCC_INT64("--threads", "--threads T", "BLAS threads (default: all cores)", &opt.threads, 1,
+               256),
+    MDCC_FLAG("--json", "--json", "one JSON object per method instead of the tables", &opt.json),
+    MDCC_FLAG("--list", "--list",
+              "print the clips of the split (split, stratum, name, key, frames,\n"
+              "gaps they fit), the clips too short for the model, and exit",
+              &opt.list),
+    MDCC_FLAG("--rig", "--rig",
+              "write each transition on its clip's own BVH rig and score the\n"
+              "seams in rotation space (angular velocity/acceleration of every\n"
+              "joint against the clip's own p95; one gap, 1 sample; docs/RIGS.md)",
+              &opt.rig),
+    MDCC_FLAG("--no-blend", "--no-blend",
+              "the network's frames without seam blending (core/transition.h)", &opt.no_blend),
+    MDCC_FLAG("--no-bone-fix", "--no-bone-fix",
+              "the network's bone lengths (default: the clips', transition.h)", &opt.no_bone_fix),
+    MDCC_FLAG("--no-foot-fix", "--no-foot-fix", "no contact-aware foot solve (core/footfix.h)",
+              &opt.no_foot_fix),
+    MDCC_FLAG("--no-limits", "--no-limits",
+              "no pose limits: backward knees, folded elbows (core/poselimits.h)", &opt.no_limits),
+    MDCC_FLAG("--quiet", "--quiet", "no progress on stderr", &quiet),
+};
+
+static void usage(FILE *f) {
+    fprintf(f, "usage: mdc eval --model M --data DIR [--data DIR ...] [options]\n");
+    mdcc_opt_help(f, options, MDCC_N(options), 17);
+}
+
+static const mdcc_opt_style_t style = {
+    .prog = "mdc eval",
+    .numbers = MDCC_NUM_MDC,
+    .missing = "%s: %s needs a value\n",
+    .unknown = "%s: unknown option %s\n",
+    .unknown_last_missing = 1,
+    .usage = usage,
+};
+
+/* 0 parsed into *o, 1 --help printed, -1 usage error (printed). */
 static int parse(int argc, char **argv, opts_t *o) {
-    memset(o, 0, sizeof *o);
-    o->samples = 10, o->steps = 100, o->batch = 64, o->split = MDC_SPLIT_VAL;
-    o->split_name = "val";
-    o->scheme = -1, o->mm_stride = 2, o->mm_blend = 10;
+    memset(&opt, 0, sizeof opt);
+    opt.samples = 10, opt.steps = 100, opt.batch = 64, opt.split = MDC_SPLIT_VAL;
+    opt.split_name = "val";
+    opt.scheme = -1, opt.mm_stride = 2, opt.mm_blend = 10;
     for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+        int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_HELP) {
             usage(stdout);
             return 1;
         }
-        if (!strcmp(a, "--rig")) {
-            o->rig = 1;
-            continue;
-        }
-        if (!strcmp(a, "--json")) {
-            o->json = 1;
-            continue;
-        }
-        if (!strcmp(a, "--quiet")) {
-            quiet = 1;
-            continue;
-        }
-        if (!strcmp(a, "--no-blend")) {
-            o->no_blend = 1;
-            continue;
-        }
-        if (!strcmp(a, "--no-bone-fix")) {
-            o->no_bone_fix = 1;
-            continue;
-        }
-        if (!strcmp(a, "--no-foot-fix")) {
-            o->no_foot_fix = 1;
-            continue;
-        }
-        if (!strcmp(a, "--no-limits")) {
-            o->no_limits = 1;
-            continue;
-        }
-        if (!strcmp(a, "--list")) {
-            o->list = 1;
-            continue;
-        }
-        if (!strcmp(a, "--by-action") || !strcmp(a, "--no-zero") || !strcmp(a, "--no-mmatch")) {
-            *(a[2] == 'b' ? &o->by_action : a[5] == 'z' ? &o->no_zero : &o->no_mmatch) = 1;
-            continue;
-        }
-        if (i + 1 >= argc) {
-            fprintf(stderr, "mdc eval: %s needs a value\n", a);
-            return -1;
-        }
-        const char *v = argv[++i];
-        long *dst = NULL, lo = 1, hi = 1000000;
-        if (!strcmp(a, "--skeleton")) {
-            if (mdc_cli_skeleton("eval", v) < 0) return -1;
-            continue;
-        }
-        if (!strcmp(a, "--model"))
-            o->model = v;
-        else if (!strcmp(a, "--data")) {
-            if (o->n_data == MAX_DATA) {
-                fprintf(stderr, "mdc eval: at most %d --data paths\n", MAX_DATA);
-                return -1;
-            }
-            o->data[o->n_data++] = v;
-        } else if (!strcmp(a, "--split")) {
-            if (!strcmp(v, "val"))
-                o->split = MDC_SPLIT_VAL;
-            else if (!strcmp(v, "train"))
-                o->split = MDC_SPLIT_TRAIN;
-            else if (!strcmp(v, "all"))
-                o->split = 2;
-            else {
-                fprintf(stderr, "mdc eval: --split: expected val, train or all, got '%s'\n", v);
-                return -1;
-            }
-            o->split_name = v;
-        } else if (!strcmp(a, "--split-scheme")) {
-            if ((o->scheme = mdc_split_scheme_parse(v)) < 0) {
-                fprintf(stderr,
-                        "mdc eval: --split-scheme: expected stratified or hash, got '%s'\n", v);
-                return -1;
-            }
-        } else if (!strcmp(a, "--csv")) {
-            o->csv = v;
-        } else if (!strcmp(a, "--mm-stride"))
-            dst = &o->mm_stride, hi = 1000;
-        else if (!strcmp(a, "--mm-blend"))
-            dst = &o->mm_blend, lo = 0, hi = 1000;
-        else if (!strcmp(a, "--his"))
-            dst = &o->his, hi = 100000;
-        else if (!strcmp(a, "--gap")) {
-            if (mdc_cli_int("eval", a, v, 1, MDC_TRANSITION_MAX_GAP, &o->gaps[0])) return -1;
-            o->n_gaps = 1;
-        } else if (!strcmp(a, "--gaps")) {
-            /* "10,30,90,250,1000": a sweep, one evaluation per gap */
-            char buf[512], *save = NULL;
-            snprintf(buf, sizeof buf, "%s", v);
-            o->n_gaps = 0;
-            for (char *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
-                if (o->n_gaps == MAX_GAPS) {
-                    fprintf(stderr, "mdc eval: --gaps: at most %d gaps\n", MAX_GAPS);
-                    return -1;
-                }
-                if (mdc_cli_int("eval", a, t, 1, MDC_TRANSITION_MAX_GAP, &o->gaps[o->n_gaps]))
-                    return -1;
-                o->n_gaps++;
-            }
-            if (o->n_gaps == 0) {
-                fprintf(stderr, "mdc eval: --gaps: expected a list like 10,30,90\n");
-                return -1;
-            }
-        } else if (!strcmp(a, "--fut"))
-            dst = &o->fut, hi = 100000;
-        else if (!strcmp(a, "--samples"))
-            dst = &o->samples, hi = 1024;
-        else if (!strcmp(a, "--windows"))
-            dst = &o->windows;
-        else if (!strcmp(a, "--stride"))
-            dst = &o->stride;
-        else if (!strcmp(a, "--steps"))
-            dst = &o->steps, hi = 100000;
-        else if (!strcmp(a, "--eta")) {
-            if (mdc_cli_double("eval", a, v, 0, 1, &o->eta)) return -1;
-        } else if (!strcmp(a, "--sampler")) {
-            if (!strcmp(v, "ddim"))
-                o->sampler = MDC_SAMPLER_DDIM;
-            else if (!strcmp(v, "ddpm"))
-                o->sampler = MDC_SAMPLER_DDPM;
-            else {
-                fprintf(stderr, "mdc eval: --sampler: expected ddim or ddpm, got '%s'\n", v);
-                return -1;
-            }
-        } else if (!strcmp(a, "--seed"))
-            dst = &o->seed, lo = 0, hi = 0x7fffffffL;
-        else if (!strcmp(a, "--batch"))
-            dst = &o->batch, hi = 4096;
-        else if (!strcmp(a, "--threads"))
-            dst = &o->threads, hi = 256;
-        else {
-            fprintf(stderr, "mdc eval: unknown option %s\n", a);
-            usage(stderr);
-            return -1;
-        }
-        if (dst && mdc_cli_int("eval", a, v, lo, hi, dst)) return -1;
+        if (rc != 0) return -1;
     }
-    if (!o->model || o->n_data == 0) {
+    if (!opt.model || opt.n_data == 0) {
         fprintf(stderr, "mdc eval: --model and --data are required\n");
         usage(stderr);
         return -1;
     }
+    *o = opt;
     return 0;
 }
 

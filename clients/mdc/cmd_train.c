@@ -52,47 +52,6 @@ static void on_signal(int sig) {
     g_stop = 1;
 }
 
-static void usage(FILE *f) {
-    fprintf(f,
-            "usage: mdc train --config C --data DIR [--data DIR ...] --out RUN [options]\n"
-            "       mdc train --resume RUN --data DIR [...] [options]\n"
-            "       mdc train --bench --config C [--batch B] [--steps N] [--threads T]\n"
-            "  --config C         paper | humanmac | default | tiny, or a model .safetensors to\n"
-            "                     start from (its config and weights)\n"
-            "  --set KEY=VALUE    change a field of the named config (repeatable), e.g.\n"
-            "                     --set latent=384 --set ffn=768 --set window=100\n"
-            "  --data PATH        BVH/CSV file or folder (recursive); split by clip key\n"
-            "  --val-data PATH    file or folder used for validation only\n"
-            "  --skeleton MAP     BVH mapping table: built-in name, table file or 'auto'\n"
-            "                     (default: the built-in that fits, else automatic; docs/RIGS.md)\n"
-            "  --out RUN          run folder: ckpt.safetensors, model.safetensors, log.csv\n"
-            "  --resume RUN       continue the run in RUN from its checkpoint (its config;\n"
-            "                     --config is then ignored; pass the same data and flags)\n"
-            "  --steps N          total optimizer steps (default 20000)\n"
-            "  --batch B          windows per step (default 64)\n"
-            "  --lr LR            base learning rate (default 3e-4)\n"
-            "  --milestones E,..  epochs where lr *= --gamma (default 75,150,225,275,350,450)\n"
-            "  --gamma G          (default 0.9)\n"
-            "  --epoch-steps N    steps per epoch (default: training windows / batch)\n"
-            "  --ema-start N      steps during which the EMA is a copy (default 2000)\n"
-            "  --cond-keep P      probability a batch keeps its condition (default 0.8)\n"
-            "  --dropout P        override the config's dropout\n"
-            "  --his-max N        vary known start frames per window in [t_his, N]\n"
-            "  --fut-max N        vary known end frames per window in [t_fut, N]\n"
-            "  --val-fraction F   share of clip keys held out (default 0.1)\n"
-            "  --split-scheme S   stratified (default: about F of each action/style stratum)\n"
-            "                     | hash (the bundled model's split; core/dataset.h); written\n"
-            "                     into the model file as train.split, kept on --resume\n"
-            "  --threads T        trainer threads (default: all cores)\n"
-            "  --split-gemm 0|1   1 (default with T > 1): the trainer splits GEMMs over its T\n"
-            "                     threads, OpenBLAS at 1; 0: GEMMs on T OpenBLAS threads\n"
-            "  --seed S           seeds init, t/noise/dropout and the data order (default 0)\n"
-            "  --ckpt-every N     checkpoint interval in steps (default 1000)\n"
-            "  --log-every N      progress line and log.csv row interval (default 50)\n"
-            "  --val-every N      validation-loss interval (default 500; 0 = never)\n"
-            "  --bench            time training steps on random batches and exit\n");
-}
-
 typedef struct opts {
     const char *config, *out, *resume;
     const char *data[MAX_DATA], *val[MAX_DATA], *set[MAX_DATA];
@@ -120,99 +79,165 @@ static int parse_milestones(const char *s, opts_t *o) {
     return 0;
 }
 
+/* The command line: rows point into opt; parse() copies it out. */
+static opts_t opt;
+
+static int opt_skeleton(const char *v, void *user) {
+    (void) user;
+    return mdc_cli_skeleton("train", v);
+}
+
+/* --data and --val-data (user: the flag) */
+static int opt_data(const char *v, void *flag) {
+    int val = ((const char *) flag)[2] == 'v';
+    if ((val ? opt.n_val : opt.n_data) == MAX_DATA) {
+        fprintf(stderr, "mdc train: at most %d %s paths\n", MAX_DATA, (const char *) flag);
+        return -1;
+    }
+    if (val)
+        opt.val[opt.n_val++] = v;
+    else
+        opt.data[opt.n_data++] = v;
+    return 0;
+}
+
+static int opt_set(const char *v, void *user) {
+    (void) user;
+    if (opt.n_set == MAX_DATA || !strchr(v, '=')) {
+        fprintf(stderr, "mdc train: --set KEY=VALUE (at most %d), got '%s'\n", MAX_DATA, v);
+        return -1;
+    }
+    opt.set[opt.n_set++] = v;
+    return 0;
+}
+
+static int opt_scheme(const char *v, void *user) {
+    (void) user;
+    if ((opt.scheme = mdc_split_scheme_parse(v)) < 0) {
+        fprintf(stderr, "mdc train: --split-scheme: expected stratified or hash, got '%s'\n", v);
+        return -1;
+    }
+    return 0;
+}
+
+static int opt_milestones(const char *v, void *user) {
+    (void) user;
+    if (parse_milestones(v, &opt)) {
+        fprintf(stderr,
+                "mdc train: --milestones: expected epochs like 75,150 (at most "
+                "%d)\n",
+                MDC_TRAIN_MAX_MILESTONES);
+        return -1;
+    }
+    return 0;
+}
+
+static const mdcc_opt_t options[] = {
+    MDCC_STRING("--config", "--config C",
+                "paper | humanmac | default | tiny, or a model .safetensors to\n"
+                "start from (its config and weights)",
+                &opt.config),
+    MDCC_FN("--set", "--set KEY=VALUE",
+            "change a field of the named config (repeatable), e.g.\n"
+            "--set latent=384 --set ffn=768 --set window=100",
+            opt_set, NULL),
+    MDCC_FN("--data", "--data PATH", "BVH/CSV file or folder (recursive); split by clip key",
+            opt_data, "--data"),
+    MDCC_FN("--val-data", "--val-data PATH", "file or folder used for validation only", opt_data,
+            "--val-data"),
+    MDCC_FN("--skeleton", "--skeleton MAP",
+            "BVH mapping table: built-in name, table file or 'auto'\n"
+            "(default: the built-in that fits, else automatic; docs/RIGS.md)",
+            opt_skeleton, NULL),
+    MDCC_STRING("--out", "--out RUN", "run folder: ckpt.safetensors, model.safetensors, log.csv",
+                &opt.out),
+    MDCC_STRING("--resume", "--resume RUN",
+                "continue the run in RUN from its checkpoint (its config;\n"
+                "--config is then ignored; pass the same data and flags)",
+                &opt.resume),
+    MDCC_INT64("--steps", "--steps N", "total optimizer steps (default 20000)", &opt.steps, 1,
+               1000000000L),
+    MDCC_INT64("--batch", "--batch B", "windows per step (default 64)", &opt.batch, 1, 4096),
+    MDCC_DOUBLE("--lr", "--lr LR", "base learning rate (default 3e-4)", &opt.lr, 0, 1),
+    MDCC_FN("--milestones", "--milestones E,..",
+            "epochs where lr *= --gamma (default 75,150,225,275,350,450)", opt_milestones, NULL),
+    MDCC_DOUBLE("--gamma", "--gamma G", "(default 0.9)", &opt.gamma, 1e-6, 10),
+    MDCC_INT64("--epoch-steps", "--epoch-steps N",
+               "steps per epoch (default: training windows / batch)", &opt.epoch_steps, 1,
+               1000000000L),
+    MDCC_INT64("--ema-start", "--ema-start N", "steps during which the EMA is a copy (default 2000)",
+               &opt.ema_start, 0, 1000000000L),
+    MDCC_DOUBLE("--cond-keep", "--cond-keep P",
+                "probability a batch keeps its condition (default 0.8)", &opt.cond_keep, 0, 1),
+    MDCC_DOUBLE("--dropout", "--dropout P", "override the config's dropout", &opt.dropout, 0,
+                0.95),
+    MDCC_INT64("--his-max", "--his-max N", "vary known start frames per window in [t_his, N]",
+               &opt.his_max, 1, 100000),
+    MDCC_INT64("--fut-max", "--fut-max N", "vary known end frames per window in [t_fut, N]",
+               &opt.fut_max, 0, 100000),
+    MDCC_DOUBLE("--val-fraction", "--val-fraction F", "share of clip keys held out (default 0.1)",
+                &opt.val_fraction, 0, 1),
+    MDCC_FN("--split-scheme", "--split-scheme S",
+            "stratified (default: about F of each action/style stratum)\n"
+            "| hash (the bundled model's split; core/dataset.h); written\n"
+            "into the model file as train.split, kept on --resume",
+            opt_scheme, NULL),
+    MDCC_INT64("--threads", "--threads T", "trainer threads (default: all cores)", &opt.threads, 1,
+               256),
+    MDCC_INT64("--split-gemm", "--split-gemm 0|1",
+               "1 (default with T > 1): the trainer splits GEMMs over its T\n"
+               "threads, OpenBLAS at 1; 0: GEMMs on T OpenBLAS threads",
+               &opt.split_gemm, 0, 1),
+    MDCC_INT64("--seed", "--seed S", "seeds init, t/noise/dropout and the data order (default 0)",
+               &opt.seed, 0, 0x7fffffffL),
+    MDCC_INT64("--ckpt-every", "--ckpt-every N", "checkpoint interval in steps (default 1000)",
+               &opt.ckpt_every, 1, 1000000000L),
+    MDCC_INT64("--log-every", "--log-every N",
+               "progress line and log.csv row interval (default 50)", &opt.log_every, 1,
+               1000000000L),
+    MDCC_INT64("--val-every", "--val-every N",
+               "validation-loss interval (default 500; 0 = never)", &opt.val_every, 0,
+               1000000000L),
+    MDCC_FLAG("--bench", "--bench", "time training steps on random batches and exit", &opt.bench),
+};
+
+static void usage(FILE *f) {
+    fprintf(f, "usage: mdc train --config C --data DIR [--data DIR ...] --out RUN [options]\n"
+               "       mdc train --resume RUN --data DIR [...] [options]\n"
+               "       mdc train --bench --config C [--batch B] [--steps N] [--threads T]\n");
+    mdcc_opt_help(f, options, MDCC_N(options), 19);
+}
+
+static const mdcc_opt_style_t style = {
+    .prog = "mdc train",
+    .numbers = MDCC_NUM_MDC,
+    .missing = "%s: %s needs a value\n",
+    .unknown = "%s: unknown option %s\n",
+    .unknown_last_missing = 1,
+    .usage = usage,
+};
+
+/* 0 parsed into *o, 1 --help printed, 2 usage error (printed). */
 static int parse(int argc, char **argv, opts_t *o) {
-    memset(o, 0, sizeof *o);
-    o->steps = 20000, o->batch = 64, o->seed = 0, o->ckpt_every = 1000, o->log_every = 50;
-    o->val_every = 500, o->epoch_steps = 0, o->ema_start = 2000, o->lr = 3e-4, o->gamma = 0.9;
-    o->cond_keep = 0.8, o->dropout = -1, o->val_fraction = 0.1, o->his_max = -1, o->fut_max = -1;
-    o->split_gemm = -1;
-    o->scheme = -1;
+    memset(&opt, 0, sizeof opt);
+    opt.steps = 20000, opt.batch = 64, opt.seed = 0, opt.ckpt_every = 1000, opt.log_every = 50;
+    opt.val_every = 500, opt.epoch_steps = 0, opt.ema_start = 2000, opt.lr = 3e-4;
+    opt.gamma = 0.9, opt.cond_keep = 0.8, opt.dropout = -1, opt.val_fraction = 0.1;
+    opt.his_max = -1, opt.fut_max = -1;
+    opt.split_gemm = -1;
+    opt.scheme = -1;
     mdc_train_params_t d = mdc_train_default_params();
-    o->n_milestones = d.n_milestones;
-    memcpy(o->milestones, d.milestones, sizeof o->milestones);
+    opt.n_milestones = d.n_milestones;
+    memcpy(opt.milestones, d.milestones, sizeof opt.milestones);
     for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+        int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_HELP) {
             usage(stdout);
             return 1;
         }
-        if (!strcmp(a, "--bench")) {
-            o->bench = 1;
-            continue;
-        }
-        if (i + 1 >= argc) {
-            fprintf(stderr, "mdc train: %s needs a value\n", a);
-            return 2;
-        }
-        const char *v = argv[++i];
-#define INT(flag, lo, hi, dst)                                                                 \
-    else if (!strcmp(a, flag)) {                                                               \
-        if (mdc_cli_int("train", a, v, lo, hi, &o->dst)) return 2;                             \
+        if (rc != 0) return 2;
     }
-#define DBL(flag, lo, hi, dst)                                                                 \
-    else if (!strcmp(a, flag)) {                                                               \
-        if (mdc_cli_double("train", a, v, lo, hi, &o->dst)) return 2;                          \
-    }
-        if (!strcmp(a, "--skeleton")) {
-            if (mdc_cli_skeleton("train", v) < 0) return 2;
-            continue;
-        }
-        if (!strcmp(a, "--config")) o->config = v;
-        else if (!strcmp(a, "--out")) o->out = v;
-        else if (!strcmp(a, "--resume")) o->resume = v;
-        else if (!strcmp(a, "--data") || !strcmp(a, "--val-data")) {
-            int val = a[2] == 'v';
-            if ((val ? o->n_val : o->n_data) == MAX_DATA) {
-                fprintf(stderr, "mdc train: at most %d %s paths\n", MAX_DATA, a);
-                return 2;
-            }
-            if (val) o->val[o->n_val++] = v;
-            else o->data[o->n_data++] = v;
-        } else if (!strcmp(a, "--set")) {
-            if (o->n_set == MAX_DATA || !strchr(v, '=')) {
-                fprintf(stderr, "mdc train: --set KEY=VALUE (at most %d), got '%s'\n", MAX_DATA,
-                        v);
-                return 2;
-            }
-            o->set[o->n_set++] = v;
-        } else if (!strcmp(a, "--split-scheme")) {
-            if ((o->scheme = mdc_split_scheme_parse(v)) < 0) {
-                fprintf(stderr, "mdc train: --split-scheme: expected stratified or hash, got '%s'\n",
-                        v);
-                return 2;
-            }
-        } else if (!strcmp(a, "--milestones")) {
-            if (parse_milestones(v, o)) {
-                fprintf(stderr, "mdc train: --milestones: expected epochs like 75,150 (at most "
-                                "%d)\n", MDC_TRAIN_MAX_MILESTONES);
-                return 2;
-            }
-        }
-        INT("--steps", 1, 1000000000L, steps)
-        INT("--batch", 1, 4096, batch)
-        INT("--threads", 1, 256, threads)
-        INT("--split-gemm", 0, 1, split_gemm)
-        INT("--seed", 0, 0x7fffffffL, seed)
-        INT("--ckpt-every", 1, 1000000000L, ckpt_every)
-        INT("--log-every", 1, 1000000000L, log_every)
-        INT("--val-every", 0, 1000000000L, val_every)
-        INT("--epoch-steps", 1, 1000000000L, epoch_steps)
-        INT("--ema-start", 0, 1000000000L, ema_start)
-        INT("--his-max", 1, 100000, his_max)
-        INT("--fut-max", 0, 100000, fut_max)
-        DBL("--lr", 0, 1, lr)
-        DBL("--gamma", 1e-6, 10, gamma)
-        DBL("--cond-keep", 0, 1, cond_keep)
-        DBL("--dropout", 0, 0.95, dropout)
-        DBL("--val-fraction", 0, 1, val_fraction)
-        else {
-            fprintf(stderr, "mdc train: unknown option %s\n", a);
-            usage(stderr);
-            return 2;
-        }
-#undef INT
-#undef DBL
-    }
+    *o = opt;
     return 0;
 }
 
