@@ -24,6 +24,7 @@
 
 #include "bench.h"
 #include "cmd.h"
+#include "opts.h"
 #include "model.h"
 #include "model_prof.h"
 #include "rng.h"
@@ -217,20 +218,6 @@ MDC_BENCH_CASE(step, "one DDIM step (network forward + update) per batch size", 
 
 /* ------------------------------------------------------------------ the command */
 
-static void usage(FILE *f) {
-    fprintf(f,
-            "usage: mdc bench [--case NAME[,NAME...] | --NAME] [--config NAME | --model FILE]\n"
-            "                 [--batches 1,8,32,64] [--threads N] [--reps R] [--warmup W]\n"
-            "                 [--json FILE] [--list]\n\n"
-            "Times benchmark cases and writes one JSON line per measurement to stdout (the\n"
-            "table then goes to stderr) or to --json FILE (the table goes to stdout).\n"
-            "  --config NAME   paper (default), humanmac, default, tiny\n"
-            "  --threads N     OpenBLAS threads (default $MDC_THREADS or all cores)\n"
-            "  --reps R        timed reps per batch (default: about 1 s, at least 5)\n"
-            "cases:\n");
-    for (int i = 0; i < n_cases; i++) fprintf(f, "  %-10s %s\n", cases[i]->name, cases[i]->summary);
-}
-
 static int parse_batches(const char *s, mdc_bench_opts_t *o) {
     o->n_batches = 0;
     char buf[256];
@@ -251,74 +238,107 @@ static int parse_batches(const char *s, mdc_bench_opts_t *o) {
     return 0;
 }
 
-static int run(int argc, char **argv) {
-    mdc_bench_opts_t o = {.config_name = "paper", .batches = {1, 8, 32, 64}, .n_batches = 4,
-                          .warmup = 3};
-    const char *json_path = NULL;
+/* The command line: rows point into opt (filled by parse_args); usage() lists them. */
+static struct {
+    mdc_bench_opts_t o;
+    const char *json_path;
     const mdc_bench_case_t *sel[MAX_CASES];
-    int n_sel = 0;
-    long threads = 0, v;
+    int n_sel, list;
+    long threads;
+} opt;
+
+static int opt_batches(const char *val, void *user) {
+    (void) user;
+    return parse_batches(val, &opt.o);
+}
+
+static int opt_case(const char *val, void *user) {
+    (void) user;
+    char buf[256];
+    snprintf(buf, sizeof buf, "%s", val);
+    for (char *tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) {
+        const mdc_bench_case_t *c = find_case(tok);
+        if (!c) {
+            fprintf(stderr, "mdc bench: unknown case '%s' (mdc bench --list)\n", tok);
+            return -1;
+        }
+        if (opt.n_sel < MAX_CASES) opt.sel[opt.n_sel++] = c;
+    }
+    return 0;
+}
+
+static const mdcc_opt_t options[] = {
+    MDCC_STRING("--config", "--config NAME", "paper (default), humanmac, default, tiny",
+                &opt.o.config_name),
+    MDCC_INT64("--threads", "--threads N", "OpenBLAS threads (default $MDC_THREADS or all cores)",
+               &opt.threads, 1, 1024),
+    MDCC_INT("--reps", "--reps R", "timed reps per batch (default: about 1 s, at least 5)",
+             &opt.o.reps, 1, 1000),
+    /* in the usage line */
+    MDCC_STRING("--model", NULL, NULL, &opt.o.model_path),
+    MDCC_FN("--batches", NULL, NULL, opt_batches, NULL),
+    MDCC_INT("--warmup", NULL, NULL, &opt.o.warmup, 0, 1000),
+    MDCC_STRING("--json", NULL, NULL, &opt.json_path),
+    MDCC_FN("--case", NULL, NULL, opt_case, NULL),
+    MDCC_FLAG("--list", NULL, NULL, &opt.list),
+    MDCC_TEXT(NULL, "cases:"),
+};
+
+static void usage(FILE *f) {
+    fprintf(f,
+            "usage: mdc bench [--case NAME[,NAME...] | --NAME] [--config NAME | --model FILE]\n"
+            "                 [--batches 1,8,32,64] [--threads N] [--reps R] [--warmup W]\n"
+            "                 [--json FILE] [--list]\n\n"
+            "Times benchmark cases and writes one JSON line per measurement to stdout (the\n"
+            "table then goes to stderr) or to --json FILE (the table goes to stdout).\n");
+    mdcc_opt_help(f, options, MDCC_N(options), 16);
+    for (int i = 0; i < n_cases; i++) fprintf(f, "  %-10s %s\n", cases[i]->name, cases[i]->summary);
+}
+
+/* Unknown options come back (MDCC_OPT_UNKNOWN): --NAME selects a case. */
+static const mdcc_opt_style_t style = {
+    .prog = "mdc bench",
+    .numbers = MDCC_NUM_MDC,
+    .missing = "%s: %s needs a value\n",
+};
+
+/* 0 parsed, 1 done (--help or --list printed), -1 usage error (printed). */
+static int parse_args(int argc, char **argv) {
+    opt.o = (mdc_bench_opts_t){.config_name = "paper", .batches = {1, 8, 32, 64}, .n_batches = 4,
+                               .warmup = 3};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
-        const char *val = i + 1 < argc ? argv[i + 1] : NULL;
-#define NEED()                                                                                 \
-    do {                                                                                       \
-        if (!val) {                                                                            \
-            fprintf(stderr, "mdc bench: %s needs a value\n", a);                              \
-            return 2;                                                                          \
-        }                                                                                      \
-        i++;                                                                                   \
-    } while (0)
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+        int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_HELP) {
             usage(stdout);
-            return 0;
-        } else if (!strcmp(a, "--list")) {
-            for (int k = 0; k < n_cases; k++) printf("%s\t%s\n", cases[k]->name, cases[k]->summary);
-            return 0;
-        } else if (!strcmp(a, "--config")) {
-            NEED();
-            o.config_name = val;
-        } else if (!strcmp(a, "--model")) {
-            NEED();
-            o.model_path = val;
-        } else if (!strcmp(a, "--batches")) {
-            NEED();
-            if (parse_batches(val, &o) < 0) return 2;
-        } else if (!strcmp(a, "--threads")) {
-            NEED();
-            if (mdc_cli_int("bench", a, val, 1, 1024, &threads) < 0) return 2;
-        } else if (!strcmp(a, "--reps")) {
-            NEED();
-            if (mdc_cli_int("bench", a, val, 1, 1000, &v) < 0) return 2;
-            o.reps = (int) v;
-        } else if (!strcmp(a, "--warmup")) {
-            NEED();
-            if (mdc_cli_int("bench", a, val, 0, 1000, &v) < 0) return 2;
-            o.warmup = (int) v;
-        } else if (!strcmp(a, "--json")) {
-            NEED();
-            json_path = val;
-        } else if (!strcmp(a, "--case")) {
-            NEED();
-            char buf[256];
-            snprintf(buf, sizeof buf, "%s", val);
-            for (char *tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) {
-                const mdc_bench_case_t *c = find_case(tok);
-                if (!c) {
-                    fprintf(stderr, "mdc bench: unknown case '%s' (mdc bench --list)\n", tok);
-                    return 2;
-                }
-                if (n_sel < MAX_CASES) sel[n_sel++] = c;
-            }
-        } else if (!strncmp(a, "--", 2) && find_case(a + 2)) {
-            if (n_sel < MAX_CASES) sel[n_sel++] = find_case(a + 2);
-        } else {
-            fprintf(stderr, "mdc bench: unknown option '%s'\n\n", a);
-            usage(stderr);
-            return 2;
+            return 1;
         }
-#undef NEED
+        if (rc == MDCC_OPT_UNKNOWN) {
+            if (strncmp(a, "--", 2) || !find_case(a + 2)) {
+                fprintf(stderr, "mdc bench: unknown option '%s'\n\n", a);
+                usage(stderr);
+                return -1;
+            }
+            if (opt.n_sel < MAX_CASES) opt.sel[opt.n_sel++] = find_case(a + 2);
+        } else if (rc != 0) {
+            return -1;
+        }
+        if (opt.list) {
+            for (int k = 0; k < n_cases; k++) printf("%s\t%s\n", cases[k]->name, cases[k]->summary);
+            return 1;
+        }
     }
+    return 0;
+}
+
+static int run(int argc, char **argv) {
+    int pr = parse_args(argc, argv);
+    if (pr != 0) return pr > 0 ? 0 : 2;
+    mdc_bench_opts_t o = opt.o;
+    const char *json_path = opt.json_path;
+    const mdc_bench_case_t **sel = opt.sel;
+    int n_sel = opt.n_sel;
+    long threads = opt.threads;
     if (!n_sel) sel[n_sel++] = find_case("step");
     o.threads = mdc_cli_set_threads((int) threads);
     o.corename = openblas_get_corename();

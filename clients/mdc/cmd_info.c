@@ -24,6 +24,7 @@
 
 #include "cmd.h"
 #include "model.h"
+#include "opts.h"
 
 /* 16838704 -> "16,838,704" */
 static const char *commas(size_t v, char *buf) {
@@ -62,17 +63,39 @@ static int classify(const char *name, int *block) {
     return C_OTHER;
 }
 
+/* The command line: rows point into opt (filled by run); usage() lists them. */
+static struct {
+    const char *config, *path;
+    int list;
+} opt;
+
+static const mdcc_opt_t options[] = {
+    MDCC_STRING("--config", "--config NAME",
+                "a built-in configuration: paper, humanmac, default, tiny", &opt.config),
+    MDCC_STRING("--model", "--model FILE", "a weights file (safetensors written by mdc)",
+                &opt.path),
+    MDCC_FLAG("--tensors", "--tensors", "also list every tensor with its shape", &opt.list),
+};
+
 static void usage(FILE *f) {
     fprintf(f, "usage: mdc info [--config NAME | --model FILE] [--tensors]\n\n"
                "Prints a model's configuration, its parameter count summed over the allocated\n"
                "tensors, and the per-component breakdown (embeddings, output, one block).\n"
                "With neither option: the installed default model\n"
                "(../share/mdcd/models/default.safetensors beside the executable; in a build\n"
-               "tree, the source tree's models/default.safetensors).\n"
-               "  --config NAME   a built-in configuration: paper, humanmac, default, tiny\n"
-               "  --model FILE    a weights file (safetensors written by mdc)\n"
-               "  --tensors       also list every tensor with its shape\n");
+               "tree, the source tree's models/default.safetensors).\n");
+    mdcc_opt_help(f, options, MDCC_N(options), 16);
 }
+
+/* One message for an unknown option and a missing value, then the usage. */
+static const mdcc_opt_style_t style = {
+    .prog = "mdc info",
+    .numbers = MDCC_NUM_MDC,
+    .missing = "%s: unknown or incomplete option '%s'\n\n",
+    .unknown = "%s: unknown or incomplete option '%s'\n\n",
+    .usage = usage,
+    .usage_on_missing = 1,
+};
 
 /* The default model's path into out (see the file comment); 0, or -1 when the executable's
  * own path cannot be read. The file itself may be absent. */
@@ -98,24 +121,16 @@ static int default_model(char *out, size_t n) {
 }
 
 static int run(int argc, char **argv) {
-    const char *config = NULL, *path = NULL;
-    int list = 0;
     for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+        int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_HELP) {
             usage(stdout);
             return 0;
-        } else if (!strcmp(argv[i], "--config") && i + 1 < argc) {
-            config = argv[++i];
-        } else if (!strcmp(argv[i], "--model") && i + 1 < argc) {
-            path = argv[++i];
-        } else if (!strcmp(argv[i], "--tensors")) {
-            list = 1;
-        } else {
-            fprintf(stderr, "mdc info: unknown or incomplete option '%s'\n\n", argv[i]);
-            usage(stderr);
-            return 2;
         }
+        if (rc != 0) return 2;
     }
+    const char *config = opt.config, *path = opt.path;
+    int list = opt.list;
     if (config && path) {
         fprintf(stderr, "mdc info: give --config or --model, not both\n");
         return 2;

@@ -10,42 +10,49 @@
 
 #include "cmd.h"
 #include "model.h"
+#include "opts.h"
+
+/* The command line: rows point into opt (filled by run); usage() lists them. */
+static struct {
+    const char *config, *out;
+    long seed;
+} opt;
+
+static const mdcc_opt_t options[] = {
+    MDCC_STRING("--config", "--config NAME", "paper | humanmac | default | tiny", &opt.config),
+    MDCC_INT64("--seed", "--seed S", "initialisation seed (default 0)", &opt.seed, 0, 0x7fffffffL),
+    MDCC_STRING("--out", NULL, NULL, &opt.out), /* in the usage line */
+};
 
 static void usage(FILE *f) {
-    fprintf(f, "usage: mdc init --config NAME --out FILE.safetensors [--seed S]\n"
-               "  --config NAME  paper | humanmac | default | tiny\n"
-               "  --seed S       initialisation seed (default 0)\n");
+    fprintf(f, "usage: mdc init --config NAME --out FILE.safetensors [--seed S]\n");
+    mdcc_opt_help(f, options, MDCC_N(options), 15);
 }
 
+static const mdcc_opt_style_t style = {
+    .prog = "mdc init",
+    .numbers = MDCC_NUM_MDC,
+    .missing = "%s: %s needs a value\n",
+    .unknown = "%s: unknown option %s\n",
+    .unknown_last_missing = 1,
+    .usage = usage,
+};
+
 static int run(int argc, char **argv) {
-    const char *config = NULL, *out = NULL;
-    long seed = 0;
     for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+        int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_HELP) {
             usage(stdout);
             return 0;
         }
-        if (i + 1 >= argc) {
-            fprintf(stderr, "mdc init: %s needs a value\n", a);
-            return 2;
-        }
-        if (!strcmp(a, "--config"))
-            config = argv[++i];
-        else if (!strcmp(a, "--out"))
-            out = argv[++i];
-        else if (!strcmp(a, "--seed")) {
-            if (mdc_cli_int("init", a, argv[++i], 0, 0x7fffffffL, &seed)) return 2;
-        } else {
-            fprintf(stderr, "mdc init: unknown option %s\n", a);
-            usage(stderr);
-            return 2;
-        }
+        if (rc != 0) return 2;
     }
-    if (!config || !out) {
+    if (!opt.config || !opt.out) {
         usage(stderr);
         return 2;
     }
+    const char *config = opt.config, *out = opt.out;
+    long seed = opt.seed;
     mdc_error_t err = {{0}};
     mdc_model_config_t cfg;
     if (mdc_model_config_named(config, &cfg, &err) < 0) {

@@ -18,6 +18,7 @@
 #include "cmd.h"
 #include "dataset.h"
 #include "metrics.h"
+#include "opts.h"
 #include "transition.h"
 #include "tquality.h"
 
@@ -28,72 +29,75 @@ static const char *const fig_key[N_FIG] = {"seam_pos",    "seam_vel",    "seam_a
                                            "floor_depth", "floor_below", "skating"};
 static const char *const fig_unit[N_FIG] = {"m", "m/s", "m/s^2", "m", "share", "share"};
 
+/* The command line: rows point into opt (filled by run); usage() lists them. */
+static struct {
+    const char *model, *data[MAX_DATA];
+    int n_data, json, split;
+    long his, gap, fut, stride;
+} opt = {.split = 2};
+
+static int opt_data(const char *v, void *user) {
+    (void) user;
+    if (opt.n_data == MAX_DATA) {
+        fprintf(stderr, "mdc quality: at most %d --data\n", MAX_DATA);
+        return -1;
+    }
+    opt.data[opt.n_data++] = v;
+    return 0;
+}
+
+static const char *const split_names[] = {"all", "train", "val", NULL};
+static const int split_values[] = {2, MDC_SPLIT_TRAIN, MDC_SPLIT_VAL};
+
+static const mdcc_opt_t options[] = {
+    MDCC_STRING("--model", "--model FILE", "model weights: the rate and the default layout",
+                &opt.model),
+    MDCC_FN("--data", "--data PATH", "BVH/CSV clips: a file or a directory tree (repeatable)",
+            opt_data, NULL),
+    MDCC_TEXT(NULL, "options:"),
+    MDCC_INT64("--his", "--his H", "known frames before the gap (default: the model's t_his)",
+               &opt.his, 1, 100000),
+    MDCC_INT64("--gap", "--gap N", "frames scored as generated (default: window - his - fut)",
+               &opt.gap, 1, MDC_TRANSITION_MAX_GAP),
+    MDCC_INT64("--fut", "--fut F", "known frames after the gap (default: the model's t_fut)",
+               &opt.fut, 1, 100000),
+    MDCC_INT64("--stride", "--stride S", "frames between window starts (default: gap)",
+               &opt.stride, 1, 100000),
+    MDCC_CHOICE("--split", "--split NAME",
+                "all (default) | train | val (the trainer's split of the clips)", &opt.split,
+                split_names, split_values),
+    MDCC_FLAG("--json", "--json", "one JSON object instead of the table", &opt.json),
+};
+
 static void usage(FILE *f) {
     fprintf(f,
             "usage: mdc quality --model M --data DIR [--data DIR ...] [options]\n"
             "Quality figures of real motion: each window (his known + gap + fut known frames, at\n"
             "the model's rate) is scored by mdc_tquality as if its gap had been generated; prints\n"
-            "the quantiles of each figure and the mdcd config lines of their 95th percentiles.\n"
-            "  --model FILE     model weights: the rate and the default layout\n"
-            "  --data PATH      BVH/CSV clips: a file or a directory tree (repeatable)\n"
-            "options:\n"
-            "  --his H          known frames before the gap (default: the model's t_his)\n"
-            "  --gap N          frames scored as generated (default: window - his - fut)\n"
-            "  --fut F          known frames after the gap (default: the model's t_fut)\n"
-            "  --stride S       frames between window starts (default: gap)\n"
-            "  --split NAME     all (default) | train | val (the trainer's split of the clips)\n"
-            "  --json           one JSON object instead of the table\n");
+            "the quantiles of each figure and the mdcd config lines of their 95th percentiles.\n");
+    mdcc_opt_help(f, options, MDCC_N(options), 17);
 }
 
+static const mdcc_opt_style_t style = {
+    .prog = "mdc quality",
+    .numbers = MDCC_NUM_MDC,
+    .missing = "%s: %s: missing value or unknown option\n",
+    .unknown = "%s: unknown option %s (--help lists them)\n",
+    .unknown_last_missing = 1,
+};
+
 static int run(int argc, char **argv) {
-    const char *model = NULL, *data[MAX_DATA];
-    int n_data = 0, json = 0, split = 2;
-    long his = 0, gap = 0, fut = 0, stride = 0;
     for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+        int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_HELP) {
             usage(stdout);
             return 0;
         }
-        if (!strcmp(a, "--json")) {
-            json = 1;
-            continue;
-        }
-        if (i + 1 >= argc) {
-            fprintf(stderr, "mdc quality: %s: missing value or unknown option\n", a);
-            return 2;
-        }
-        const char *v = argv[++i];
-        if (!strcmp(a, "--model"))
-            model = v;
-        else if (!strcmp(a, "--data")) {
-            if (n_data == MAX_DATA) {
-                fprintf(stderr, "mdc quality: at most %d --data\n", MAX_DATA);
-                return 2;
-            }
-            data[n_data++] = v;
-        } else if (!strcmp(a, "--his")) {
-            if (mdc_cli_int("quality", a, v, 1, 100000, &his) < 0) return 2;
-        } else if (!strcmp(a, "--gap")) {
-            if (mdc_cli_int("quality", a, v, 1, MDC_TRANSITION_MAX_GAP, &gap) < 0) return 2;
-        } else if (!strcmp(a, "--fut")) {
-            if (mdc_cli_int("quality", a, v, 1, 100000, &fut) < 0) return 2;
-        } else if (!strcmp(a, "--stride")) {
-            if (mdc_cli_int("quality", a, v, 1, 100000, &stride) < 0) return 2;
-        } else if (!strcmp(a, "--split")) {
-            split = !strcmp(v, "all")     ? 2
-                    : !strcmp(v, "train") ? MDC_SPLIT_TRAIN
-                    : !strcmp(v, "val")   ? MDC_SPLIT_VAL
-                                          : -1;
-            if (split < 0) {
-                fprintf(stderr, "mdc quality: --split: expected all, train or val, got '%s'\n", v);
-                return 2;
-            }
-        } else {
-            fprintf(stderr, "mdc quality: unknown option %s (--help lists them)\n", a);
-            return 2;
-        }
+        if (rc != 0) return 2;
     }
+    const char *model = opt.model, *const *data = opt.data;
+    int n_data = opt.n_data, json = opt.json, split = opt.split;
+    long his = opt.his, gap = opt.gap, fut = opt.fut, stride = opt.stride;
     if (!model || !n_data) {
         usage(stderr);
         return 2;
