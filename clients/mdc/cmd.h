@@ -31,7 +31,9 @@ void mdc_cli_register(const mdc_cmd_t *cmd);
     }
 
 /* Shared helpers for commands (defined in main.c). */
-/* Parses a base-10 int in [lo, hi]; prints "mdc NAME: --flag: ..." and returns -1 on error. */
+/* Parses a base-10 int in [lo, hi]; prints "mdc NAME: --flag: ..." and returns -1 on error
+ * (mdcc_parse_long / mdcc_parse_number with the program "mdc NAME"), for values inside a
+ * flag's value (a list) and the FN rows of the option tables. */
 int mdc_cli_int(const char *cmd, const char *flag, const char *s, long lo, long hi, long *out);
 int mdc_cli_double(const char *cmd, const char *flag, const char *s, double lo, double hi,
                    double *out);

@@ -21,38 +21,6 @@
 #include "readopts.h"
 #include "skelmap.h"
 
-static void usage(FILE *f) {
-    fprintf(
-        f, "usage: mdc convert [--in] FILE --out FILE [--skeleton MAP] [--rate HZ] [--no-links]\n"
-           "       mdc convert [--in] FILE.bvh --explain [--skeleton MAP] [--out FILE]\n"
-           "\n"
-           "Converts motion between .bvh, .json and .csv (by extension), always through the\n"
-           "17-joint Human3.6M layout: metres, +Y up (docs/MOTION.md).\n"
-           "\n"
-           "  --in FILE        input: .bvh (any humanoid skeleton; docs/RIGS.md), .json, .csv,\n"
-           "                   .npy or .npz (the --in may be left out)\n"
-           "  --out FILE       output: .bvh (17-joint skeleton, centimetres), .json or .csv\n"
-           "  --skeleton MAP   mapping table for BVH input: a built-in name, a table file or\n"
-           "                   'auto'; default: the built-in table whose joints the file has,\n"
-           "                   else the automatic mapping from joint names and topology\n"
-           "  --explain        print where each of the 17 joints comes from and why, the units,\n"
-           "                   up axis and facing, and the table itself (save it, edit it, pass\n"
-           "                   it with --skeleton); --out is then optional\n"
-           "  --rate HZ        resample to HZ (e.g. 50, the model rate); default: keep the rate.\n"
-           "                   A file without a rate is taken to be at HZ (no resampling);\n"
-           "                   give --in-rate HZ as well to resample such a file\n"
-           "  --no-links       BVH output with exactly 17 joints (no zero-length link joints\n"
-           "                   under pelvis and thorax; their children then carry position error)\n"
-           "  --list-skeletons print the built-in mapping tables and exit\n"
-           "  --print-skeleton NAME  print a built-in table's text (a start for your own)\n"
-           "  -h, --help       this help\n"
-           "\n" MDC_CLI_POSE_OPTS_USAGE
-           "\n"
-           "Exit status: 0 done, 1 runtime failure (bad file, I/O), 2 usage error.\n"
-           "Example: mdc convert --in 07_01.bvh --rate 50 --out walk.json\n"
-           "         mdc convert X3D.npy --rate 30 --axes camera --smooth 6 --out pose.bvh\n");
-}
-
 static const char *ext_of(const char *path) {
     const char *slash = strrchr(path, '/'), *dot = strrchr(path, '.');
     return dot && (!slash || dot > slash) ? dot + 1 : "";
@@ -69,66 +37,116 @@ static int known_in_ext(const char *path) {
     return known_ext(path) || !strcasecmp(e, "npy") || !strcasecmp(e, "npz");
 }
 
-/* "--flag VALUE" or "--flag=VALUE"; returns the value or NULL (and *bad = 1 if missing). */
-static const char *flag_value(int argc, char **argv, int *i, const char *flag, int *bad) {
-    size_t n = strlen(flag);
-    if (strncmp(argv[*i], flag, n) != 0) return NULL;
-    if (argv[*i][n] == '=') return argv[*i] + n + 1;
-    if (argv[*i][n] != 0) return NULL;
-    if (*i + 1 >= argc) {
-        fprintf(stderr, "mdc convert: %s needs a value\n", flag);
-        *bad = 1;
-        return NULL;
-    }
-    return argv[++*i];
+/* The command line: rows point into opt (filled by parse_args); usage() lists them. */
+static struct {
+    const char *in, *out, *skel, *rate_s, *print_skel;
+    int no_links, explain, list_skel;
+    mdc_read_opts_t ro;
+    mdc_cli_read_rows_t rr;
+} opt;
+
+static const mdcc_opt_t options[] = {
+    MDCC_STRING("--in", "--in FILE",
+                "input: .bvh (any humanoid skeleton; docs/RIGS.md), .json, .csv,\n"
+                ".npy or .npz (the --in may be left out)",
+                &opt.in),
+    MDCC_STRING("--out", "--out FILE", "output: .bvh (17-joint skeleton, centimetres), .json or .csv",
+                &opt.out),
+    MDCC_STRING("--skeleton", "--skeleton MAP",
+                "mapping table for BVH input: a built-in name, a table file or\n"
+                "'auto'; default: the built-in table whose joints the file has,\n"
+                "else the automatic mapping from joint names and topology",
+                &opt.skel),
+    MDCC_FLAG("--explain", "--explain",
+              "print where each of the 17 joints comes from and why, the units,\n"
+              "up axis and facing, and the table itself (save it, edit it, pass\n"
+              "it with --skeleton); --out is then optional",
+              &opt.explain),
+    MDCC_STRING("--rate", "--rate HZ",
+                "resample to HZ (e.g. 50, the model rate); default: keep the rate.\n"
+                "A file without a rate is taken to be at HZ (no resampling);\n"
+                "give --in-rate HZ as well to resample such a file",
+                &opt.rate_s),
+    MDCC_FLAG("--no-links", "--no-links",
+              "BVH output with exactly 17 joints (no zero-length link joints\n"
+              "under pelvis and thorax; their children then carry position error)",
+              &opt.no_links),
+    MDCC_FLAG("--list-skeletons", "--list-skeletons", "print the built-in mapping tables and exit",
+              &opt.list_skel),
+    MDCC_STRING("--print-skeleton", "--print-skeleton NAME",
+                "print a built-in table's text (a start for your own)", &opt.print_skel),
+    MDCC_TEXT("-h, --help", "this help"),
+    MDCC_TEXT(NULL, ""),
+    MDC_CLI_POSE_GROUP(opt.rr),
+    MDCC_TEXT(NULL, "\n"
+                    "Exit status: 0 done, 1 runtime failure (bad file, I/O), 2 usage error.\n"
+                    "Example: mdc convert --in 07_01.bvh --rate 50 --out walk.json\n"
+                    "         mdc convert X3D.npy --rate 30 --axes camera --smooth 6 --out "
+                    "pose.bvh"),
+};
+
+static void usage(FILE *f) {
+    fprintf(f, "usage: mdc convert [--in] FILE --out FILE [--skeleton MAP] [--rate HZ] [--no-links]\n"
+               "       mdc convert [--in] FILE.bvh --explain [--skeleton MAP] [--out FILE]\n"
+               "\n"
+               "Converts motion between .bvh, .json and .csv (by extension), always through the\n"
+               "17-joint Human3.6M layout: metres, +Y up (docs/MOTION.md).\n"
+               "\n");
+    mdcc_opt_help(f, options, MDCC_N(options), 17);
 }
 
-static int run(int argc, char **argv) {
-    const char *in = NULL, *out = NULL, *skel = NULL, *rate_s = NULL;
-    int links = 1, bad = 0, got, explain = 0;
-    mdc_read_opts_t ro = mdc_read_opts_default();
+static const mdcc_opt_style_t style = {
+    .prog = "mdc convert",
+    .numbers = MDCC_NUM_MDC,
+    .equals = 1,
+    .missing = "%s: %s needs a value\n",
+    .unknown = "%s: unknown option '%s' (see mdc convert --help)\n",
+};
+
+/* 0 parsed, 1 done (--help, --list-skeletons or --print-skeleton printed), -1 usage error
+ * (printed). */
+static int parse_args(int argc, char **argv) {
+    opt.ro = mdc_read_opts_default();
+    mdc_cli_read_rows(&opt.rr, &opt.ro);
     for (int i = 1; i < argc; i++) {
-        const char *v;
-        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+        if (argv[i][0] != '-' && !opt.in) {
+            opt.in = argv[i];
+            continue;
+        }
+        int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);
+        if (rc == MDCC_OPT_HELP) {
             usage(stdout);
-            return 0;
-        } else if (!strcmp(argv[i], "--list-skeletons")) {
+            return 1;
+        }
+        if (rc != 0) return -1;
+        if (opt.list_skel) {
             for (int k = 0; k < mdc_skelmap_builtin_count(); k++) {
                 const mdc_skelmap_t *m = mdc_skelmap_builtin_at(k);
                 printf("%-10s %s\n", m->name, m->describe);
             }
-            return 0;
-        } else if ((v = flag_value(argc, argv, &i, "--print-skeleton", &bad))) {
-            const char *t = mdc_skelmap_builtin_text(v);
+            return 1;
+        }
+        if (opt.print_skel) {
+            const char *t = mdc_skelmap_builtin_text(opt.print_skel);
             if (!t) {
                 fprintf(stderr,
-                        "mdc convert: no built-in skeleton table '%s' (see --list-skeletons)\n", v);
-                return 2;
+                        "mdc convert: no built-in skeleton table '%s' (see --list-skeletons)\n",
+                        opt.print_skel);
+                return -1;
             }
             fputs(t, stdout);
-            return 0;
-        } else if ((v = flag_value(argc, argv, &i, "--in", &bad))) {
-            in = v;
-        } else if ((v = flag_value(argc, argv, &i, "--out", &bad))) {
-            out = v;
-        } else if ((v = flag_value(argc, argv, &i, "--skeleton", &bad))) {
-            skel = v;
-        } else if ((v = flag_value(argc, argv, &i, "--rate", &bad))) {
-            rate_s = v;
-        } else if (!strcmp(argv[i], "--no-links")) {
-            links = 0;
-        } else if (!strcmp(argv[i], "--explain")) {
-            explain = 1;
-        } else if (!bad && (got = mdc_cli_read_opt(argc, argv, &i, &ro)) != 0) {
-            if (got < 0) return 2;
-        } else if (!bad && argv[i][0] != '-' && !in) {
-            in = argv[i];
-        } else if (!bad) {
-            fprintf(stderr, "mdc convert: unknown option '%s' (see mdc convert --help)\n", argv[i]);
-            return 2;
+            return 1;
         }
-        if (bad) return 2;
     }
+    return 0;
+}
+
+static int run(int argc, char **argv) {
+    int pr = parse_args(argc, argv);
+    if (pr != 0) return pr > 0 ? 0 : 2;
+    const char *in = opt.in, *out = opt.out, *skel = opt.skel, *rate_s = opt.rate_s;
+    int links = !opt.no_links, explain = opt.explain;
+    mdc_read_opts_t ro = opt.ro;
     if (!in || (!out && !explain)) {
         fprintf(stderr, "mdc convert: --in and --out are required (see mdc convert --help)\n");
         return 2;

@@ -4,7 +4,6 @@
  * `mdc` is the offline face of libmdc_core: inspect models, complete transitions, train,
  * evaluate, synthesise IMU, convert motion files and benchmark, without the daemon.
  */
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -13,6 +12,7 @@
 #include <cblas.h>
 
 #include "cmd.h"
+#include "opts.h"
 
 #define MAX_CMDS 64
 static const mdc_cmd_t *cmds[MAX_CMDS];
@@ -47,37 +47,18 @@ void mdc_cli_json_str(FILE *f, const char *s) {
     fputc('"', f);
 }
 
+/* The option tables' number checks and messages (clients/common/opts.h, MDCC_NUM_MDC). */
 int mdc_cli_int(const char *cmd, const char *flag, const char *s, long lo, long hi, long *out) {
-    char *end = NULL;
-    errno = 0;
-    long v = s ? strtol(s, &end, 10) : 0;
-    if (!s || !*s || *end || errno) {
-        fprintf(stderr, "mdc %s: %s: expected an integer, got '%s'\n", cmd, flag, s ? s : "");
-        return -1;
-    }
-    if (v < lo || v > hi) {
-        fprintf(stderr, "mdc %s: %s: %ld is out of range [%ld, %ld]\n", cmd, flag, v, lo, hi);
-        return -1;
-    }
-    *out = v;
-    return 0;
+    char prog[64];
+    snprintf(prog, sizeof prog, "mdc %s", cmd);
+    return mdcc_parse_long(prog, flag, s, lo, hi, out);
 }
 
 int mdc_cli_double(const char *cmd, const char *flag, const char *s, double lo, double hi,
                    double *out) {
-    char *end = NULL;
-    errno = 0;
-    double v = s ? strtod(s, &end) : 0;
-    if (!s || !*s || *end || errno || v != v) {
-        fprintf(stderr, "mdc %s: %s: expected a number, got '%s'\n", cmd, flag, s ? s : "");
-        return -1;
-    }
-    if (v < lo || v > hi) {
-        fprintf(stderr, "mdc %s: %s: %g is out of range [%g, %g]\n", cmd, flag, v, lo, hi);
-        return -1;
-    }
-    *out = v;
-    return 0;
+    char prog[64];
+    snprintf(prog, sizeof prog, "mdc %s", cmd);
+    return mdcc_parse_number(prog, flag, s, lo, hi, out);
 }
 
 extern void openblas_set_num_threads(int);
