@@ -12,6 +12,10 @@
 #     metric the rules name is in it.
 #  3. Reloads (SIGHUP, the same file): generation 2 current and 1 previous, new transitions
 #     count under 2 only; after a third load generation 1's series are gone (2 kept).
+#     Then a live Prometheus (the Debian package's server, loopback, scraping every second)
+#     loads the rules: every rule evaluates on the real series without error, the recorded
+#     current / previous shares have 6 figures in [0, 1], the current generation's scored
+#     count is what was sent.
 #  4. The quality_p95_* defaults are what `mdc quality` derives from ../shared/data now
 #     (skipped when the data is absent).
 # Skips the promtool parts (77 when nothing else could run) when promtool is absent (Debian
@@ -32,8 +36,10 @@ rules=$src/deploy/prometheus/mdcd.rules.yml
 promtool=${MDC_PROMTOOL-$(command -v promtool || true)}
 tmp=$(mktemp -d)
 pid=""
+ppid=""
 cleanup() {
     [[ -n $pid ]] && { kill -KILL "$pid" && wait "$pid"; } 2>/dev/null
+    [[ -n $ppid ]] && { kill -KILL "$ppid" && wait "$ppid"; } 2>/dev/null
     rm -rf "$tmp"
 }
 trap cleanup EXIT
@@ -169,6 +175,78 @@ check "SIGHUP again: generation 3" wait_gen 3
 scrape "$tmp/m3.txt"
 check "quality_generations 2: generation 1's series dropped, 2 previous, 3 current" \
     test "$(grep -c 'generation="1"' "$tmp/m3.txt") $(val "$tmp/m3.txt" 'mdcd_quality_generation{generation="2",role="previous"}') $(val "$tmp/m3.txt" 'mdcd_quality_generation{generation="3",role="current"}')" = "0 1 1"
+# ---- 3b. the rules on a live Prometheus scraping this mdcd (generation 3 current, 2 previous)
+prom=${MDC_PROMETHEUS-$(command -v prometheus || true)}
+if [[ -n $prom ]] && command -v curl >/dev/null; then
+    pp=$(/usr/bin/python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+    printf '%s\n' "global: {scrape_interval: 1s, evaluation_interval: 1s}" \
+        "rule_files: [\"$rules\"]" "scrape_configs:" "  - job_name: mdcd" \
+        "    static_configs: [{targets: [\"127.0.0.1:$port\"]}]" >"$tmp/prometheus.yml"
+    "$prom" --config.file="$tmp/prometheus.yml" --storage.tsdb.path="$tmp/tsdb" \
+        --web.listen-address="127.0.0.1:$pp" --log.level=warn >"$tmp/prom.log" 2>&1 &
+    ppid=$!
+    api() { curl -s --max-time 5 "http://127.0.0.1:$pp/api/v1/$1"; }
+    value() { # value QUERY: the value of its one series, or nothing
+        api "query?query=$1" | /usr/bin/python3 -c '
+import json, sys
+r = json.load(sys.stdin)["data"]["result"]
+print(r[0]["value"][1] if len(r) == 1 else "")' 2>/dev/null
+    }
+    up=""
+    for _ in $(seq 200); do
+        curl -sf --max-time 1 "http://127.0.0.1:$pp/-/ready" >/dev/null && up=1 && break
+        sleep 0.1
+    done
+    check "a live Prometheus on 127.0.0.1:$pp loads the rules and scrapes mdcd" test -n "$up"
+    timeout 60 mdc-load --server "127.0.0.1:$port" --requests 5 --samples 2 --steps 5 --quiet \
+        >/dev/null 2>&1
+    # until a scrape and an evaluation have seen generation 3's 10 transitions (20 s)
+    cur=""
+    for _ in $(seq 100); do
+        cur=$(value mdcd:transitions_scored:current)
+        [[ $cur == 10 ]] && break
+        sleep 0.2
+    done
+    check "recorded mdcd:transitions_scored:current = 10 (generation 3; got ${cur:-none})" test "$cur" = 10
+    sleep 2 # two more evaluations of every group
+    api rules >"$tmp/rules.json"
+    /usr/bin/python3 -c '
+import json, sys
+groups = json.load(open(sys.argv[1]))["data"]["groups"]
+rules = [r for g in groups for r in g["rules"]]
+bad = ["%s: %s" % (r["name"], r.get("lastError")) for r in rules if r.get("health") != "ok"]
+print(len(rules), len(bad))
+for b in bad: print("   ", b)' "$tmp/rules.json" >"$tmp/health.txt" 2>&1
+    read -r n_rules n_bad <"$tmp/health.txt"
+    check "all ${n_rules:-?} rules evaluate on the real series without error (failing: ${n_bad:-?})" \
+        test "${n_rules:-0}" = 13 -a "${n_bad:-1}" = 0
+    tail -n +2 "$tmp/health.txt"
+    shares() { # shares RULE: "figure=value" per series, on one line
+        api "query?query=$1" | /usr/bin/python3 -c '
+import json, sys
+for x in json.load(sys.stdin)["data"]["result"]:
+    print("%s=%s" % (x["metric"].get("figure"), x["value"][1]))' 2>/dev/null | sort | tr '\n' ' '
+    }
+    sc=$(shares mdcd:transition_above_p95:share_current)
+    sp=$(shares mdcd:transition_above_p95:share_previous)
+    echo "    share above p95, current (generation 3): $sc"
+    echo "    share above p95, previous (generation 2): $sp"
+    check "share_current and share_previous: 6 figures each, in [0, 1]" /usr/bin/python3 -c '
+import sys
+ok = True
+for s in sys.argv[1:]:
+    kv = dict(x.split("=") for x in s.split())
+    ok &= len(kv) == 6 and all(0 <= float(v) <= 1 for v in kv.values())
+sys.exit(not ok)' "$sc" "$sp"
+    sat=$(value mdcd:queue_saturation:ratio)
+    check "recorded mdcd:queue_saturation:ratio is 0 when idle (got ${sat:-none})" test "$sat" = 0
+    kill -TERM "$ppid"
+    wait "$ppid"
+    ppid=""
+else
+    skip_case "live Prometheus" "prometheus or curl not installed (Debian packages prometheus, curl)"
+fi
+
 kill -TERM "$pid"
 for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.05; done
 wait "$pid"
