@@ -80,8 +80,8 @@ int mdcc_parse_number(const char *prog, const char *flag, const char *s, double 
 }
 
 /* mdcc_parse_int's checks and message, into a long. */
-static int parse_long_clients(const char *prog, const char *flag, const char *s, long lo,
-                              long hi, long *out) {
+static int parse_long_clients(const char *prog, const char *flag, const char *s, long lo, long hi,
+                              long *out) {
     char *end;
     errno = 0;
     long v = strtol(s, &end, 10);
@@ -167,8 +167,8 @@ static const mdcc_opt_t *find(const mdcc_opt_t *t, int n, const char *name, size
                               const mdcc_opt_style_t *style, const mdcc_opt_style_t **os) {
     for (int k = 0; k < n; k++) {
         if (t[k].kind == MDCC_OPT_GROUP) {
-            const mdcc_opt_t *o = find(t[k].group, t[k].n_group, name, len,
-                                       t[k].style ? t[k].style : style, os);
+            const mdcc_opt_t *o =
+                find(t[k].group, t[k].n_group, name, len, t[k].style ? t[k].style : style, os);
             if (o) return o;
         } else if (t[k].name && strlen(t[k].name) == len && !strncmp(t[k].name, name, len)) {
             *os = style;

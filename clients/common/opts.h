@@ -62,7 +62,7 @@ typedef enum mdcc_opt_numbers {
 /* The messages of one program (or one group of rows). Formats take (prog, flag or argument).
  * A NULL format means the clients' default, except where said. */
 typedef struct mdcc_opt_style {
-    const char *prog;         /* "mdc compose" */
+    const char *prog; /* "mdc compose" */
     mdcc_opt_numbers_t numbers;
     int equals;               /* value rows also accept --flag=VALUE */
     const char *missing;      /* a value row last on the line: "%s: %s needs a value\n" */
@@ -134,7 +134,10 @@ typedef struct mdcc_opt {
 
 /* No value: *(int *) dst = value (a --no-X flag that clears, --ground / --no-ground). */
 #define MDCC_SET(name_, label_, help_, dst_, value_)                                               \
-    { .kind = MDCC_OPT_SET, .name = name_, .label = label_, .help = help_, .dst = dst_, .lo = value_ }
+    {                                                                                              \
+        .kind = MDCC_OPT_SET, .name = name_, .label = label_, .help = help_, .dst = dst_,          \
+        .lo = value_                                                                               \
+    }
 #define MDCC_GROUP(rows_, n_, style_)                                                              \
     { .kind = MDCC_OPT_GROUP, .group = rows_, .n_group = n_, .style = style_ }
 
@@ -161,8 +164,7 @@ int mdcc_parse_double(const char *prog, const char *flag, const char *s, double 
 /* The same with the `mdc` commands' messages (MDCC_NUM_MDC): 0, or -1 with
  * "PROG: FLAG: expected an integer, got 'S'" (or "a number"; NaN is not one) or
  * "PROG: FLAG: V is out of range [LO, HI]" on stderr. */
-int mdcc_parse_long(const char *prog, const char *flag, const char *s, long lo, long hi,
-                    long *out);
+int mdcc_parse_long(const char *prog, const char *flag, const char *s, long lo, long hi, long *out);
 int mdcc_parse_number(const char *prog, const char *flag, const char *s, double lo, double hi,
                       double *out);
 /* "PROG: FLAG: expected an unsigned integer, got 'S'": no sign, no overflow. */

@@ -285,12 +285,11 @@ static const mdcc_opt_t options[] = {
 };
 
 static void usage(FILE *f) {
-    fprintf(f,
-            "usage: mdc bench [--case NAME[,NAME...] | --NAME] [--config NAME | --model FILE]\n"
-            "                 [--batches 1,8,32,64] [--threads N] [--reps R] [--warmup W]\n"
-            "                 [--json FILE] [--list]\n\n"
-            "Times benchmark cases and writes one JSON line per measurement to stdout (the\n"
-            "table then goes to stderr) or to --json FILE (the table goes to stdout).\n");
+    fprintf(f, "usage: mdc bench [--case NAME[,NAME...] | --NAME] [--config NAME | --model FILE]\n"
+               "                 [--batches 1,8,32,64] [--threads N] [--reps R] [--warmup W]\n"
+               "                 [--json FILE] [--list]\n\n"
+               "Times benchmark cases and writes one JSON line per measurement to stdout (the\n"
+               "table then goes to stderr) or to --json FILE (the table goes to stdout).\n");
     mdcc_opt_help(f, options, MDCC_N(options), 16);
     for (int i = 0; i < n_cases; i++) fprintf(f, "  %-10s %s\n", cases[i]->name, cases[i]->summary);
 }
@@ -304,8 +303,8 @@ static const mdcc_opt_style_t style = {
 
 /* 0 parsed, 1 done (--help or --list printed), -1 usage error (printed). */
 static int parse_args(int argc, char **argv) {
-    opt.o = (mdc_bench_opts_t){.config_name = "paper", .batches = {1, 8, 32, 64}, .n_batches = 4,
-                               .warmup = 3};
+    opt.o = (mdc_bench_opts_t){
+        .config_name = "paper", .batches = {1, 8, 32, 64}, .n_batches = 4, .warmup = 3};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int rc = mdcc_opt_take_style(&style, options, MDCC_N(options), argc, argv, &i);

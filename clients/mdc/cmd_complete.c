@@ -75,7 +75,8 @@ static const mdcc_opt_t options[] = {
     MDC_CLI_SAMPLE_GROUP(opt.sr),
     MDCC_TEXT("", "(--his / --fut: also the frames of A / B in the output)"),
     MDCC_STRING("--rig", MDC_CLI_RIG_LABEL,
-                MDC_CLI_RIG_HELP "\n(default: a when A and OUT are .bvh, else none)", &opt.rig_spec),
+                MDC_CLI_RIG_HELP "\n(default: a when A and OUT are .bvh, else none)",
+                &opt.rig_spec),
     MDCC_STRING("--rig-joints", MDC_CLI_RIG_JOINTS_LABEL, MDC_CLI_RIG_JOINTS_HELP, &opt.rig_joints),
     MDCC_INT("--threads", "--threads T", "BLAS threads (default: all cores)", &opt.threads, 1, 256),
     MDCC_FLAG("--quiet", "--quiet", "no progress line", &quiet),
@@ -119,7 +120,6 @@ static int parse_args(int argc, char **argv) {
     }
     return 0;
 }
-
 
 /* A live step counter on a terminal; on a pipe or file, one line per 25% so logs stay short. */
 static void on_progress(void *user, int done, int total) {

@@ -248,10 +248,8 @@ static const mdcc_opt_t options[] = {
                 MDC_CLI_RIG_HELP "\n(default: a when clip 1 and OUT are .bvh, else none;\n"
                                  "a = clip 1, b = clip 2)",
                 &opt.rig_spec),
-    MDCC_STRING("--rig-joints", MDC_CLI_RIG_JOINTS_LABEL, MDC_CLI_RIG_JOINTS_HELP,
-                &opt.rig_joints),
-    MDCC_INT("--threads", "--threads T", "BLAS threads (default: all cores)", &opt.threads, 1,
-             256),
+    MDCC_STRING("--rig-joints", MDC_CLI_RIG_JOINTS_LABEL, MDC_CLI_RIG_JOINTS_HELP, &opt.rig_joints),
+    MDCC_INT("--threads", "--threads T", "BLAS threads (default: all cores)", &opt.threads, 1, 256),
     MDCC_FLAG("--quiet", "--quiet", "no progress line", &quiet),
     MDCC_TEXT(NULL, "Input flags below apply to the clips listed after them (give them again to\n"
                     "change them for later clips)."),

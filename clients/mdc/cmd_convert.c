@@ -50,8 +50,8 @@ static const mdcc_opt_t options[] = {
                 "input: .bvh (any humanoid skeleton; docs/RIGS.md), .json, .csv,\n"
                 ".npy or .npz (the --in may be left out)",
                 &opt.in),
-    MDCC_STRING("--out", "--out FILE", "output: .bvh (17-joint skeleton, centimetres), .json or .csv",
-                &opt.out),
+    MDCC_STRING("--out", "--out FILE",
+                "output: .bvh (17-joint skeleton, centimetres), .json or .csv", &opt.out),
     MDCC_STRING("--skeleton", "--skeleton MAP",
                 "mapping table for BVH input: a built-in name, a table file or\n"
                 "'auto'; default: the built-in table whose joints the file has,\n"
@@ -86,12 +86,13 @@ static const mdcc_opt_t options[] = {
 };
 
 static void usage(FILE *f) {
-    fprintf(f, "usage: mdc convert [--in] FILE --out FILE [--skeleton MAP] [--rate HZ] [--no-links]\n"
-               "       mdc convert [--in] FILE.bvh --explain [--skeleton MAP] [--out FILE]\n"
-               "\n"
-               "Converts motion between .bvh, .json and .csv (by extension), always through the\n"
-               "17-joint Human3.6M layout: metres, +Y up (docs/MOTION.md).\n"
-               "\n");
+    fprintf(f,
+            "usage: mdc convert [--in] FILE --out FILE [--skeleton MAP] [--rate HZ] [--no-links]\n"
+            "       mdc convert [--in] FILE.bvh --explain [--skeleton MAP] [--out FILE]\n"
+            "\n"
+            "Converts motion between .bvh, .json and .csv (by extension), always through the\n"
+            "17-joint Human3.6M layout: metres, +Y up (docs/MOTION.md).\n"
+            "\n");
     mdcc_opt_help(f, options, MDCC_N(options), 17);
 }
 

@@ -104,8 +104,8 @@ static const mdcc_opt_t options[] = {
     MDCC_TEXT("MOTION", ".bvh, .json or .csv (also --in FILE)"),
     MDCC_STRING("--in", NULL, NULL, &opt.in),
     MDCC_STRING("--out", "--out FILE", "the SVG to write (- for stdout)", &opt.out),
-    MDCC_FN("--frames", "--frames N",
-            "N poses evenly spaced over the range, both ends drawn (12)", opt_frames, NULL),
+    MDCC_FN("--frames", "--frames N", "N poses evenly spaced over the range, both ends drawn (12)",
+            opt_frames, NULL),
     MDCC_INT64("--every", "--every K", "every K-th frame from --from instead of --frames",
                &opt.every, 1, 100000000L),
     MDCC_INT64("--from", "--from F --to F", "frame range, inclusive (default: the whole motion)",
@@ -205,8 +205,8 @@ static int run_render(int argc, char **argv) {
     if (pr != 0) return pr > 0 ? 0 : 2;
     const char *in = opt.in, *out = opt.out, *title = opt.title;
     int quiet = opt.quiet, got_frames = opt.got_frames;
-    long frames = opt.frames, every = opt.every, from = opt.from, to = opt.to,
-         width = opt.width, height = opt.height;
+    long frames = opt.frames, every = opt.every, from = opt.from, to = opt.to, width = opt.width,
+         height = opt.height;
     double rate = opt.rate;
     int *layout = opt.layout;
     int n_layout = opt.n_layout;

@@ -117,11 +117,10 @@ void mdc_cli_read_rows(mdc_cli_read_rows_t *r, mdc_read_opts_t *o) {
                                 "JSON arrays, headerless\n"
                                 "CSV: 17 Human3.6M joints per frame; docs/MOTION.md):"),
                 MDCC_FN("--rate", "--rate HZ / --in-rate HZ",
-                        "frame rate of a file that carries none (required for them)", opt_rate,
-                        o),
+                        "frame rate of a file that carries none (required for them)", opt_rate, o),
                 MDCC_FN("--in-rate", NULL, NULL, opt_in_rate, o),
-                MDCC_FN("--units", "--units m|cm|mm|F", "file units (F: metres per unit); default m",
-                        opt_units, o),
+                MDCC_FN("--units", "--units m|cm|mm|F",
+                        "file units (F: metres per unit); default m", opt_units, o),
                 MDCC_CHOICE("--axes", "--axes yup|zup|camera",
                             "file axes: yup (ours), zup (world Z up: x,z,-y), camera\n"
                             "(x right, y down, z forward: x,-y,-z; lowest ankle to 0.1 m)",
