@@ -10,8 +10,9 @@
 #  - mdcd.8 is `mdcd --man`, which server/config.c writes from the same option table as
 #    --help, --print-config and the config file parser;
 #  - mdc.1, mdc-load.1 and mdc-stream.1 wrap each program's --help text (and, for mdc, every
-#    subcommand's `mdc CMD --help`) in roff, verbatim. They will come from option tables once
-#    the clients have them (issue 15, item 2); until then --help is the one source.
+#    subcommand's `mdc CMD --help`) in roff, verbatim; their option rows are printed from the
+#    same option tables (clients/common/opts.h) that parse the flags, so a page lists exactly
+#    the flags the program takes.
 #
 # A program that fails to print its help fails the script (exit 1), so a broken page never
 # reaches the package silently.
