@@ -313,6 +313,16 @@ static int is_anc_or_self(const mdc_rig_t *rig, int a, int b) {
     return 0;
 }
 
+/* The deepest joint at or above every source joint of a rule. */
+static int rule_top(const mdc_rig_t *rig, const rule_t *r) {
+    for (int k = r->src[0]; k >= 0; k = rig->joints[k].parent) {
+        int ok = 1;
+        for (int s = 1; s < r->n; s++) ok &= is_anc_or_self(rig, k, r->src[s]);
+        if (ok) return k;
+    }
+    return r->src[0];
+}
+
 static int depth_of(const mdc_rig_t *rig, int k) {
     int d = 0;
     for (; k >= 0; k = rig->joints[k].parent) d++;
@@ -521,24 +531,18 @@ int mdc_rig_new(const mdc_bvh_t *bvh, const mdc_skelmap_t *map, const char *name
         }
     }
     /* The joint that carries the pelvis: the deepest joint with position channels above
-     * (or at) every joint of the pelvis rule; the root when none has them. */
+     * (or at) every joint of the pelvis rule. */
+    int top = rule_top(rig, &rig->rule[0]);
     rig->mover = -1;
-    for (int k = rig->rule[0].src[0]; k >= 0; k = rig->joints[k].parent) {
-        int ok = 1, has_pos = 0;
-        for (int s = 0; s < rig->rule[0].n; s++) ok &= is_anc_or_self(rig, k, rig->rule[0].src[s]);
+    for (int k = top; k >= 0 && rig->mover < 0; k = rig->joints[k].parent)
         for (int c = 0; c < rig->joints[k].n_channels; c++)
-            has_pos |= rig->joints[k].channel[c] < 3;
-        if (ok && has_pos) {
-            rig->mover = k;
-            break;
-        }
-    }
+            if (rig->joints[k].channel[c] < 3) rig->mover = k;
     if (rig->mover < 0) {
         int rc2 = mdc_error_set(err, MDC_EUNSUPPORTED,
                                 "rig %s: no joint at or above '%s' (the pelvis) has position "
                                 "channels, so the rig cannot move; pass --rig a, --rig b or a "
                                 "rig whose root has Xposition Yposition Zposition",
-                                name, map->rule[0].src[0]);
+                                name, rig->joints[top].name);
         mdc_rig_free(rig);
         return rc2;
     }

@@ -357,7 +357,7 @@ static int limb_from_chain(const rig_t *r, const int *chain, int n, double tiny,
 enum { LEG = 0, ARM = 1 };
 
 typedef struct found {
-    int pelvis, thorax, head, headtop, eye[2];
+    int pelvis, thorax, head, headtop;
     int limb[2][2][3]; /* [LEG|ARM][L|R][joint] */
     int toe[2];
     int by_name[2][2];
@@ -535,7 +535,6 @@ int mdc_skelmap_auto(const mdc_bvh_t *b, mdc_skelmap_t **out, mdc_skelmap_explai
             F.limb[ARM][s][0] = sh, F.limb[ARM][s][1] = el, F.limb[ARM][s][2] = wr;
             F.by_name[ARM][s] = 1;
         }
-        F.eye[s] = find_part(&r, P_EYE, side, -1);
     }
 
     /* ---- 2. topology: hips, spine branch, chest, limbs the names did not give */
@@ -916,10 +915,19 @@ int mdc_skelmap_auto(const mdc_bvh_t *b, mdc_skelmap_t **out, mdc_skelmap_explai
     /* ---- 4. rules */
     snprintf(m->name, sizeof m->name, "auto");
     snprintf(m->describe, sizeof m->describe, "automatic mapping (%s)", ex->family);
-    setj(m, MDC_J_PELVIS, &r, F.pelvis);
-    snprintf(ex->joint[MDC_J_PELVIS], sizeof ex->joint[0], "joint %s: %s", jname(&r, F.pelvis),
-             legs_named ? "the nearest common parent of the two thighs"
-                        : "the shallowest joint with three long branches (two legs, spine)");
+    /* Pelvis: the hips' midpoint, as the built-in tables define it; the joint above both
+     * thighs (F.pelvis) is what carries it. */
+    {
+        mdc_skelmap_rule_t *ru = &m->rule[MDC_J_PELVIS];
+        ru->kind = MDC_SKELMAP_MEAN, ru->n_src = 2;
+        snprintf(ru->src[0], MDC_BVH_NAME_MAX, "%s", jname(&r, F.limb[LEG][0][0]));
+        snprintf(ru->src[1], MDC_BVH_NAME_MAX, "%s", jname(&r, F.limb[LEG][1][0]));
+        snprintf(ex->joint[MDC_J_PELVIS], sizeof ex->joint[0],
+                 "mean %s %s: the hips' midpoint (carried by %s, %s)", jname(&r, F.limb[LEG][0][0]),
+                 jname(&r, F.limb[LEG][1][0]), jname(&r, F.pelvis),
+                 legs_named ? "the nearest common parent of the two thighs"
+                            : "the shallowest joint with three long branches (two legs, spine)");
+    }
     static const int H[2][2][3] = {
         {{MDC_J_L_HIP, MDC_J_L_KNEE, MDC_J_L_ANKLE}, {MDC_J_R_HIP, MDC_J_R_KNEE, MDC_J_R_ANKLE}},
         {{MDC_J_L_SHOULDER, MDC_J_L_ELBOW, MDC_J_L_WRIST},
@@ -979,22 +987,11 @@ int mdc_skelmap_auto(const mdc_bvh_t *b, mdc_skelmap_t **out, mdc_skelmap_explai
                  "lerp %s %s %.3f: halfway along the %d-joint spine chain %s .. %s", jname(&r, a),
                  jname(&r, c), t, n, jname(&r, F.pelvis), jname(&r, F.thorax));
     }
-    /* Neck (H36M's nose point): the eyes' midpoint when the rig has eyes, else the skull
-     * base (the head joint), as the built-in tables do. */
-    if (F.eye[0] >= 0 && F.eye[1] >= 0 && is_desc(&r, F.eye[0], head_j) &&
-        is_desc(&r, F.eye[1], head_j)) {
-        mdc_skelmap_rule_t *ru = &m->rule[MDC_J_NECK];
-        ru->kind = MDC_SKELMAP_MEAN, ru->n_src = 2;
-        snprintf(ru->src[0], MDC_BVH_NAME_MAX, "%s", jname(&r, F.eye[0]));
-        snprintf(ru->src[1], MDC_BVH_NAME_MAX, "%s", jname(&r, F.eye[1]));
-        snprintf(ex->joint[MDC_J_NECK], sizeof ex->joint[0],
-                 "mean %s %s: the eyes' midpoint, nearest to the nose", jname(&r, F.eye[0]),
-                 jname(&r, F.eye[1]));
-    } else {
-        setj(m, MDC_J_NECK, &r, head_j);
-        snprintf(ex->joint[MDC_J_NECK], sizeof ex->joint[0],
-                 "joint %s: the skull base, nearest joint to the nose", jname(&r, head_j));
-    }
+    /* Neck: the skull base (the head joint), as the built-in tables define it: a joint of
+     * the chain, which a rig always reaches (eyes, where a rig has them, are left out). */
+    setj(m, MDC_J_NECK, &r, head_j);
+    snprintf(ex->joint[MDC_J_NECK], sizeof ex->joint[0], "joint %s: the skull base",
+             jname(&r, head_j));
     /* Head top: a named head-top joint or the head's End Site when it is long enough, else a
      * point 0.1 stature along the neck bone's direction in the head's frame. */
     {

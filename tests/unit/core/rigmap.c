@@ -194,10 +194,13 @@ static void test_names(void) {
         T_CHECK(!strcmp(m->rule[MDC_J_L_ANKLE].src[0], "foot_l") &&
                     !strcmp(m->rule[MDC_J_L_HIP].src[0], "thigh_l") &&
                     !strcmp(m->rule[MDC_J_R_SHOULDER].src[0], "upperarm_r") &&
-                    !strcmp(m->rule[MDC_J_PELVIS].src[0], "pelvis"),
-                "ankle %s hip %s shoulder %s pelvis %s", m->rule[MDC_J_L_ANKLE].src[0],
-                m->rule[MDC_J_L_HIP].src[0], m->rule[MDC_J_R_SHOULDER].src[0],
-                m->rule[MDC_J_PELVIS].src[0]);
+                    m->rule[MDC_J_PELVIS].kind == MDC_SKELMAP_MEAN &&
+                    !strcmp(m->rule[MDC_J_PELVIS].src[0], "thigh_l") &&
+                    !strcmp(m->rule[MDC_J_PELVIS].src[1], "thigh_r"),
+                "ankle %s hip %s shoulder %s pelvis %s %s (the hips' midpoint)",
+                m->rule[MDC_J_L_ANKLE].src[0], m->rule[MDC_J_L_HIP].src[0],
+                m->rule[MDC_J_R_SHOULDER].src[0], m->rule[MDC_J_PELVIS].src[0],
+                m->rule[MDC_J_PELVIS].src[1]);
         T_CHECK(m->axes[0] == 1 && m->axes[1] == 3 && m->axes[2] == -2, "axes %d %d %d",
                 m->axes[0], m->axes[1], m->axes[2]);
     }

@@ -58,7 +58,7 @@ static void check_same(const char *file) {
         T_CHECK(!strncmp(json, want_name, strlen(want_name)), "%s: %.60s", file, json);
         if (!strcmp(map->name, "auto"))
             T_CHECK(strstr(json, "\"naming\":") && strstr(json, "\"up\":\"+") &&
-                        strstr(json, "pelvis <- joint "),
+                        strstr(json, "pelvis <- mean "),
                     "%s: no explanation", file);
     }
     mdc_motion_free(got);
