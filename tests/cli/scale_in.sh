@@ -20,35 +20,9 @@
 #     by A; B exits 0.
 # Skips (77) when nginx, mdc-stream, mdcd or mdc is absent.
 set -u
-fail=0 passed=0 failed=0
-check() { # check DESCRIPTION COMMAND... : the command must succeed
-    local what=$1; shift
-    if "$@"; then echo "ok      $what"; passed=$((passed + 1))
-    else echo "not ok  $what"; fail=1; failed=$((failed + 1)); fi
-}
-finish() { echo "$passed passed, $failed failed"; exit $fail; }
-wait_exit() { # wait_exit PID SECONDS: its exit status, or 124 (and SIGKILL) past SECONDS
-    local i
-    for ((i = 0; i < $2 * 10; i++)); do
-        kill -0 "$1" 2>/dev/null || { wait "$1"; return; }
-        sleep 0.1
-    done
-    kill -KILL "$1" 2>/dev/null
-    wait "$1" 2>/dev/null
-    return 124
-}
+. "$(dirname "$0")/lib/fleet.sh"
 src=${MDC_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
-nginx=$(command -v nginx || ls /usr/sbin/nginx 2>/dev/null || true)
-if [[ -z $nginx ]]; then
-    echo "SKIP: nginx not installed (Debian package nginx)"
-    exit 77
-fi
-for tool in mdc mdcd mdc-stream /usr/bin/python3; do
-    if ! command -v $tool >/dev/null; then
-        echo "SKIP: $tool not found"
-        exit 77
-    fi
-done
+need_fleet mdc mdcd mdc-stream /usr/bin/python3
 tmp=$(mktemp -d)
 pids=()
 cleanup() {
@@ -56,11 +30,6 @@ cleanup() {
     rm -rf "$tmp"
 }
 trap cleanup EXIT
-http() { # http PORT PATH: the raw response
-    timeout 5 bash -c 'exec 3<>/dev/tcp/127.0.0.1/$0 &&
-        printf "GET %s HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n" "$1" >&3 &&
-        cat <&3' "$1" "$2" 2>/dev/null | tr -d '\r'
-}
 metric() { # metric PORT SERIES: its value from that instance's /metrics
     http "$1" /metrics | awk -v s="$2" '$1 == s { print $2 }'
 }
