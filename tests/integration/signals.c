@@ -172,10 +172,12 @@ static void test_sigterm_under_load(void) {
     int n_done = 0, n_shut = 0, n_lost = 0;
     for (int i = 0; i < N_CLIENTS; i++) {
         int ended = r[i].done || r[i].error;
-        double end = itest_now() + 10;
+        double end = itest_now() + 10 * itest_scale();
         while (!ended && itest_now() < end) {
             wsc_msg_t m;
-            if (wsc_recv(&c[i], 2000, &m) < 0) break;
+            int rc = wsc_recv(&c[i], 500, &m);
+            if (rc == -2) continue; /* silent for now: the bound above decides */
+            if (rc < 0) break;
             if (m.opcode == WSC_CLOSE) {
                 wsc_msg_free(&m);
                 break;

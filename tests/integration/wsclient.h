@@ -417,6 +417,10 @@ typedef struct wsc {
     uint32_t mask_state;
     int pings;      /* pings received (and answered) */
     int no_pong;    /* 1: ignore pings (a dead peer) */
+    /* Bytes received and not yet returned: a wsc_recv that times out part-way through a
+     * message keeps what it read, so the next call finds the stream where it left it. */
+    unsigned char *rb;
+    size_t rlen, rcap;
 } wsc_t;
 
 typedef struct wsc_msg {
@@ -519,53 +523,81 @@ static ITEST_UNUSED int wsc_send_text(wsc_t *c, const char *s, long n) {
     return wsc_send_frame(c, WSC_TEXT, 1, s, n < 0 ? strlen(s) : (size_t) n);
 }
 
+/* Reads until c->rb holds at least `need` bytes: 0, -2 at the deadline, -1 closed/error. */
+static ITEST_UNUSED int wsc_fill(wsc_t *c, size_t need, double end) {
+    while (c->rlen < need) {
+        int left = (int) ((end - itest_now()) * 1e3);
+        if (left <= 0) return -2;
+        struct pollfd pf = {c->fd, POLLIN, 0};
+        int r = poll(&pf, 1, left);
+        if (r < 0 && errno == EINTR) continue;
+        if (r == 0) return -2;
+        if (r < 0) return -1;
+        size_t want = need > c->rlen + 65536 ? need : c->rlen + 65536;
+        if (want > c->rcap) {
+            unsigned char *nb = realloc(c->rb, want);
+            if (!nb) return -1;
+            c->rb = nb;
+            c->rcap = want;
+        }
+        ssize_t k = recv(c->fd, c->rb + c->rlen, c->rcap - c->rlen, 0);
+        if (k < 0 && errno == EINTR) continue;
+        if (k <= 0) return -1;
+        c->rlen += (size_t) k;
+    }
+    return 0;
+}
+
+/* Drops n buffered bytes at off. */
+static ITEST_UNUSED void wsc_consume(wsc_t *c, size_t off, size_t n) {
+    memmove(c->rb + off, c->rb + off + n, c->rlen - off - n);
+    c->rlen -= n;
+}
+
 /* Receives one whole message (answers pings, joins fragments). 0, -1 error/closed,
- * -2 timeout. A close frame is returned as opcode WSC_CLOSE. */
+ * -2 timeout. A close frame is returned as opcode WSC_CLOSE. Nothing of a message is
+ * consumed until all of it has arrived, so a timeout loses no bytes. */
 static ITEST_UNUSED int wsc_recv(wsc_t *c, int timeout_ms, wsc_msg_t *m) {
     memset(m, 0, sizeof *m);
     double end = itest_now() + timeout_ms * 1e-3 * itest_scale();
-    size_t cap = 0;
+    size_t cap = 0, pos = 0; /* pos: the first byte after this message's frames so far */
     int rc = 0;
     for (;;) {
-        unsigned char h[2];
-        rc = itest_read_exact(c->fd, h, 2, end);
-        if (rc < 0) goto fail_rc;
+        if ((rc = wsc_fill(c, pos + 2, end)) < 0) goto fail_rc;
+        const unsigned char *h = c->rb + pos;
         int fin = h[0] & 0x80, op = h[0] & 0x0f;
         uint64_t n = h[1] & 0x7f;
+        size_t hl = 2;
         if (h[1] & 0x80) { rc = -1; goto fail_rc; } /* servers never mask */
-        if (n == 126) {
-            unsigned char e[2];
-            if ((rc = itest_read_exact(c->fd, e, 2, end)) < 0) goto fail_rc;
-            n = ((uint64_t) e[0] << 8) | e[1];
-        } else if (n == 127) {
-            unsigned char e[8];
-            if ((rc = itest_read_exact(c->fd, e, 8, end)) < 0) goto fail_rc;
+        if (n == 126) hl = 4;
+        else if (n == 127) hl = 10;
+        if ((rc = wsc_fill(c, pos + hl, end)) < 0) goto fail_rc;
+        h = c->rb + pos;
+        if (n == 126) n = ((uint64_t) h[2] << 8) | h[3];
+        else if (n == 127) {
             n = 0;
-            for (int i = 0; i < 8; i++) n = (n << 8) | e[i];
+            for (int i = 0; i < 8; i++) n = (n << 8) | h[2 + i];
         }
         if (n > (1u << 30)) { rc = -1; goto fail_rc; }
-        char *payload = malloc((size_t) n + 1);
-        if (n && (rc = itest_read_exact(c->fd, payload, (size_t) n, end)) < 0) {
-            free(payload);
-            goto fail_rc;
-        }
-        payload[n] = 0;
-        if (op == WSC_PING) {
-            c->pings++;
-            if (!c->no_pong) wsc_send_frame(c, WSC_PONG, 1, payload, (size_t) n);
-            free(payload);
-            continue;
-        }
-        if (op == WSC_PONG) {
-            free(payload);
+        if ((rc = wsc_fill(c, pos + hl + (size_t) n, end)) < 0) goto fail_rc;
+        const char *payload = (const char *) c->rb + pos + hl;
+        if (op == WSC_PING || op == WSC_PONG) {
+            if (op == WSC_PING) {
+                c->pings++;
+                if (!c->no_pong) wsc_send_frame(c, WSC_PONG, 1, payload, (size_t) n);
+            }
+            wsc_consume(c, pos, hl + (size_t) n); /* answered once, even if this call times out */
             continue;
         }
         if (op == WSC_CLOSE) {
             wsc_msg_free(m);
             m->opcode = WSC_CLOSE;
             m->close_code = n >= 2 ? ((unsigned char) payload[0] << 8) | (unsigned char) payload[1] : 0;
-            m->data = payload;
+            m->data = malloc((size_t) n + 1);
+            memcpy(m->data, payload, (size_t) n);
+            m->data[n] = 0;
             m->len = (size_t) n;
+            wsc_consume(c, 0, pos + hl + (size_t) n);
             return 0;
         }
         if (op != 0) m->opcode = op;
@@ -576,8 +608,11 @@ static ITEST_UNUSED int wsc_recv(wsc_t *c, int timeout_ms, wsc_msg_t *m) {
         memcpy(m->data + m->len, payload, (size_t) n);
         m->len += (size_t) n;
         m->data[m->len] = 0;
-        free(payload);
-        if (fin) return 0;
+        pos += hl + (size_t) n;
+        if (fin) {
+            wsc_consume(c, 0, pos);
+            return 0;
+        }
     }
 fail_rc:
     wsc_msg_free(m);
@@ -591,6 +626,9 @@ static ITEST_UNUSED void wsc_close(wsc_t *c) {
         close(c->fd);
     }
     c->fd = -1;
+    free(c->rb);
+    c->rb = NULL;
+    c->rlen = c->rcap = 0;
 }
 
 /* Drops the TCP connection without a close frame (a vanished client). */
@@ -601,6 +639,9 @@ static ITEST_UNUSED void wsc_abort(wsc_t *c) {
         close(c->fd);
     }
     c->fd = -1;
+    free(c->rb);
+    c->rb = NULL;
+    c->rlen = c->rcap = 0;
 }
 
 #endif
