@@ -196,7 +196,7 @@ mdc_sample_params_t mdc_sample_default_params(void) {
     mdc_sample_params_t p;
     memset(&p, 0, sizeof p);
     p.sampler = MDC_SAMPLER_DDIM;
-    p.steps = 100;
+    p.steps = 50;
     p.eta = 0.0;
     p.seed = 0;
     p.relax_steps = 0;

@@ -7,7 +7,7 @@
  * later error can carry it, which lets the client match the error to its request. complete
  * and compose share one request struct and one reader: complete is compose with two clips
  * named clip_a and clip_b and one gap. Unknown fields are rejected (a typo like "step" must not
- * silently run 100 steps), except "x_*" extension fields, which are ignored.
+ * silently run 50 steps), except "x_*" extension fields, which are ignored.
  */
 #include "proto_internal.h"
 
@@ -190,7 +190,7 @@ static int parse_common(mdc__pctx_t *c, const cJSON *obj, mdc_proto_request_t *r
     int rc;
     if ((rc = mdc__get_int(c, obj, "samples", 0, 1, L->max_samples, 1, &v)) < 0) return rc;
     r->samples = (int) v;
-    long long dsteps = L->default_steps > 0 ? L->default_steps : 100;
+    long long dsteps = L->default_steps > 0 ? L->default_steps : 50;
     if (dsteps > L->max_steps) dsteps = L->max_steps;
     if ((rc = mdc__get_int(c, obj, "steps", 0, 1, L->max_steps, dsteps, &v)) < 0) return rc;
     r->steps = (int) v;

@@ -126,7 +126,7 @@ mdc_proto_limits_t mdc_proto_default_limits(void) {
     l.max_coord = 100.0;
     l.max_deadline_ms = 600000.0;
     l.max_chunk = 1000;
-    l.default_steps = 100;
+    l.default_steps = 50;
     l.queue_size = 64;
     l.max_in_flight = 16;
     return l;
@@ -136,7 +136,7 @@ mdc_proto_request_t mdc_proto_request_defaults(const mdc_proto_limits_t *lim) {
     mdc_proto_request_t r;
     memset(&r, 0, sizeof r);
     r.samples = 1;
-    r.steps = lim && lim->default_steps > 0 ? lim->default_steps : 100;
+    r.steps = lim && lim->default_steps > 0 ? lim->default_steps : 50;
     r.sampler = MDC_PROTO_SAMPLER_DDIM;
     r.padding = MDC_PROTO_PAD_BOTH;
     r.encoding = MDC_PROTO_ENC_JSON;

@@ -156,7 +156,7 @@ typedef struct mdc_proto_limits {
     double max_coord;          /* |x|,|y|,|z| after unit scaling, metres (100) */
     double max_deadline_ms;    /* (600000) */
     int max_chunk;             /* frames per reply message the client may ask for (1000) */
-    int default_steps;         /* filled in when a request has no "steps" (100) */
+    int default_steps;         /* filled in when a request has no "steps" (50) */
     /* Informational, sent in the server hello (not used by the parser): */
     int queue_size;    /* requests the server queues before answering busy (64) */
     int max_in_flight; /* requests one connection may have queued or running (16) */
@@ -637,7 +637,7 @@ int mdc_proto_encode_rig_c(mdc_proto_buf_t *b, const mdc_proto_rig_t *r);
 /* id NULL or "" asks for all of the connection's requests */
 int mdc_proto_encode_status_c(mdc_proto_buf_t *b, const char *id);
 
-/* A request with defaults (no clips, samples 1, steps lim->default_steps or 100, ddim,
+/* A request with defaults (no clips, samples 1, steps lim->default_steps or 50, ddim,
  * padding both, json), for clients that build one by hand. */
 mdc_proto_request_t mdc_proto_request_defaults(const mdc_proto_limits_t *lim);
 /* A sensor spec with the parser's defaults for `joint` (name = joint name, preset "ideal",

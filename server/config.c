@@ -56,7 +56,7 @@ static const opt_t opts[] = {
      "open WebSocket connections; more are refused"},
     {"max_inflight", OPT_INT, 1, 100000, "16", OFF(max_inflight),
      "requests queued or running per connection (more are answered `busy`)"},
-    {"default_steps", OPT_INT, 1, 1000, "100", OFF(default_steps),
+    {"default_steps", OPT_INT, 1, 1000, "50", OFF(default_steps),
      "DDIM sampler steps when a request names none"},
     {"progress_every", OPT_INT, 1, 1000, "10", OFF(progress_every),
      "sampler steps between `progress` messages"},

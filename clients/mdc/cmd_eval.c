@@ -725,7 +725,7 @@ static const mdcc_opt_t options[] = {
                &opt.windows, 1, 1000000),
     MDCC_INT64("--stride", "--stride S", "frames between window starts (default: his)", &opt.stride,
                1, 1000000),
-    MDCC_INT64("--steps", "--steps S", "DDIM steps (default 100)", &opt.steps, 1, 100000),
+    MDCC_INT64("--steps", "--steps S", "DDIM steps (default 50)", &opt.steps, 1, 100000),
     MDCC_CHOICE("--sampler", "--sampler NAME", "ddim (default) | ddpm", &opt.sampler, sampler_names,
                 sampler_values),
     MDCC_DOUBLE("--eta", "--eta E", "DDIM eta in [0, 1] (default 0)", &opt.eta, 0, 1),
@@ -793,7 +793,7 @@ static const mdcc_opt_style_t style = {
 /* 0 parsed into *o, 1 --help printed, -1 usage error (printed). */
 static int parse(int argc, char **argv, opts_t *o) {
     memset(&opt, 0, sizeof opt);
-    opt.samples = 10, opt.steps = 100, opt.batch = 64, opt.split = MDC_SPLIT_VAL;
+    opt.samples = 10, opt.steps = 50, opt.batch = 64, opt.split = MDC_SPLIT_VAL;
     opt.split_name = "val";
     opt.scheme = -1, opt.mm_stride = 2, opt.mm_blend = 10;
     for (int i = 1; i < argc; i++) {

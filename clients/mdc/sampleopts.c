@@ -17,7 +17,7 @@ static const int pad_values[] = {MDC_PAD_BOTH_ENDS, MDC_PAD_LAST_FRAME, MDC_PAD_
 void mdc_cli_sample_rows(mdc_cli_sample_rows_t *r, mdc_transition_params_t *p, int max_samples) {
     const mdc_cli_sample_rows_t rows = {{
         MDCC_INT("--samples", NULL, NULL, &p->n_samples, 1, max_samples),
-        MDCC_INT("--steps", "--steps S", "sampler steps (default 100)", &p->sample.steps, 1,
+        MDCC_INT("--steps", "--steps S", "sampler steps (default 50)", &p->sample.steps, 1,
                  100000),
         MDCC_CHOICE("--sampler", "--sampler NAME", "ddim (default) | ddpm", &p->sample.sampler,
                     sampler_names, sampler_values),
