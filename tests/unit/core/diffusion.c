@@ -845,7 +845,7 @@ static void test_job_api(void) {
     mdc_task_t task;
     make_task(&task, W, F, K, 6, 4);
     mdc_sample_params_t sp = mdc_sample_default_params();
-    T_CHECK(sp.sampler == MDC_SAMPLER_DDIM && sp.steps == 100 && sp.eta == 0.0 && sp.complete == 1,
+    T_CHECK(sp.sampler == MDC_SAMPLER_DDIM && sp.steps == 50 && sp.eta == 0.0 && sp.complete == 1,
             "defaults");
     sp.steps = 10;
     mdc_job_t *job;

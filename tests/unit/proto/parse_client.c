@@ -65,7 +65,7 @@ static void test_complete_defaults(void) {
             r->clips[1].rate);
     T_CHECK(r->clips[0].trim_first == 0 && r->clips[0].trim_count == 25, "trim %d %d",
             r->clips[0].trim_first, r->clips[0].trim_count);
-    T_CHECK(r->samples == 1 && r->steps == 100 && r->eta == 0 && !r->has_seed, "defaults");
+    T_CHECK(r->samples == 1 && r->steps == 50 && r->eta == 0 && !r->has_seed, "defaults");
     T_CHECK(r->sampler == MDC_PROTO_SAMPLER_DDIM && r->padding == MDC_PROTO_PAD_BOTH &&
                 r->encoding == MDC_PROTO_ENC_JSON,
             "enum defaults %d %d %d", r->sampler, r->padding, r->encoding);
@@ -370,7 +370,7 @@ static void test_errors_in_frames(void) {
             mdc_proto_msg_t m;
             mdc_proto_err_t e;
             int rc = parse(s, &m, &e);
-            T_CHECK(rc == 0 && m.req.steps == 100, "null steps: rc %d %s", rc, e.msg);
+            T_CHECK(rc == 0 && m.req.steps == 50, "null steps: rc %d %s", rc, e.msg);
             mdc_proto_msg_free(&m);
         } else {
             check_case(s, strlen(s), NULL, &c);
