@@ -38,6 +38,7 @@
  */
 #include "diffusion.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -227,6 +228,7 @@ struct mdc_job {
     float *z;          /* (K, F) scratch: sampler noise */
     float *k_time;     /* (W, F) scratch */
     float *x_time;     /* (W, F) scratch */
+    float *x0;         /* (K, F) the network's clean estimate at the last step (mdc_job_x0) */
     void *block;
 };
 
@@ -308,7 +310,7 @@ int mdc_job_new(const mdc_schedule_t *s, const mdc_dct_t *dct, const mdc_task_t 
     if (!job) return mdc_error_set(err, MDC_ENOMEM, "job: out of memory");
     int need_known = params->complete || task->use_cond;
     int need_relax = params->complete && task->relax && params->relax_steps > 0;
-    size_t nf = 3 * nk + 2 * nw + (need_known ? nk : 0) + (params->complete ? nw : 0) +
+    size_t nf = 4 * nk + 2 * nw + (need_known ? nk : 0) + (params->complete ? nw : 0) +
                 (need_relax ? nw : 0);
     size_t bytes = nf * sizeof(float) + 2 * (size_t) total * sizeof(int);
     job->block = malloc(bytes);
@@ -322,6 +324,7 @@ int mdc_job_new(const mdc_schedule_t *s, const mdc_dct_t *dct, const mdc_task_t 
     job->z = p, p += nk;
     job->k_time = p, p += nw;
     job->x_time = p, p += nw;
+    job->x0 = p, p += nk;
     if (need_known) job->known_dct = p, p += nk;
     if (params->complete) job->mask = p, p += nw;
     if (need_relax) job->mask_relax = p, p += nw;
@@ -435,6 +438,7 @@ int mdc_job_step(mdc_job_t *job, const float *eps) {
         double r_eps = sqrt(1.0 - a_t), r_x = 1.0 / sqrt(a_t);
         for (size_t e = 0; e < nk; e++) {
             double x0 = ((double) x[e] - r_eps * eps[e]) * r_x;
+            job->x0[e] = (float) x0;
             double v = c_x0 * x0 + c_eps * eps[e];
             if (sigma > 0.0) v += sigma * job->z[e];
             x[e] = (float) v;
@@ -442,6 +446,9 @@ int mdc_job_step(mdc_job_t *job, const float *eps) {
     } else {
         const double beta = job->s->beta[t];
         const double c_eps = beta / sqrt(1.0 - a_t), r_a = 1.0 / sqrt(1.0 - beta);
+        const double r_eps = sqrt(1.0 - a_t), r_x = 1.0 / sqrt(a_t);
+        for (size_t e = 0; e < nk; e++)
+            job->x0[e] = (float) (((double) x[e] - r_eps * eps[e]) * r_x);
         double sd = 0.0;
         if (tp >= 0) {
             sd = sqrt(beta * (1.0 - a_p) / (1.0 - a_t));
@@ -481,6 +488,56 @@ int mdc_job_result(const mdc_job_t *job, float *out) {
     return MDC_OK;
 }
 
+int mdc_job_x0(const mdc_job_t *job, float *out) {
+    if (!job || !out || job->done < 1 || job->failed) return MDC_EINVAL;
+    mdc_dct_inverse(job->dct, out, job->x0, (size_t) job->F);
+    return MDC_OK;
+}
+
+/* The task's known frames, padding and mask replace the job's from the next step on: the
+ * known signal's DCT (which is also the condition), the completion mask and the relaxed mask
+ * are rebuilt exactly as mdc_job_new builds them; x, the step count and the noise stream go
+ * on unchanged. */
+int mdc_job_retask(mdc_job_t *job, const mdc_task_t *task, mdc_error_t *err) {
+    if (!job || !task || !task->known || !task->mask)
+        return mdc_error_set(err, MDC_EINVAL, "job: NULL job or task");
+    if (job->failed || job->done >= job->total)
+        return mdc_error_set(err, MDC_EINVAL, "job: a finished job cannot take new known frames");
+    if (task->n_frames != job->W || task->n_feat != job->F || task->n_coef != job->K)
+        return mdc_error_set(err, MDC_ESHAPE,
+                             "job: the new task is %dx%d (K=%d), the job %dx%d (K=%d)",
+                             task->n_frames, task->n_feat, task->n_coef, job->W, job->F, job->K);
+    if (!job->known_dct)
+        return mdc_error_set(err, MDC_EINVAL,
+                             "job: samples without completion or condition take no known frames");
+    if (task->pad < MDC_PAD_ZERO || task->pad > MDC_PAD_LINEAR)
+        return mdc_error_set(err, MDC_EINVAL, "job: unknown padding %d", task->pad);
+    const size_t nw = (size_t) job->W * job->F;
+    int rc;
+    if (job->mask) {
+        if ((rc = check_unit_interval(task->mask, nw, "mask", job->F, err)) < 0) return rc;
+        if (job->mask_relax &&
+            (!task->relax || (rc = check_unit_interval(task->relax, nw, "relax", job->F, err)) < 0))
+            return task->relax
+                       ? rc
+                       : mdc_error_set(err, MDC_EINVAL,
+                                       "job: the job relaxes entries, the new task has no relax");
+    }
+    for (size_t e = 0; e < nw; e++)
+        if (task->mask[e] != 0.0f && !isfinite(task->known[e]))
+            return mdc_error_set(err, MDC_ENUMERIC,
+                                 "task: known[frame %d, feature %d] is not finite",
+                                 (int) (e / job->F), (int) (e % job->F));
+    if ((rc = mdc_task_padded(task, job->x_time)) < 0)
+        return mdc_error_set(err, rc, "job: padding the known signal failed");
+    mdc_dct_forward(job->dct, job->known_dct, job->x_time, (size_t) job->F);
+    if (job->mask) memcpy(job->mask, task->mask, nw * sizeof(float));
+    if (job->mask_relax)
+        for (size_t e = 0; e < nw; e++)
+            job->mask_relax[e] = task->mask[e] * (1.0f - task->relax[e]);
+    return MDC_OK;
+}
+
 /* ------------------------------------------------------------------ batched driver */
 
 /* Round-robin batching: each network evaluation takes the next max_batch unfinished jobs
@@ -491,6 +548,12 @@ int mdc_job_result(const mdc_job_t *job, float *out) {
 int mdc_sample_jobs(const mdc_model_t *m, mdc_ctx_t *ctx, mdc_job_t **jobs, int n_jobs,
                     mdc_progress_fn progress, mdc_cancel_fn cancel, void *user_data,
                     mdc_error_t *err) {
+    return mdc_sample_jobs_until(m, ctx, jobs, n_jobs, INT_MAX, progress, cancel, user_data, err);
+}
+
+int mdc_sample_jobs_until(const mdc_model_t *m, mdc_ctx_t *ctx, mdc_job_t **jobs, int n_jobs,
+                          int until, mdc_progress_fn progress, mdc_cancel_fn cancel,
+                          void *user_data, mdc_error_t *err) {
     if (!m || !ctx || n_jobs < 0 || (n_jobs > 0 && !jobs))
         return mdc_error_set(err, MDC_EINVAL, "sample_jobs: NULL model, context or job list");
     const mdc_model_config_t *cfg = mdc_model_get_config(m);
@@ -527,7 +590,7 @@ int mdc_sample_jobs(const mdc_model_t *m, mdc_ctx_t *ctx, mdc_job_t **jobs, int 
         int nb = 0, any_cond = 0;
         for (int s = 0; s < n_jobs && nb < B; s++) {
             int j = (cursor + s) % n_jobs;
-            if (!mdc_job_done(jobs[j])) pick[nb++] = j;
+            if (!mdc_job_done(jobs[j]) && jobs[j]->done < until) pick[nb++] = j;
         }
         if (nb == 0) break;
         if (cancel && cancel(user_data)) {

@@ -151,6 +151,17 @@ int mdc_job_steps_total(const mdc_job_t *job);
 int mdc_job_step(mdc_job_t *job, const float *eps);
 /* out (W, F) <- IDCT of the current x (the final sample once done). */
 int mdc_job_result(const mdc_job_t *job, float *out);
+/* out (W, F) <- IDCT of the network's clean estimate x0 = (x - sqrt(1 - a_t) eps) / sqrt(a_t)
+ * at the last step (before that step's update and completion): what the whole window would
+ * be if sampling stopped now. MDC_EINVAL before the first step. */
+int mdc_job_x0(const mdc_job_t *job, float *out);
+/* Gives an unfinished job new known frames mid-way: task (same W, F, K; typically the job's
+ * own task with more frames marked known) replaces the known signal, the condition and the
+ * completion mask from the next step on, built as mdc_job_new builds them. The current x,
+ * the steps done and the noise stream are kept, so a job retasked with its own unchanged
+ * task goes on bit for bit as before. Early frames (core/transition.h) use it to make
+ * committed frames known for the remaining steps. */
+int mdc_job_retask(mdc_job_t *job, const mdc_task_t *task, mdc_error_t *err);
 
 /* Progress: called after every batched step with (steps done, total) of the slowest job.
  * Cancel: return non-zero to stop at the next step boundary (then MDC_ECANCELED). */
@@ -162,6 +173,11 @@ typedef int (*mdc_cancel_fn)(void *user_data);
 int mdc_sample_jobs(const mdc_model_t *m, mdc_ctx_t *ctx, mdc_job_t **jobs, int n_jobs,
                     mdc_progress_fn progress, mdc_cancel_fn cancel, void *user_data,
                     mdc_error_t *err);
+/* The same, but no job steps past `until` steps done: returns once every job is done or has
+ * `until` steps (early frames stop there to commit, core/transition.h). */
+int mdc_sample_jobs_until(const mdc_model_t *m, mdc_ctx_t *ctx, mdc_job_t **jobs, int n_jobs,
+                          int until, mdc_progress_fn progress, mdc_cancel_fn cancel,
+                          void *user_data, mdc_error_t *err);
 
 #ifdef __cplusplus
 }

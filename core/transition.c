@@ -200,6 +200,7 @@ struct mdc_transition {
     mdc_job_t **jobs;
     int n_jobs;
     int finished;
+    int early_n; /* gap frames committed early (0 until mdc_transition_early_commit) */
 };
 
 mdc_transition_params_t mdc_transition_default_params(void) {
@@ -215,6 +216,8 @@ mdc_transition_params_t mdc_transition_default_params(void) {
     p.bone_fix = 1;
     p.foot_fix = 1;
     p.limits = 1;
+    p.early_steps = 0;
+    p.early_frames = 0;
     return p;
 }
 
@@ -428,6 +431,24 @@ int mdc_transition_new(const mdc_engine_t *eng, const mdc_motion_t *a, const mdc
      * each committing `chunk` frames, the last one ending on B. */
     tr->chunk = W - his - fut;
     tr->n_stages = (tr->gap + tr->chunk - 1) / tr->chunk;
+    if (p->early_steps < 0 || p->early_frames < 0 ||
+        (p->early_steps > 0) != (p->early_frames > 0)) {
+        rc = mdc_error_set(err, MDC_ERANGE,
+                           "early frames: steps %d and frames %d must both be 0 (off) or both "
+                           "positive",
+                           p->early_steps, p->early_frames);
+        goto fail;
+    }
+    if (p->early_frames > 0) {
+        int first_commit = tr->n_stages > 1 ? tr->chunk : tr->gap;
+        if (p->early_frames > first_commit - 1) {
+            rc = mdc_error_set(err, MDC_ERANGE,
+                               "early frames: %d frames leave none of the first window's %d "
+                               "generated frames to finish (at most %d)",
+                               p->early_frames, first_commit, first_commit - 1);
+            goto fail;
+        }
+    }
     tr->samples = calloc((size_t) p->n_samples, sizeof *tr->samples);
     tr->jobs = calloc((size_t) p->n_samples, sizeof *tr->jobs);
     if (!tr->samples || !tr->jobs) {
@@ -445,6 +466,13 @@ int mdc_transition_new(const mdc_engine_t *eng, const mdc_motion_t *a, const mdc
     for (int s = 0; s < p->n_samples; s++)
         if ((rc = build_stage(tr, s, err)) < 0) goto fail;
     tr->steps_per_stage = mdc_job_steps_total(tr->jobs[0]);
+    if (p->early_steps > 0 && p->early_steps > tr->steps_per_stage - 1) {
+        rc = mdc_error_set(err, MDC_ERANGE,
+                           "early frames: after step %d of %d no step is left to finish the rest "
+                           "(at most %d)",
+                           p->early_steps, tr->steps_per_stage, tr->steps_per_stage - 1);
+        goto fail;
+    }
     *out = tr;
     return MDC_OK;
 fail:
@@ -546,13 +574,14 @@ static int pelvis_offset(const float *X, double o[3]) {
     return 1;
 }
 
-static void fix_bones(const mdc_transition_t *tr, float *gen, int first, int n) {
+/* frames holds gap frames [first, first + n). */
+static void fix_bones(const mdc_transition_t *tr, float *frames, int first, int n) {
     const float *pa = mdc_motion_at(tr->a, tr->a->n_frames - 1, 0), *pb = tr->b->pos;
     double oa[3], ob[3];
     int layout = pelvis_offset(pa, oa) && pelvis_offset(pb, ob);
     for (int i = 0; i < n; i++) {
         double u = (double) (first + i + 1) / (tr->gap + 1);
-        float *pose = gen + (size_t) (first + i) * 3 * MDC_H36M_JOINTS;
+        float *pose = frames + (size_t) i * 3 * MDC_H36M_JOINTS;
         float old[3 * MDC_H36M_JOINTS];
         memcpy(old, pose, sizeof old);
         /* Pelvis layout: the pelvis point, both hips and (nearly) the spine's base are one rigid
@@ -584,43 +613,161 @@ static void fix_bones(const mdc_transition_t *tr, float *gen, int first, int n) 
     }
 }
 
-/* Appends the committed frames of sample s's finished job to its generated sequence. */
-static int commit_stage(mdc_transition_t *tr, int s, float *win, mdc_error_t *err) {
+/* The stage's `commit` frames of sample s from a window of features (W, F), as a stage's
+ * result is made: poses in world coordinates, seam blending into the frames before them (and
+ * into B on the last stage), the bone fix. dst gets frames [n_gen, n_gen + commit) of the
+ * gap; the frames before them are st->gen[0, n_gen). */
+static void window_frames(const mdc_transition_t *tr, const sample_state_t *st, const float *win,
+                          float *dst) {
     const mdc_model_config_t *cfg = mdc_model_get_config(tr->eng->model);
     const int F = cfg->n_feat;
-    sample_state_t *st = &tr->samples[s];
-    int rc = mdc_job_result(tr->jobs[s], win);
-    if (rc < 0) return mdc_error_set(err, rc, "sample %d has no result", s);
     const int first = st->n_gen, seq_before = tr->a->n_frames + first;
     for (int i = 0; i < tr->commit; i++) {
         double root[3] = {0, 0, 0};
-        if (cfg->layout != MDC_LAYOUT_TRAJ51) pelvis_plan(tr, st->n_gen, root);
-        float *pose = st->gen + (size_t) st->n_gen * 3 * MDC_H36M_JOINTS;
-        features_to_pose(win + (size_t) (tr->ctx + i) * F, cfg->layout, &st->canon, root, pose);
-        st->n_gen++;
+        if (cfg->layout != MDC_LAYOUT_TRAJ51) pelvis_plan(tr, first + i, root);
+        features_to_pose(win + (size_t) (tr->ctx + i) * F, cfg->layout, &st->canon, root,
+                         dst + (size_t) i * 3 * MDC_H36M_JOINTS);
     }
-    float *gen = st->gen + (size_t) first * 3 * MDC_H36M_JOINTS;
-    if (!tr->p.seam_blend) goto bones;
-    double r[3][3 * MDC_H36M_JOINTS];
-    if (tr->ctx >= 3) {
-        /* rows ctx-1, ctx-2, ctx-3 hold sequence frames seq_before-1, -2, -3 */
-        for (int k = 0; k < 3; k++) {
-            int row = tr->ctx - 1 - k;
-            const float *real = seq_frame(tr, st, seq_before - 1 - k);
-            row_residual(win + (size_t) row * F, cfg->layout, &st->canon, real, r[k]);
+    if (tr->p.seam_blend) {
+        double r[3][3 * MDC_H36M_JOINTS];
+        if (tr->ctx >= 3) {
+            /* rows ctx-1, ctx-2, ctx-3 hold sequence frames seq_before-1, -2, -3 */
+            for (int k = 0; k < 3; k++) {
+                int row = tr->ctx - 1 - k;
+                const float *real = seq_frame(tr, st, seq_before - 1 - k);
+                row_residual(win + (size_t) row * F, cfg->layout, &st->canon, real, r[k]);
+            }
+            blend_seam(dst, tr->commit, r, 0);
         }
-        blend_seam(gen, tr->commit, r, 0);
-    }
-    if (tr->stage == tr->n_stages - 1 && tr->fut_used >= 3) {
-        for (int k = 0; k < 3; k++) {
-            int row = tr->ctx + tr->commit + k;
-            row_residual(win + (size_t) row * F, cfg->layout, &st->canon,
-                         mdc_motion_at(tr->b, k, 0), r[k]);
+        if (tr->stage == tr->n_stages - 1 && tr->fut_used >= 3) {
+            for (int k = 0; k < 3; k++) {
+                int row = tr->ctx + tr->commit + k;
+                row_residual(win + (size_t) row * F, cfg->layout, &st->canon,
+                             mdc_motion_at(tr->b, k, 0), r[k]);
+            }
+            blend_seam(dst, tr->commit, r, 1);
         }
-        blend_seam(gen, tr->commit, r, 1);
     }
-bones:
-    if (tr->p.bone_fix) fix_bones(tr, st->gen, first, tr->commit);
+    if (tr->p.bone_fix) fix_bones(tr, dst, first, tr->commit);
+}
+
+/* Appends the committed frames of sample s's finished job to its generated sequence. */
+static int commit_stage(mdc_transition_t *tr, int s, float *win, mdc_error_t *err) {
+    sample_state_t *st = &tr->samples[s];
+    int rc = mdc_job_result(tr->jobs[s], win);
+    if (rc < 0) return mdc_error_set(err, rc, "sample %d has no result", s);
+    window_frames(tr, st, win, st->gen + (size_t) st->n_gen * 3 * MDC_H36M_JOINTS);
+    st->n_gen += tr->commit;
+    return MDC_OK;
+}
+
+/* A motion of A followed by the first n generated frames of sample s (the clip before the
+ * frames after them, for the foot solve). */
+static mdc_motion_t *a_then_gen(const mdc_transition_t *tr, const sample_state_t *st, int n) {
+    mdc_motion_t *m = mdc_motion_new(tr->a->n_frames + n, MDC_H36M_JOINTS, tr->a->rate);
+    if (!m) return NULL;
+    size_t fsz = sizeof(float) * 3 * MDC_H36M_JOINTS;
+    memcpy(m->pos, tr->a->pos, fsz * (size_t) tr->a->n_frames);
+    memcpy(mdc_motion_at(m, tr->a->n_frames, 0), st->gen, fsz * (size_t) n);
+    return m;
+}
+
+/* ------------------------------------------------------------------ early frames */
+
+int mdc_transition_early_due(const mdc_transition_t *tr) {
+    if (tr->p.early_steps <= 0 || tr->early_n > 0 || tr->finished || tr->stage != 0) return 0;
+    for (int i = 0; i < tr->n_jobs; i++)
+        if (mdc_job_steps_done(tr->jobs[i]) < tr->p.early_steps) return 0;
+    return tr->n_jobs > 0;
+}
+
+/* Sample s: the stage's frames from the clean estimate x0 after early_steps steps, through
+ * the post-processing a finished transition gets (seam blending, bone fix, the foot solve
+ * against A and B, or the lookahead frames when this is not the last stage, the limits);
+ * their first E become gap frames [0, E) for good, and known frames of the job. */
+static int early_sample(mdc_transition_t *tr, int s, float *win, float *prev, mdc_error_t *err) {
+    const mdc_model_config_t *cfg = mdc_model_get_config(tr->eng->model);
+    const int W = cfg->window, F = cfg->n_feat, E = tr->p.early_frames;
+    const size_t fsz = 3 * MDC_H36M_JOINTS;
+    sample_state_t *st = &tr->samples[s];
+    int rc = mdc_job_x0(tr->jobs[s], win);
+    if (rc < 0) return mdc_error_set(err, rc, "sample %d has no clean estimate yet", s);
+    window_frames(tr, st, win, prev);
+    if (tr->p.foot_fix) {
+        mdc_footfix_params_t fp = mdc_footfix_default_params();
+        const mdc_motion_t *b = tr->b;
+        mdc_motion_t *look = NULL;
+        int last = tr->stage == tr->n_stages - 1;
+        if (!last) {
+            /* the window's lookahead rows stand for what follows these frames */
+            int n_look = W - tr->ctx - tr->commit;
+            look = mdc_motion_new(n_look, MDC_H36M_JOINTS, tr->a->rate);
+            if (!look) return mdc_error_set(err, MDC_ENOMEM, "out of memory");
+            for (int i = 0; i < n_look; i++) {
+                double root[3] = {0, 0, 0};
+                if (cfg->layout != MDC_LAYOUT_TRAJ51) pelvis_plan(tr, tr->commit + i, root);
+                features_to_pose(win + (size_t) (tr->ctx + tr->commit + i) * F, cfg->layout,
+                                 &st->canon, root, mdc_motion_at(look, i, 0));
+            }
+            b = look;
+        }
+        rc = mdc_footfix_apply(prev, tr->commit, tr->a, b, &fp, NULL, err);
+        mdc_motion_free(look);
+        if (rc < 0) return rc;
+    }
+    if (tr->p.limits) {
+        mdc_limits_params_t lp = mdc_limits_default_params();
+        mdc_limits_apply(prev, tr->commit, &lp, NULL);
+    }
+    memcpy(st->gen, prev, sizeof(float) * fsz * (size_t) E);
+    st->n_gen = E;
+    float row[64];
+    for (int i = 0; i < E; i++) {
+        pose_to_features(st->gen + (size_t) i * fsz, cfg->layout, &st->canon, row);
+        mdc_task_set_frames(&st->task, tr->ctx + i, 1, row);
+    }
+    return mdc_job_retask(tr->jobs[s], &st->task, err);
+}
+
+int mdc_transition_early_commit(mdc_transition_t *tr, mdc_error_t *err) {
+    if (!mdc_transition_early_due(tr))
+        return mdc_error_set(err, MDC_EINVAL,
+                             "early frames: not due (off, already committed, or fewer than %d "
+                             "steps done)",
+                             tr->p.early_steps);
+    const mdc_model_config_t *cfg = mdc_model_get_config(tr->eng->model);
+    float *win = malloc(sizeof(float) * cfg->window * cfg->n_feat);
+    float *prev = malloc(sizeof(float) * 3 * MDC_H36M_JOINTS * (size_t) tr->commit);
+    int rc = win && prev ? MDC_OK : mdc_error_set(err, MDC_ENOMEM, "out of memory");
+    for (int s = 0; s < tr->n_jobs && rc == MDC_OK; s++) rc = early_sample(tr, s, win, prev, err);
+    free(win);
+    free(prev);
+    if (rc < 0) return rc;
+    /* The rest of the stage is a window whose context ends with the committed frames. */
+    tr->early_n = tr->p.early_frames;
+    tr->ctx += tr->early_n;
+    tr->commit -= tr->early_n;
+    return MDC_OK;
+}
+
+int mdc_transition_early_frames(const mdc_transition_t *tr) {
+    return tr->early_n;
+}
+
+int mdc_transition_early_result(const mdc_transition_t *tr, int sample, mdc_motion_t **out,
+                                mdc_error_t *err) {
+    *out = NULL;
+    if (sample < 0 || sample >= tr->p.n_samples)
+        return mdc_error_set(err, MDC_ERANGE, "sample %d out of range [0, %d)", sample,
+                             tr->p.n_samples);
+    if (tr->early_n <= 0) return mdc_error_set(err, MDC_EINVAL, "no early frames committed");
+    const mdc_model_config_t *cfg = mdc_model_get_config(tr->eng->model);
+    mdc_motion_t *m = mdc_motion_new(tr->his + tr->early_n, MDC_H36M_JOINTS, cfg->rate_hz);
+    if (!m) return mdc_error_set(err, MDC_ENOMEM, "out of memory");
+    size_t fsz = sizeof(float) * 3 * MDC_H36M_JOINTS;
+    memcpy(m->pos, mdc_motion_at(tr->a, tr->a->n_frames - tr->his, 0), fsz * tr->his);
+    memcpy(mdc_motion_at(m, tr->his, 0), tr->samples[sample].gen, fsz * tr->early_n);
+    *out = m;
     return MDC_OK;
 }
 
@@ -640,17 +787,25 @@ int mdc_transition_next(mdc_transition_t *tr, mdc_error_t *err) {
     free_jobs(tr);
     tr->stage++;
     if (tr->stage >= tr->n_stages) {
+        /* Early frames are final: the foot solve and the limits take the frames after them,
+         * with A and the committed frames as the clip before. */
+        const int e = tr->early_n;
+        const size_t off = (size_t) e * 3 * MDC_H36M_JOINTS;
         if (tr->p.foot_fix) {
             mdc_footfix_params_t fp = mdc_footfix_default_params();
             for (int s = 0; s < tr->p.n_samples; s++) {
-                rc = mdc_footfix_apply(tr->samples[s].gen, tr->gap, tr->a, tr->b, &fp, NULL, err);
+                mdc_motion_t *a = e > 0 ? a_then_gen(tr, &tr->samples[s], e) : NULL;
+                if (e > 0 && !a) return mdc_error_set(err, MDC_ENOMEM, "out of memory");
+                rc = mdc_footfix_apply(tr->samples[s].gen + off, tr->gap - e, e > 0 ? a : tr->a,
+                                       tr->b, &fp, NULL, err);
+                mdc_motion_free(a);
                 if (rc < 0) return rc;
             }
         }
         if (tr->p.limits) {
             mdc_limits_params_t lp = mdc_limits_default_params();
             for (int s = 0; s < tr->p.n_samples; s++)
-                mdc_limits_apply(tr->samples[s].gen, tr->gap, &lp, NULL);
+                mdc_limits_apply(tr->samples[s].gen + off, tr->gap - e, &lp, NULL);
         }
         tr->finished = 1;
         return 0;
@@ -761,7 +916,14 @@ int mdc_transition_run(const mdc_engine_t *eng, mdc_ctx_t *ctx, mdc_transition_t
     for (;;) {
         mdc_job_t **jobs;
         int n = mdc_transition_jobs(tr, &jobs);
-        int rc = mdc_sample_jobs(eng->model, ctx, jobs, n, progress, cancel, user_data, err);
+        int rc;
+        if (tr->p.early_steps > 0 && tr->stage == 0 && tr->early_n == 0) {
+            rc = mdc_sample_jobs_until(eng->model, ctx, jobs, n, tr->p.early_steps, progress,
+                                       cancel, user_data, err);
+            if (rc < 0) return rc;
+            if ((rc = mdc_transition_early_commit(tr, err)) < 0) return rc;
+        }
+        rc = mdc_sample_jobs(eng->model, ctx, jobs, n, progress, cancel, user_data, err);
         if (rc < 0) return rc;
         rc = mdc_transition_next(tr, err);
         if (rc <= 0) return rc;

@@ -103,6 +103,10 @@ typedef struct mdc_transition_params {
     int bone_fix;   /* 1 (default): give generated frames the clips' bone lengths (below) */
     int foot_fix;   /* 1 (default): contact-aware foot solve on the whole gap (below) */
     int limits;     /* 1 (default): no backward knees, no folded elbows (below) */
+    int early_steps;  /* early frames (below): commit after this many sampler steps of the
+                       * first stage, 1 .. steps - 1; 0 (default): off */
+    int early_frames; /* early frames: gap frames committed then, 1 .. the first stage's
+                       * generated frames - 1; 0 with early_steps 0 */
 } mdc_transition_params_t;
 
 mdc_transition_params_t mdc_transition_default_params(void);
@@ -133,6 +137,25 @@ int mdc_transition_n_stages(const mdc_transition_t *tr);
 /* The finished motion of sample i (caller frees). */
 int mdc_transition_result(const mdc_transition_t *tr, int sample, mdc_motion_t **out,
                           mdc_error_t *err);
+
+/* Early frames (early_steps k > 0, early_frames E). After k steps of the first stage,
+ * mdc_transition_early_due() turns 1 and the driver calls mdc_transition_early_commit(): for
+ * every sample, the network's clean estimate of the whole window (mdc_job_x0) goes through the
+ * post-processing of a finished stage (seam blending, bone fix, foot solve, limits), and its
+ * first E gap frames are committed: they are the output's frames [his, his + E) from then on,
+ * bit for bit. They become known frames of the job (mdc_job_retask), so the remaining steps
+ * denoise the rest of the window around them, and the finished stage treats A and the
+ * committed frames as context: seams blend into the committed frames, the foot solve and the
+ * limits change only the frames after them. Off (0, 0), nothing differs from before, bit for
+ * bit. mdc_transition_run() does this itself. docs/ALGORITHMS.md ("Early frames"). */
+int mdc_transition_early_due(const mdc_transition_t *tr);
+int mdc_transition_early_commit(mdc_transition_t *tr, mdc_error_t *err);
+/* Gap frames committed early so far (0 before the commit or when off). */
+int mdc_transition_early_frames(const mdc_transition_t *tr);
+/* The output's first his + E frames of sample i (A's context, then the committed frames), once
+ * committed (caller frees). They equal the same frames of mdc_transition_result's motion. */
+int mdc_transition_early_result(const mdc_transition_t *tr, int sample, mdc_motion_t **out,
+                                mdc_error_t *err);
 
 /* Seam quality of a finished motion: at each seam (index 0: last A frame -> first generated
  * frame; 1: last generated -> first B frame) the frame-to-frame change, max over joints, of
