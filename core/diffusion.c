@@ -344,7 +344,11 @@ int mdc_job_new(const mdc_schedule_t *s, const mdc_dct_t *dct, const mdc_task_t 
     mdc_rng_seed(&job->rng, params->seed);
 
     if (params->sampler == MDC_SAMPLER_DDIM) {
-        mdc_ddim_timesteps(T, total, job->tau, job->tau_prev);
+        if (params->front_steps > 0)
+            mdc_ddim_timesteps_front(T, total, params->front_steps, params->front_level, job->tau,
+                                     job->tau_prev);
+        else
+            mdc_ddim_timesteps(T, total, job->tau, job->tau_prev);
     } else {
         for (int i = 0; i < total; i++) job->tau[i] = i, job->tau_prev[i] = i - 1;
     }

@@ -126,6 +126,13 @@ typedef struct mdc_sample_params {
     int complete;       /* 1: masked completion at each step (default), 0: plain sampling */
     mdc_noise_fn noise; /* optional noise source, see above */
     void *noise_user;
+    /* DDIM front-loaded timesteps (early frames, core/transition.h): with front_steps k > 0,
+     * the first k steps go from the top level down to front_level evenly and the other
+     * steps - k from there to 0 evenly, so the clean estimate after k steps is taken at
+     * front_level (a low noise level) instead of at 1 - k/steps of the way. front_level is
+     * clamped to what leaves every step a distinct level; 0 (default): even steps. */
+    int front_steps;
+    int front_level;
 } mdc_sample_params_t;
 
 mdc_sample_params_t mdc_sample_default_params(void);
@@ -133,6 +140,10 @@ mdc_sample_params_t mdc_sample_default_params(void);
 /* The DDIM timestep pairs for `steps` over T: tau = [1, 1+T/steps, ...], tau_prev = [0, ...]
  * (HumanMAC: T=1000, steps=100 -> 1, 11, ..., 991). Writes `steps` values into each. */
 int mdc_ddim_timesteps(int n_steps, int steps, int *tau, int *tau_prev);
+/* The same with the first k sampler steps (indices steps-1 .. steps-k) over [level, top] and
+ * the rest over [1, level) (sample params front_steps/front_level); level is clamped so that
+ * all levels are distinct. k = 0, or a level that cannot be met: mdc_ddim_timesteps. */
+int mdc_ddim_timesteps_front(int n_steps, int steps, int k, int level, int *tau, int *tau_prev);
 
 typedef struct mdc_job mdc_job_t;
 

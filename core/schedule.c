@@ -137,6 +137,25 @@ const char *mdc_schedule_kind_name(int kind) {
  *   steps == T:  tau[i] = i,  tau_prev[i] = i - 1,  tau_prev[0] = -1
  * where -1 stands for the clean signal (alpha_bar = 1): the DDPM grid, so DDIM with eta = 1 and
  * steps = T is exactly ancestral DDPM. */
+int mdc_ddim_timesteps_front(int n_steps, int steps, int k, int level, int *tau, int *tau_prev) {
+    int rc = mdc_ddim_timesteps(n_steps, steps, tau, tau_prev);
+    if (rc < 0 || k < 1 || k >= steps || steps == n_steps) return rc;
+    const int top = tau[steps - 1], m = steps - k;
+    /* lower part: m distinct levels 1 .. < level; upper part: k levels level .. top */
+    int lo = m + 1, hi = k > 1 ? top - (k - 1) : top;
+    if (level < lo) level = lo;
+    if (level > hi) level = hi;
+    if (lo > hi) return rc; /* cannot: even steps */
+    for (int i = 0; i < m; i++) tau[i] = 1 + (int) ((int64_t) i * (level - 1) / m);
+    if (k == 1)
+        tau[m] = top;
+    else
+        for (int i = m; i < steps; i++)
+            tau[i] = level + (int) ((int64_t) (i - m) * (top - level) / (k - 1));
+    for (int i = 0; i < steps; i++) tau_prev[i] = i == 0 ? 0 : tau[i - 1];
+    return MDC_OK;
+}
+
 int mdc_ddim_timesteps(int n_steps, int steps, int *tau, int *tau_prev) {
     if (n_steps < 1 || steps < 1 || steps > n_steps || !tau || !tau_prev) return MDC_EINVAL;
     for (int i = 0; i < steps; i++) {

@@ -218,6 +218,7 @@ mdc_transition_params_t mdc_transition_default_params(void) {
     p.limits = 1;
     p.early_steps = 0;
     p.early_frames = 0;
+    p.early_level = MDC_EARLY_LEVEL;
     return p;
 }
 
@@ -358,6 +359,11 @@ static int build_stage(mdc_transition_t *tr, int s, mdc_error_t *err) {
     }
     mdc_sample_params_t sp = tr->p.sample;
     sp.seed = mix_seed(tr->p.sample.seed, (uint64_t) s * 1000003u + (uint64_t) tr->stage);
+    if (tr->p.early_steps > 0 && tr->stage == 0 && tr->p.early_level > 0) {
+        sp.front_steps = tr->p.early_steps;
+        /* early_level is given on a 1000-step schedule */
+        sp.front_level = (int) ((long long) tr->p.early_level * tr->eng->schedule.n_steps / 1000);
+    }
     rc = mdc_job_new(&tr->eng->schedule, &tr->eng->dct, task, &sp, &tr->jobs[s], err);
     if (rc < 0) return rc;
     tr->n_jobs++;

@@ -107,9 +107,16 @@ typedef struct mdc_transition_params {
                        * first stage, 1 .. steps - 1; 0 (default): off */
     int early_frames; /* early frames: gap frames committed then, 1 .. the first stage's
                        * generated frames - 1; 0 with early_steps 0 */
+    int early_level;  /* early frames: the noise level (of T) the first stage's first
+                       * early_steps steps reach (sample params front_level), so the commit
+                       * sees a sharp estimate; 0: even steps (MDC_EARLY_LEVEL default) */
 } mdc_transition_params_t;
 
 mdc_transition_params_t mdc_transition_default_params(void);
+
+/* The default early_level (of T = 1000), chosen on the validation split (docs/RESULTS.md,
+ * "Early frames"). */
+#define MDC_EARLY_LEVEL 400
 
 typedef struct mdc_transition mdc_transition_t;
 

@@ -481,7 +481,8 @@ int mdc_proto_encode_request(mdc_proto_buf_t *b, int type, const char *id,
     if (bad_id(id, 1) || r->n_clips < 2 || !r->clips || r->n_gaps != r->n_clips - 1 || !r->gaps ||
         (complete && r->n_clips != 2) || r->n_imu < 0 || (r->n_imu && !r->imu) || r->sampler < 0 ||
         r->sampler > 1 || r->padding < 0 || r->padding > 4 || r->encoding < 0 || r->encoding > 1 ||
-        !isfinite(r->eta) || !isfinite(r->deadline_ms) || r->output < 0 || r->output > 2)
+        !isfinite(r->eta) || !isfinite(r->deadline_ms) || r->output < 0 || r->output > 2 ||
+        r->early_steps < 0 || r->early_frames < 0 || (r->early_steps > 0) != (r->early_frames > 0))
         return MDC_PROTO_ERANGE;
     for (int i = 0; i < r->n_clips; i++) {
         const mdc_proto_clip_t *c = &r->clips[i];
@@ -548,6 +549,13 @@ int mdc_proto_encode_request(mdc_proto_buf_t *b, int type, const char *id,
         (r->clips[0].n_rig_joints > 0 ? MDC_PROTO_OUT_ROTATIONS : MDC_PROTO_OUT_POSITIONS))
         w_kstr(b, "output", mdc_proto_output_name(r->output));
     if (r->contacts) W_KEY(b, "contacts"), W_LIT(b, "true");
+    if (r->early_steps > 0) {
+        W_KEY(b, "early");
+        W_LIT(b, "{");
+        w_kint(b, "steps", r->early_steps);
+        w_kint(b, "frames", r->early_frames);
+        W_LIT(b, "}");
+    }
     if (r->n_imu) {
         W_KEY(b, "imu");
         W_LIT(b, "[");

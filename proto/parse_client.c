@@ -244,16 +244,74 @@ static int parse_common(mdc__pctx_t *c, const cJSON *obj, mdc_proto_request_t *r
     return rc;
 }
 
+/* minor 5: "early": true, false, or {"steps": k, "frames": E} (each optional: the defaults of
+ * mdc_proto_early_defaults). Needs steps and the gap, so it runs after parse_common. */
+static int parse_early(mdc__pctx_t *c, const cJSON *obj, int type, mdc_proto_request_t *r) {
+    const cJSON *it = mdc__field(obj, "early");
+    r->early_steps = r->early_frames = 0;
+    if (!it || cJSON_IsFalse(it)) return 0;
+    size_t old = mdc__push_key(c, "early");
+    int rc = 0;
+    if (!cJSON_IsTrue(it) && !cJSON_IsObject(it)) {
+        rc = mdc__fail(c, MDC_PROTO_EBAD_TYPE,
+                       "expected true, false or an object {\"steps\", \"frames\"}, got %s",
+                       mdc__jtype(it));
+        goto out;
+    }
+    /* what cannot have early frames is refused, never silently served whole */
+    if (type != MDC_PROTO_T_COMPLETE) {
+        rc = mdc__fail(c, MDC_PROTO_EUNSUPPORTED,
+                       "early frames are served for complete only; a compose streams each "
+                       "junction when it is done");
+        goto out;
+    }
+    if (r->sampler != MDC_PROTO_SAMPLER_DDIM) {
+        rc = mdc__fail(c, MDC_PROTO_EUNSUPPORTED, "early frames need the ddim sampler");
+        goto out;
+    }
+    if (r->output != MDC_PROTO_OUT_POSITIONS || r->contacts) {
+        rc = mdc__fail(c, MDC_PROTO_EUNSUPPORTED,
+                       "early frames are joint positions only: not with output \"%s\" or "
+                       "contacts (both are solved on the whole transition)",
+                       mdc_proto_output_name(r->output));
+        goto out;
+    }
+    int gap = r->gaps[0];
+    if (r->steps < 2 || gap < 2) {
+        rc = mdc__fail(c, MDC_PROTO_ERANGE,
+                       "early frames need steps >= 2 and gap >= 2 (steps %d, gap %d): a step "
+                       "after the commit and a frame after the committed ones",
+                       r->steps, gap);
+        goto out;
+    }
+    int ks, ke;
+    mdc_proto_early_defaults(r->steps, gap, &ks, &ke);
+    if (cJSON_IsObject(it)) {
+        static const char *const fields[] = {"steps", "frames"};
+        long long v;
+        if ((rc = mdc__check_fields(c, it, fields, 2)) < 0 ||
+            (rc = mdc__get_int(c, it, "steps", 0, 1, r->steps - 1, ks, &v)) < 0)
+            goto out;
+        ks = (int) v;
+        if ((rc = mdc__get_int(c, it, "frames", 0, 1, gap - 1, ke, &v)) < 0) goto out;
+        ke = (int) v;
+    }
+    r->early_steps = ks;
+    r->early_frames = ke;
+out:
+    mdc__pop(c, old);
+    return rc;
+}
+
 static int parse_request(mdc__pctx_t *c, const cJSON *obj, int type, mdc_proto_request_t *r) {
     static const char *const complete_fields[] = {
-        "type",      "id",          "clip_a",   "clip_b",  "gap",     "samples",
-        "steps",     "eta",         "seed",     "sampler", "padding", "context_a",
-        "context_b", "deadline_ms", "encoding", "chunk",   "imu",     "output",
-        "contacts"};
+        "type",     "id",    "clip_a",  "clip_b",  "gap",       "samples",   "steps",
+        "eta",      "seed",  "sampler", "padding", "context_a", "context_b", "deadline_ms",
+        "encoding", "chunk", "imu",     "output",  "contacts",  "early"};
     static const char *const compose_fields[] = {
-        "type",    "id",      "clips",     "gaps",      "samples",     "steps",    "eta",   "seed",
-        "sampler", "padding", "context_a", "context_b", "deadline_ms", "encoding", "chunk", "imu",
-        "place",   "output",  "contacts"};
+        "type",  "id",      "clips",   "gaps",      "samples",   "steps",       "eta",
+        "seed",  "sampler", "padding", "context_a", "context_b", "deadline_ms", "encoding",
+        "chunk", "imu",     "place",   "output",    "contacts",  "early"};
     const mdc_proto_limits_t *L = c->lim;
     int rc = type == MDC_PROTO_T_COMPLETE
                  ? mdc__check_fields(c, obj, complete_fields, NELEM(complete_fields))
@@ -366,7 +424,8 @@ static int parse_request(mdc__pctx_t *c, const cJSON *obj, int type, mdc_proto_r
         mdc__pop(c, old);
         return rc;
     }
-    return parse_common(c, obj, r);
+    if ((rc = parse_common(c, obj, r)) < 0) return rc;
+    return parse_early(c, obj, type, r);
 }
 
 /* ------------------------------------------------------------------ entry */

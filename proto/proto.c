@@ -143,6 +143,16 @@ mdc_proto_request_t mdc_proto_request_defaults(const mdc_proto_limits_t *lim) {
     return r;
 }
 
+void mdc_proto_early_defaults(int steps, int gap, int *early_steps, int *early_frames) {
+    int k = (steps + 2) / 5, e = MDC_PROTO_EARLY_FRAMES;
+    if (k < 1) k = 1;
+    if (k > steps - 1) k = steps - 1;
+    if (e > gap - 1) e = gap - 1;
+    if (k < 1 || e < 1) k = e = 0;
+    *early_steps = k;
+    *early_frames = e;
+}
+
 mdc_proto_imu_spec_t mdc_proto_imu_spec_defaults(int joint) {
     mdc_proto_imu_spec_t s;
     memset(&s, 0, sizeof s);

@@ -56,11 +56,12 @@ extern "C" {
 
 #define MDC_PROTO_SUBPROTOCOL "mdc.v1" /* Sec-WebSocket-Protocol name */
 #define MDC_PROTO_VERSION     1        /* major: bumps only for incompatible changes */
-#define MDC_PROTO_MINOR       4        /* minor: new optional fields / messages (1: compose
-                                        * served, its "place" field; 2: model_fault; 3: rigs,
-                                        * rotation clips and frames, contacts, rig seams, the
-                                        * token as a subprotocol value; 4: quality.feet in
-                                        * done) */
+#define MDC_PROTO_MINOR                                                                            \
+    5 /* minor: new optional fields / messages (1: compose                                         \
+       * served, its "place" field; 2: model_fault; 3: rigs,                                       \
+       * rotation clips and frames, contacts, rig seams, the                                       \
+       * token as a subprotocol value; 4: quality.feet in                                          \
+       * done; 5: early frames, the "early" field) */
 
 #define MDC_PROTO_JOINTS   17 /* Human3.6M layout, names below */
 #define MDC_PROTO_ID_MAX   64 /* request id: 1..64 chars of [A-Za-z0-9_.:-] */
@@ -288,7 +289,18 @@ typedef struct mdc_proto_request {
     int output;                /* mdc_proto_output_t (minor 3): positions for position clips,
                                 * rotations for rotation clips unless the request says */
     int contacts;              /* 1: frames replies carry per-frame foot contacts (minor 3) */
+    int early_steps;           /* minor 5, complete only: early frames (PROTOCOL.md): commit
+                                * early_frames gap frames after this many sampler steps;
+                                * 0 (default) = off, both 0 */
+    int early_frames;
 } mdc_proto_request_t;
+
+/* The early frames `"early": true` asks for, given the request's steps and gap: the steps
+ * are a fifth of the sampler steps (at least 1, at most steps - 1), the frames
+ * MDC_PROTO_EARLY_FRAMES (at most gap - 1). 0, 0 when the request cannot have any (steps < 2
+ * or gap < 2). */
+#define MDC_PROTO_EARLY_FRAMES 30
+void mdc_proto_early_defaults(int steps, int gap, int *early_steps, int *early_frames);
 
 /* What `frames` replies carry (minor 3 "output"). */
 typedef enum mdc_proto_output {

@@ -421,6 +421,8 @@ static int build_inputs(srv_request_t *r, mdc_error_t *err) {
     p.sample.steps = q->steps;
     p.sample.eta = q->eta;
     p.sample.seed = r->seed;
+    p.early_steps = q->early_steps;
+    p.early_frames = q->early_frames;
     r->tp = p;
     return 0;
 }
@@ -472,6 +474,9 @@ static int start_request(worker_t *w, srv_request_t *r) {
         pthread_mutex_unlock(&s->lock);
         char msg[600];
         snprintf(msg, sizeof msg, "%s", err.msg[0] ? err.msg : mdc_strerror(rc));
+        /* early frames the model's first window cannot hold: name the request's field */
+        if (r->tp.early_frames > 0 && !strncmp(err.msg, "early frames: ", 14))
+            snprintf(msg, sizeof msg, "complete.early: %s", err.msg + 14);
         /* The request parsed, so what the engine refuses is a request this model cannot
          * serve (PROTOCOL.md: `unsupported`, e.g. a gap longer than the window allows). */
         int code = rc == MDC_ENUMERIC ? MDC_PROTO_ENOT_FINITE
@@ -535,6 +540,39 @@ static long long stream_imu(srv_sched_t *s, srv_request_t *r, const mdc_motion_t
         mdc_imu_output_close(&out);
     }
     return sent;
+}
+
+/* Early frames (core/transition.h): once the first stage has early_steps steps, commits its
+ * first early_frames gap frames and streams the output's frames up to them (A's context and
+ * the committed frames) for every sample at once; finish_request sends the rest. The parser
+ * allows early frames with joint positions only. Returns 0, or a negative status with err
+ * filled (the caller ends the request). */
+static int send_early(worker_t *w, srv_request_t *r, mdc_error_t *err) {
+    srv_sched_t *s = w->s;
+    int rc = mdc_transition_early_commit(r->tr, err);
+    int chunk = r->chunk > 0 ? r->chunk : s->p.frames_per_chunk;
+    for (int smp = 0; rc == 0 && smp < r->tp.n_samples && !atomic_load(&r->stop); smp++) {
+        mdc_motion_t *m = NULL;
+        if ((rc = mdc_transition_early_result(r->tr, smp, &m, err)) < 0) break;
+        for (int f = 0; f < m->n_frames; f += chunk) {
+            int n = m->n_frames - f < chunk ? m->n_frames - f : chunk;
+            srv_wire_rows_t rows = {.pos = m->pos + (size_t) f * MDC_H36M_JOINTS * 3};
+            srv_msg_t *msg = srv_wire_frames_rows(r, &rows, smp, f, n, m->rate);
+            if (!msg) {
+                rc = mdc_error_set(err, MDC_ENOMEM, "out of memory encoding frames");
+                break;
+            }
+            if (r->t_first_frame == 0) {
+                r->t_first_frame = srv_now();
+                srv_metrics_observe(SRV_H_TTFF, r->t_first_frame - r->t_recv);
+            }
+            emit(s, msg);
+            srv_metrics_count(SRV_C_FRAMES, (uint64_t) n);
+            r->early_sent += n;
+        }
+        mdc_motion_free(m);
+    }
+    return rc;
 }
 
 /* Streams every sample's frames (and IMU), then `done`. */
@@ -612,7 +650,10 @@ static void finish_request(worker_t *w, srv_request_t *r) {
             for (int k = 0; k < 2 && k < rs.n_seams; k++) rseams[2 * smp + k] = rs.seam[k];
             rp95[smp] = rs.p95;
         }
-        for (int f = 0; f < m->n_frames; f += chunk) {
+        /* frames sent early (send_early) are these frames bit for bit: the rest follows */
+        int f0 =
+            mdc_transition_early_frames(r->tr) > 0 ? his + mdc_transition_early_frames(r->tr) : 0;
+        for (int f = f0; f < m->n_frames; f += chunk) {
             int n = m->n_frames - f < chunk ? m->n_frames - f : chunk;
             srv_wire_rows_t rows = {
                 .pos = r->preq.output != MDC_PROTO_OUT_ROTATIONS
@@ -673,6 +714,7 @@ static void finish_request(worker_t *w, srv_request_t *r) {
     d.compute_ms = (now - r->t_start) * 1e3;
     d.total_ms = (now - r->t_recv) * 1e3;
     d.first_frame_ms = r->t_first_frame ? (r->t_first_frame - r->t_recv) * 1e3 : 0;
+    d.frames_sent += r->early_sent;
     d.steps = (long long) mdc_transition_steps_total(r->tr) * d.n_samples;
     d.rig_ms = r->rig_s * 1e3;
     d.mean_batch = r->n_batches ? (double) r->rows_sum / (double) r->n_batches : 0;
@@ -911,6 +953,15 @@ static void *worker_main(void *arg) {
                 }
                 k++;
                 continue;
+            }
+            if (mdc_transition_early_due(r->tr)) {
+                mdc_error_t err = {{0}};
+                int rc = send_early(w, r, &err);
+                if (rc < 0) {
+                    remove_active(w, k);
+                    end_request(s, r, SRV_OUT_FAILED, err.msg[0] ? err.msg : mdc_strerror(rc));
+                    continue;
+                }
             }
             if (stage_done(r)) {
                 mdc_error_t err = {{0}};

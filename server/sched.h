@@ -84,6 +84,7 @@ typedef struct srv_request {
     int n_rig_clips;
     double rig_s;                     /* seconds spent on the rig (done.timings.rig_ms) */
     int steps_since_progress;
+    long long early_sent;          /* frame rows sent early (sched.c send_early) */
     long long rows_sum, n_batches; /* batch sizes this request saw */
 } srv_request_t;
 

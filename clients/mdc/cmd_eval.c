@@ -114,6 +114,7 @@ typedef struct score {
 
 typedef struct eval {
     int his, gap, fut, K, L;
+    int early_steps, early_frames; /* --early (0: the whole window) */
     double rate;
     int n_win;
     window_t *win;
@@ -397,6 +398,17 @@ static int run_net(eval_t *e, score_t *s, const mdc_engine_t *eng, mdc_ctx_t *ct
                 nj += n;
             }
             if (nj == 0) break;
+            /* Early frames: every window of the group is at its first stage here; stop at
+             * the commit step, commit, then finish (core/transition.h). */
+            if (tp->early_steps > 0 && mdc_transition_early_frames(tr[0]) == 0 &&
+                !mdc_transition_early_due(tr[0])) {
+                rc = mdc_sample_jobs_until(eng->model, ctx, jobs, nj, tp->early_steps, NULL, NULL,
+                                           NULL, err);
+                for (int g = 0; g < ng && rc == MDC_OK; g++)
+                    if (mdc_transition_early_due(tr[g]))
+                        rc = mdc_transition_early_commit(tr[g], err);
+                if (rc < 0) break;
+            }
             rc = mdc_sample_jobs(eng->model, ctx, jobs, nj, NULL, NULL, NULL, err);
             for (int g = 0; g < ng && rc == MDC_OK; g++) {
                 int r = mdc_transition_next(tr[g], err);
@@ -514,6 +526,8 @@ static void print_json(const eval_t *e, const char *split, const char *scheme,
                "\"rate\": %g, ",
                e->n_win, mth == M_ZERO || mth == M_MODEL ? e->K : 1, e->his, e->gap, e->fut,
                sampler, steps, eta, (unsigned long long) seed, e->rate);
+        if (e->early_steps > 0)
+            printf("\"early_steps\": %d, \"early_frames\": %d, ", e->early_steps, e->early_frames);
         jnum("apd", o.apd, 0), jnum("ade", o.ade, 0), jnum("fde", o.fde, 0);
         jnum("mmade", o.mmade, 0), jnum("mmfde", o.mmfde, 0);
         jnum("pelvis_ade", o.pade, 0), jnum("pelvis_fde", o.pfde, 0);
@@ -621,6 +635,7 @@ typedef struct opts {
     const char *csv;
     int by_action, no_zero, no_mmatch;
     long mm_stride, mm_blend;
+    long early_steps, early_frames, early_level; /* --early K:E[:L], 0:0 = whole window */
 } opts_t;
 
 /* The command line: rows point into opt; parse() copies it out. */
@@ -692,6 +707,27 @@ static int opt_gaps(const char *v, void *user) {
         fprintf(stderr, "mdc eval: --gaps: expected a list like 10,30,90\n");
         return -1;
     }
+    return 0;
+}
+
+/* "10:20": commit 20 gap frames after 10 sampler steps; "10:20:300": the first 10 steps
+ * reach level 300 of 1000 (0: even steps) */
+static int opt_early(const char *v, void *user) {
+    (void) user;
+    char buf[64], *colon;
+    snprintf(buf, sizeof buf, "%s", v);
+    if (!(colon = strchr(buf, ':'))) {
+        fprintf(stderr, "mdc eval: --early: expected STEPS:FRAMES such as 10:20, got '%s'\n", v);
+        return -1;
+    }
+    *colon = 0;
+    char *lev = strchr(colon + 1, ':');
+    if (lev) *lev++ = 0;
+    opt.early_level = MDC_EARLY_LEVEL;
+    if (mdc_cli_int("eval", "--early", buf, 1, 100000, &opt.early_steps) ||
+        mdc_cli_int("eval", "--early", colon + 1, 1, MDC_TRANSITION_MAX_GAP, &opt.early_frames) ||
+        (lev && mdc_cli_int("eval", "--early", lev, 0, 100000, &opt.early_level)))
+        return -1;
     return 0;
 }
 
@@ -773,6 +809,12 @@ static const mdcc_opt_t options[] = {
               &opt.no_foot_fix),
     MDCC_FLAG("--no-limits", "--no-limits",
               "no pose limits: backward knees, folded elbows (core/poselimits.h)", &opt.no_limits),
+    MDCC_FN("--early", "--early K:E[:L]",
+            "early frames: commit the first E gap frames after K steps (reaching noise level L "
+            "of 1000, default " MDCC_STR(
+                MDC_EARLY_LEVEL) "; 0: even steps), then finish around "
+                                 "them (core/transition.h; default: the whole window)",
+            opt_early, NULL),
     MDCC_FLAG("--quiet", "--quiet", "no progress on stderr", &quiet),
 };
 
@@ -1027,6 +1069,13 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
     tp.bone_fix = !o->no_bone_fix;
     tp.foot_fix = !o->no_foot_fix;
     tp.limits = !o->no_limits;
+    tp.early_steps = e.early_steps = (int) o->early_steps;
+    tp.early_frames = e.early_frames = (int) o->early_frames;
+    tp.early_level = (int) o->early_level;
+    if (tp.early_steps > 0 && !o->json)
+        printf("early frames: the first %d gap frames committed after %d of %d steps (level %d "
+               "of 1000)\n",
+               tp.early_frames, tp.early_steps, (int) o->steps, tp.early_level);
     int group = (int) (4 * S->batch / e.K);
     if (group < 1) group = 1;
     if (!o->no_zero) {
@@ -1314,6 +1363,8 @@ static int run(int argc, char **argv) {
         rtp.seam_blend = !o.no_blend, rtp.bone_fix = !o.no_bone_fix;
         rtp.foot_fix = !o.no_foot_fix;
         rtp.limits = !o.no_limits;
+        rtp.early_steps = (int) o.early_steps, rtp.early_frames = (int) o.early_frames;
+        rtp.early_level = (int) o.early_level;
         status = mdc_cli_eval_rig(eng, ds, o.data, o.n_data, o.split, &rtp, (int) o.windows,
                                   isatty(STDERR_FILENO) ? 0 : 1);
         goto done;
