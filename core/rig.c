@@ -31,11 +31,15 @@
  *   - Torso positions. Aiming each bone from its parent point leaves the torso points off
  *     their targets wherever the rig's distances between them change with the pose (a spine
  *     point halfway between two rotating joints, a chest that bends): the errors add up
- *     along the chain (1-3 cm at the shoulders). So, for a frame on the rig's own layout (not
- *     retargeted), a few sweeps turn each spine, neck and head driver to the rotation that
- *     best carries the torso points it moves (hips, spine to head, shoulders) onto their
- *     absolute targets (Horn's fit about the driver), and the limbs are aimed again, so
- *     their directions stay exact.
+ *     along the chain (1-3 cm at the shoulders). So a frame on the rig's own layout (not
+ *     retargeted) gets one sweep, then a joint fit (fit_torso): the rotations of every torso
+ *     driver and of their links (collars, buttocks) and the pelvis carrier's translation,
+ *     least squares on the torso points' absolute targets (pelvis, hips, spine to head,
+ *     shoulders; Levenberg-Marquardt, each joint held weakly to where the sweep left it),
+ *     and the limbs are aimed again, so their directions stay exact. Fitting one driver at a
+ *     time instead (each spine, neck and head driver turned to its own points' best fit,
+ *     the chest and collars left as the sweep aimed them) left the CMU shoulders 2.2 cm off
+ *     on a generated 03_01 -> 03_02; the joint fit 6.2 mm.
  *   - Retargeted frames (a clip not on the rig, and gaps next to one): tables disagree on
  *     what some points mean (the neck point is the skull base in one, the eyes in another;
  *     the hips sit above or below the pelvis joint), so there the thorax -> head-top
@@ -61,11 +65,25 @@
 #define MAX_BONES    8    /* bones per driver */
 #define LINK_MAX_DEG 20.0 /* largest swing of a link joint per solve (see the links) */
 #define CLIP_PASSES  4    /* sweeps of a retargeted clip's first frame, x params.passes */
-#define TORSO_SWEEPS 3    /* sweeps of the torso's position refinement (refine_torso) */
-/* Weight (on the vectors, so x^2 on the squared error) of the spine point in that fit: it sits
- * closest to the pivots, so unweighted it loses every trade against the far points (the Bandai
- * spine point 10.4 mm off at worst with 1, 6.6 mm with 3, the others then within 4 mm). */
-#define SPINE_W 3.0
+/* The torso fit (fit_torso): iterations, the most joints it turns, how strongly (squared
+ * metres per squared radian) a driver and a link (collar, buttock) are held to where the
+ * sweep left them, and the smallest damping. The holds only keep what the points leave free
+ * (a twist about a bone) where it was: a driver's lever arms are 0.1-0.5 m, so 1e-6 is a
+ * pull of 1e-4 to 1e-5 against the points' own; a link is held ten times more, so a collar
+ * turns where the chest alone cannot place both shoulders. Six iterations: on the generated
+ * pairs of tests/cli/rig.sh the worst point is where forty put it to 0.6 mm (CMU 03_01 ->
+ * 03_02 9.9 mm with both, the Bandai walk -> bow 2.8 against 2.2 mm). */
+#define FIT_ITERS       6
+#define FIT_MAX_JOINTS  16
+#define FIT_POINTS      9
+#define FIT_HOLD_DRIVER 1e-6
+#define FIT_HOLD_LINK   1e-5
+#define FIT_MU0         3e-4
+
+/* The points of the torso fit: the pelvis, hips, spine to head, shoulders. */
+static const int fit_point[FIT_POINTS] = {MDC_J_PELVIS, MDC_J_R_HIP,      MDC_J_L_HIP,
+                                          MDC_J_SPINE,  MDC_J_THORAX,     MDC_J_NECK,
+                                          MDC_J_HEAD,   MDC_J_L_SHOULDER, MDC_J_R_SHOULDER};
 
 typedef struct rule {
     int kind, n;
@@ -103,6 +121,14 @@ struct mdc_rig {
     double *ref_q, *ref_t;
     double size; /* sum of |OFFSET|, file units */
     double leg;  /* metres */
+    /* The torso fit (fit_torso): the joints it turns, in file order, how strongly each is
+     * held to where the sweeps left it, and for each of them and each torso point the
+     * weight of every source joint of that point's rule that the joint's rotation moves. */
+    int n_fit;
+    int fit_joint[FIT_MAX_JOINTS];
+    double fit_hold[FIT_MAX_JOINTS];
+    double fit_move[FIT_MAX_JOINTS][FIT_POINTS][MDC_SKELMAP_MAX_SRC];
+    double fit_shift[FIT_POINTS][MDC_SKELMAP_MAX_SRC]; /* moved by the mover's translation */
 };
 
 mdc_rig_params_t mdc_rig_default_params(void) {
@@ -311,6 +337,19 @@ static int is_anc_or_self(const mdc_rig_t *rig, int a, int b) {
     for (int k = b; k >= 0; k = rig->joints[k].parent)
         if (k == a) return 1;
     return 0;
+}
+
+/* 1 for the child of a limb bone (thigh, shin, upper arm, forearm). */
+static int limb_bone(int j) {
+    return j == MDC_J_R_KNEE || j == MDC_J_R_ANKLE || j == MDC_J_L_KNEE || j == MDC_J_L_ANKLE ||
+           j == MDC_J_L_ELBOW || j == MDC_J_L_WRIST || j == MDC_J_R_ELBOW || j == MDC_J_R_WRIST;
+}
+
+/* Weight of source e of a rule in its point (a mean, a lerp's two ends, one joint). */
+static double rule_weight(const rule_t *r, int e) {
+    if (r->kind == MDC_SKELMAP_MEAN) return 1.0 / r->n;
+    if (r->kind == MDC_SKELMAP_LERP) return e == 0 ? 1 - r->vec[0] : r->vec[0];
+    return e == 0 ? 1.0 : 0.0;
 }
 
 /* The deepest joint at or above every source joint of a rule. */
@@ -546,6 +585,40 @@ int mdc_rig_new(const mdc_bvh_t *bvh, const mdc_skelmap_t *map, const char *name
         mdc_rig_free(rig);
         return rc2;
     }
+    /* The torso fit's joints: the drivers of the torso bones (the pelvis's three, spine to
+     * head, the shoulders) and their links, in file order (parents first). */
+    for (int k = 0; k < nj; k++) {
+        double hold = 0;
+        for (int d = 0; d < rig->n_drivers; d++) {
+            const driver_t *dv = &rig->drv[d];
+            for (int b = 0; b < dv->n_bones; b++) {
+                if (limb_bone(dv->bone[b])) continue;
+                if (dv->joint == k) hold = FIT_HOLD_DRIVER;
+                if (dv->link[b] == k && hold == 0) hold = FIT_HOLD_LINK;
+            }
+        }
+        if (hold == 0 || rig->n_fit >= FIT_MAX_JOINTS) continue;
+        int c = rig->n_fit++;
+        rig->fit_joint[c] = k, rig->fit_hold[c] = hold;
+        for (int i = 0; i < FIT_POINTS; i++) {
+            const rule_t *r = &rig->rule[fit_point[i]];
+            for (int e = 0; e < r->n; e++) {
+                double w = rule_weight(r, e);
+                int src = r->src[e];
+                /* A rotation of k moves a joint strictly below it, and a point offset from
+                 * k itself. */
+                int moves = src != k ? is_anc_or_self(rig, k, src) : r->kind == MDC_SKELMAP_OFFSET;
+                rig->fit_move[c][i][e] = moves ? w : 0;
+            }
+        }
+    }
+    for (int i = 0; i < FIT_POINTS; i++) {
+        const rule_t *r = &rig->rule[fit_point[i]];
+        for (int e = 0; e < r->n; e++) {
+            rig->fit_shift[i][e] =
+                is_anc_or_self(rig, rig->mover, r->src[e]) ? rule_weight(r, e) : 0;
+        }
+    }
     /* Reference pose: the first frame after the table's drop. */
     int f0 = map->drop_frames < bvh->n_frames ? map->drop_frames : bvh->n_frames - 1;
     if (bvh->n_channels)
@@ -617,6 +690,7 @@ int mdc_rig_matches(const mdc_rig_t *rig, const mdc_bvh_t *bvh, const mdc_skelma
 
 typedef struct scratch {
     double *q, *t, *wp, *wq; /* (nj, 4), (nj, 3), (nj, 3), (nj, 4) */
+    double *sq, *st;         /* (nj, 4), (nj, 3): the torso fit's best pose so far */
 } scratch_t;
 
 static void place_pelvis(const mdc_rig_t *rig, const double *target_f, scratch_t *s) {
@@ -693,74 +767,163 @@ static int lr_pair(const driver_t *dv, int *l, int *r) {
     return 0;
 }
 
-/* 1 when 17-joint point h turns rigidly with rig joint D (every joint its rule reads is D or
- * below it; a point on D itself does not move, which the fit below tolerates). */
-static int point_moves_with(const mdc_rig_t *rig, int D, int h) {
-    const rule_t *r = &rig->rule[h];
-    for (int k = 0; k < r->n; k++)
-        if (!is_anc_or_self(rig, D, r->src[k])) return 0;
-    return r->n > 0;
-}
-
-/* 1 for the torso points (the hips, spine to head, the shoulders), whose places the torso
- * drivers share (the design note, "Torso positions"); the hips pin the pelvis's turn, which
- * also carries the spine's base. */
-static int torso_point(int h) {
-    return h == MDC_J_R_HIP || h == MDC_J_L_HIP || h == MDC_J_SPINE || h == MDC_J_THORAX ||
-           h == MDC_J_NECK || h == MDC_J_HEAD || h == MDC_J_L_SHOULDER || h == MDC_J_R_SHOULDER;
-}
-
 /* 1 for a driver of limb bones only (thigh, shin, upper arm, forearm). */
 static int limb_driver(const driver_t *dv) {
-    for (int b = 0; b < dv->n_bones; b++) {
-        int j = dv->bone[b];
-        if (j != MDC_J_R_KNEE && j != MDC_J_R_ANKLE && j != MDC_J_L_KNEE && j != MDC_J_L_ANKLE &&
-            j != MDC_J_L_ELBOW && j != MDC_J_L_WRIST && j != MDC_J_R_ELBOW && j != MDC_J_R_WRIST)
-            return 0;
-    }
+    for (int b = 0; b < dv->n_bones; b++)
+        if (!limb_bone(dv->bone[b])) return 0;
     return dv->n_bones > 0;
 }
 
-/* Position refinement of the torso: each driver of a spine, neck or head bone (the pelvis's
- * own included: it turns the hips and the spine's base), parents first, turns to the rotation
- * that best carries the torso points it moves onto their absolute targets (Horn's fit about
- * its own position, which is least squares on the positions), and the pelvis point is put
- * back on its target; TORSO_SWEEPS sweeps. Only for frames whose targets are on the rig's own
- * layout (not retargeted); the limbs are aimed again afterwards, so their directions stay
- * exact. */
-static void refine_torso(const mdc_rig_t *rig, const double *Tf, scratch_t *s) {
-    double X[3 * MDC_H36M_JOINTS];
-    for (int sweep = 0; sweep < TORSO_SWEEPS; sweep++) {
-        for (int d = 0; d < rig->n_drivers; d++) {
-            const driver_t *dv = &rig->drv[d];
-            int torso = 0;
-            for (int b = 0; b < dv->n_bones; b++) {
-                int j = dv->bone[b];
-                if (j == MDC_J_SPINE || j == MDC_J_THORAX || j == MDC_J_NECK || j == MDC_J_HEAD)
-                    torso = 1;
-            }
-            if (torso != 1) continue;
-            fk(rig, s->q, s->t, s->wp, s->wq);
-            rule_points(rig, s->wp, s->wq, X);
-            const double *pivot = s->wp + 3 * dv->joint;
-            double v[MDC_H36M_JOINTS][3], u[MDC_H36M_JOINTS][3], wsum = 0;
-            int n = 0;
-            for (int h = 0; h < MDC_H36M_JOINTS; h++) {
-                if (!torso_point(h) || !point_moves_with(rig, dv->joint, h)) continue;
-                double wk = h == MDC_J_SPINE ? SPINE_W : 1.0;
-                for (int a = 0; a < 3; a++)
-                    v[n][a] = wk * (X[3 * h + a] - pivot[a]),
-                    u[n][a] = wk * (Tf[3 * h + a] - pivot[a]);
-                wsum += mdc__dot3(v[n], v[n]);
-                n++;
-            }
-            if (n == 0 || wsum < 1e-12) continue;
-            double dq[4];
-            q_fit(dq, (const double(*)[3]) v, (const double(*)[3]) u, n, 0.002 * wsum);
-            turn_joint(rig, s, dv->joint, dq);
-            place_pelvis(rig, Tf, s);
+/* Solves the n x n symmetric positive definite system A x = b in place (Cholesky; A's lower
+ * triangle becomes the factor, b becomes x). 0 when A is not positive definite. */
+static int spd_solve(double *A, double *b, int n) {
+    for (int j = 0; j < n; j++) {
+        double d = A[j * n + j];
+        for (int k = 0; k < j; k++) d -= A[j * n + k] * A[j * n + k];
+        if (!(d > 0)) return 0;
+        d = sqrt(d);
+        A[j * n + j] = d;
+        for (int i = j + 1; i < n; i++) {
+            double v = A[i * n + j];
+            for (int k = 0; k < j; k++) v -= A[i * n + k] * A[j * n + k];
+            A[i * n + j] = v / d;
         }
     }
+    for (int i = 0; i < n; i++) {
+        double v = b[i];
+        for (int k = 0; k < i; k++) v -= A[i * n + k] * b[k];
+        b[i] = v / A[i * n + i];
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double v = b[i];
+        for (int k = i + 1; k < n; k++) v -= A[k * n + i] * b[k];
+        b[i] = v / A[i * n + i];
+    }
+    return 1;
+}
+
+/* Position fit of the torso: the rotations of the torso's drivers and links (rig->fit_joint)
+ * and the mover's translation that carry the torso points (pelvis, hips, spine to head,
+ * shoulders) nearest their absolute targets, least squares in metres, each joint held to
+ * where the sweeps left it by rig->fit_hold (a prior on the accumulated change, so what the
+ * points do not decide, such as a twist, stays). Levenberg-Marquardt from that pose: a
+ * rotation of joint k about world axis e moves every point source it carries by
+ * e x (x - p_k), so the Jacobian comes from one forward pass per iteration; a step that
+ * raises the cost is undone and the damping raised. Only for frames whose targets are on the
+ * rig's own layout (not retargeted); the limbs are aimed again afterwards, so their
+ * directions stay exact. */
+static void fit_torso(const mdc_rig_t *rig, const double *Tf, scratch_t *s) {
+    enum { NR = 3 * FIT_POINTS, MAXD = 3 * FIT_MAX_JOINTS + 3 };
+    int nf = rig->n_fit, nd = 3 * nf + 3, nj = rig->nj;
+    if (nf == 0) return;
+    double X[3 * MDC_H36M_JOINTS], res[NR], A[MAXD * MAXD], g[MAXD];
+    double dev[MAXD], dev0[MAXD], sc = rig->scale, best = INFINITY, mu = FIT_MU0;
+    memset(dev, 0, sizeof dev);
+    for (int it = 0; it <= FIT_ITERS; it++) {
+        fk(rig, s->q, s->t, s->wp, s->wq);
+        rule_points(rig, s->wp, s->wq, X);
+        double cost = 0;
+        for (int i = 0; i < FIT_POINTS; i++)
+            for (int a = 0; a < 3; a++) {
+                int h = fit_point[i];
+                res[3 * i + a] = sc * (X[3 * h + a] - Tf[3 * h + a]);
+                cost += res[3 * i + a] * res[3 * i + a];
+            }
+        for (int p = 0; p < 3 * nf; p++) cost += rig->fit_hold[p / 3] * dev[p] * dev[p];
+        if (!(cost <= best)) {
+            /* Worse: back to the best pose, damped harder. */
+            memcpy(s->q, s->sq, (size_t) nj * 4 * sizeof(double));
+            memcpy(s->t, s->st, (size_t) nj * 3 * sizeof(double));
+            memcpy(dev, dev0, sizeof dev);
+            mu *= 10;
+            if (it == FIT_ITERS) break;
+            fk(rig, s->q, s->t, s->wp, s->wq);
+            rule_points(rig, s->wp, s->wq, X);
+            for (int i = 0; i < FIT_POINTS; i++)
+                for (int a = 0; a < 3; a++) {
+                    int h = fit_point[i];
+                    res[3 * i + a] = sc * (X[3 * h + a] - Tf[3 * h + a]);
+                }
+        } else {
+            best = cost;
+            memcpy(s->sq, s->q, (size_t) nj * 4 * sizeof(double));
+            memcpy(s->st, s->t, (size_t) nj * 3 * sizeof(double));
+            memcpy(dev0, dev, sizeof dev);
+            mu = fmax(FIT_MU0, 0.3 * mu);
+            if (it == FIT_ITERS) break;
+        }
+        /* Normal equations point by point, over the columns that move the point. */
+        memset(A, 0, (size_t) nd * nd * sizeof(double));
+        for (int p = 0; p < nd; p++) g[p] = p < 3 * nf ? -rig->fit_hold[p / 3] * dev[p] : 0;
+        for (int i = 0; i < FIT_POINTS; i++) {
+            int h = fit_point[i], col[MAXD], nc = 0;
+            const rule_t *r = &rig->rule[h];
+            double Ji[3][MAXD];
+            for (int c = 0; c < nf; c++) {
+                const double *pk = s->wp + 3 * rig->fit_joint[c];
+                double m[3] = {0, 0, 0};
+                int any = 0;
+                for (int e = 0; e < r->n; e++) {
+                    double w = rig->fit_move[c][i][e];
+                    if (w == 0) continue;
+                    const double *y =
+                        r->kind == MDC_SKELMAP_OFFSET ? X + 3 * h : s->wp + 3 * r->src[e];
+                    for (int a = 0; a < 3; a++) m[a] += sc * w * (y[a] - pk[a]);
+                    any = 1;
+                }
+                if (!any) continue;
+                /* Columns e_x x m, e_y x m, e_z x m. */
+                double cols[3][3] = {{0, -m[2], m[1]}, {m[2], 0, -m[0]}, {-m[1], m[0], 0}};
+                for (int a = 0; a < 3; a++) {
+                    for (int b = 0; b < 3; b++) Ji[b][nc] = cols[a][b];
+                    col[nc++] = 3 * c + a;
+                }
+            }
+            double f = 0;
+            for (int e = 0; e < r->n; e++) f += rig->fit_shift[i][e];
+            if (f != 0)
+                for (int a = 0; a < 3; a++) {
+                    for (int b = 0; b < 3; b++) Ji[b][nc] = a == b ? f : 0;
+                    col[nc++] = 3 * nf + a;
+                }
+            for (int x = 0; x < nc; x++) {
+                const double jx[3] = {Ji[0][x], Ji[1][x], Ji[2][x]};
+                g[col[x]] -= jx[0] * res[3 * i] + jx[1] * res[3 * i + 1] + jx[2] * res[3 * i + 2];
+                for (int y = 0; y <= x; y++) {
+                    double v = jx[0] * Ji[0][y] + jx[1] * Ji[1][y] + jx[2] * Ji[2][y];
+                    int p = col[x], q = col[y];
+                    A[p * nd + q] += v;
+                    if (p != q) A[q * nd + p] += v;
+                }
+            }
+        }
+        for (int p = 0; p < nd; p++) A[p * nd + p] += (p < 3 * nf ? rig->fit_hold[p / 3] : 0) + mu;
+        if (!spd_solve(A, g, nd)) break;
+        for (int p = 0; p < nd; p++) dev[p] += g[p];
+        /* The mover's shift (world, metres) in its parent's frame, then the rotations,
+         * children first, so each turn reads its parent's world rotation as the Jacobian
+         * saw it. */
+        double d[3] = {g[3 * nf] / sc, g[3 * nf + 1] / sc, g[3 * nf + 2] / sc}, dl[3];
+        int par = rig->joints[rig->mover].parent;
+        if (par >= 0) {
+            double inv[4];
+            mdc__q_conj(inv, s->wq + 4 * par);
+            mdc__q_rotate(dl, inv, d);
+        } else {
+            memcpy(dl, d, sizeof dl);
+        }
+        for (int a = 0; a < 3; a++) s->t[3 * rig->mover + a] += dl[a];
+        for (int c = nf - 1; c >= 0; c--) {
+            const double *v = g + 3 * c;
+            double th = mdc__norm3(v), dq[4] = {1, 0, 0, 0};
+            if (th > 1e-12) {
+                double k = sin(0.5 * th) / th;
+                dq[0] = cos(0.5 * th), dq[1] = k * v[0], dq[2] = k * v[1], dq[3] = k * v[2];
+            }
+            turn_joint(rig, s, rig->fit_joint[c], dq);
+        }
+    }
+    place_pelvis(rig, Tf, s);
 }
 
 /* One driver of the top-down sweep (the design note: swing, pair fit, Horn's fit, held
@@ -875,12 +1038,12 @@ static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, doubl
         for (int a = 0; a < 3; a++) Tf[3 * h + a] /= rig->scale;
     }
     place_pelvis(rig, Tf, s);
-    for (int pass = 0; pass < passes; pass++) {
+    for (int pass = 0; pass < (retarget ? passes : 1); pass++) {
         for (int d = 0; d < rig->n_drivers; d++) aim_driver(rig, &rig->drv[d], Tf, retarget, s);
         place_pelvis(rig, Tf, s);
     }
     if (!retarget) {
-        refine_torso(rig, Tf, s);
+        fit_torso(rig, Tf, s);
         for (int d = 0; d < rig->n_drivers; d++)
             if (limb_driver(&rig->drv[d])) aim_driver(rig, &rig->drv[d], Tf, retarget, s);
     }
@@ -903,8 +1066,13 @@ static void solve_frame(const mdc_rig_t *rig, const double *T, int passes, doubl
 
 /* ============================================================================ sequence ===== */
 
+/* Uniform Catmull-Rom through n frames of 17 x 3 (doubles) at fractional index x, by bones:
+ * the pelvis point and every bone vector (parent to child) are interpolated, and each bone
+ * gets the length interpolated linearly between its two neighbouring frames. Interpolating
+ * the points themselves would cut the chord of a bone that turns fast between two frames
+ * (a forearm whipping 30-40 degrees in one model frame comes out 1-2 cm short at 120 Hz),
+ * a length no rig can reach; on the frames themselves both are the frames. */
 static void smooth_chain_at(const double *chain, int n, double x, double *out) {
-    /* Uniform Catmull-Rom through n frames of 17 x 3 (doubles) at fractional index x. */
     if (x <= 0) x = 0;
     if (x >= n - 1) x = n - 1;
     int i = (int) floor(x);
@@ -916,13 +1084,26 @@ static void smooth_chain_at(const double *chain, int n, double x, double *out) {
         return;
     }
     int i0 = i > 0 ? i - 1 : i, i3 = i + 2 < n ? i + 2 : i + 1;
-    const double *p0 = chain + (size_t) i0 * 51, *p1 = chain + (size_t) i * 51,
-                 *p2 = chain + (size_t) (i + 1) * 51, *p3 = chain + (size_t) i3 * 51;
+    const double *p[4] = {chain + (size_t) i0 * 51, chain + (size_t) i * 51,
+                          chain + (size_t) (i + 1) * 51, chain + (size_t) i3 * 51};
     double u2 = u * u, u3 = u2 * u;
-    for (int k = 0; k < 51; k++)
-        out[k] = 0.5 * ((2 * p1[k]) + (-p0[k] + p2[k]) * u +
-                        (2 * p0[k] - 5 * p1[k] + 4 * p2[k] - p3[k]) * u2 +
-                        (-p0[k] + 3 * p1[k] - 3 * p2[k] + p3[k]) * u3);
+    double w[4] = {0.5 * (-u + 2 * u2 - u3), 0.5 * (2 - 5 * u2 + 3 * u3),
+                   0.5 * (u + 4 * u2 - 3 * u3), 0.5 * (-u2 + u3)};
+    for (int a = 0; a < 3; a++)
+        out[a] = w[0] * p[0][a] + w[1] * p[1][a] + w[2] * p[2][a] + w[3] * p[3][a];
+    for (int h = 1; h < MDC_H36M_JOINTS; h++) {
+        int par = mdc_h36m_parents[h];
+        double v[3] = {0, 0, 0}, len[2];
+        for (int k = 0; k < 4; k++) {
+            double b[3];
+            for (int a = 0; a < 3; a++) b[a] = p[k][3 * h + a] - p[k][3 * par + a];
+            for (int a = 0; a < 3; a++) v[a] += w[k] * b[a];
+            if (k == 1 || k == 2) len[k - 1] = mdc__norm3(b);
+        }
+        double nv = mdc__norm3(v), l = len[0] + u * (len[1] - len[0]);
+        for (int a = 0; a < 3; a++)
+            out[3 * h + a] = out[3 * par + a] + (nv > 1e-9 ? v[a] / nv * l : v[a]);
+    }
 }
 
 static void motion_frame(const mdc_motion_t *m, int f, double *out) {
@@ -1068,11 +1249,11 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
     memcpy(bv->joints, rig->joints, (size_t) nj * sizeof *bv->joints);
     bv->n_joints = nj, bv->n_channels = nc, bv->n_frames = total, bv->frame_time = 1.0 / r;
     seq->bvh = bv;
-    scratch_t s = {work, work + 4 * nj, work + 7 * nj, work + 10 * nj};
     double *qa = work + 14 * nj, *qa1 = qa + 4 * nj, *qb = qa1 + 4 * nj, *qb1 = qb + 4 * nj;
     double *ta = qb1 + 4 * nj, *tb = ta + 3 * nj;
     double *tmpq = tb + 3 * nj, *tmpt = tmpq + 4 * nj;
     double *qx = tmpt + 3 * nj, *tx = qx + 4 * nj;
+    scratch_t s = {work, work + 4 * nj, work + 7 * nj, work + 10 * nj, tx + 3 * nj, tx + 7 * nj};
     int rc = MDC_OK;
     /* Clip parts first: the gaps start from their poses. */
     for (int k = 0; k < n_parts; k += 2) {

@@ -93,7 +93,8 @@ typedef struct mdc_rig_part {
 } mdc_rig_part_t;
 
 typedef struct mdc_rig_params {
-    int passes;     /* sweeps of the rotation solve over the rig per frame (default 2) */
+    int passes;     /* sweeps of the rotation solve over the rig per retargeted frame (default
+                     * 2); a frame on the rig's own layout gets one, then the torso fit */
     double carry_s; /* how long each clip's end angular velocity carries into a gap (0.1 s) */
 } mdc_rig_params_t;
 
