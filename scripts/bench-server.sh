@@ -2,12 +2,13 @@
 # Serving benchmark: mdcd over loopback WebSocket against the same work done in-process
 # (docs/PERFORMANCE.md "Serving (mdcd)"; issue 5 part 5).
 #
-#   bash scripts/bench-server.sh [--model M] [--steps 100] [--requests N] [--out DIR]
-#                                [--quick] [--threads T] [--idle N] [--strict]
+#   bash scripts/bench-server.sh [--model M] [--steps 50] [--requests N] [--out DIR]
+#                                [--quick] [--threads T] [--idle N] [--strict] [--early K:E|on]
 #
 #   --model M      weights to serve; default: an untrained `mdc init --config default` model
 #                  written into DIR (compute cost is that of a trained model of the same shape)
-#   --steps S      DDIM steps per transition, in-process and served alike (default 100)
+#   --steps S      DDIM steps per transition, in-process and served alike (default 50, the
+#                  daemon's default_steps)
 #   --requests N   measured requests per load case (default 64; 32 with --quick), sent in
 #                  4 chunks (2 with --quick); each case sends at least 2 requests per
 #                  connection per chunk, chunks rounded up to a multiple of C
@@ -17,6 +18,8 @@
 #   --threads T    BLAS threads for every side (default: nproc)
 #   --idle N       idle WebSocket connections for the memory case (default 1000)
 #   --strict       exit 1 when a target is missed (default: report it, exit 0)
+#   --early K:E    the early-frames mode's request field (PROTOCOL.md "Early frames"):
+#                  {"steps":K,"frames":E}; default on, the protocol's defaults for "early": true
 #
 # Builds nothing: expects build/ (or $MDC_BUILD_DIR) with mdc, mdc-load and mdcd
 # (scripts/build.sh). In one run on this machine:
@@ -26,8 +29,10 @@
 #  3. N idle WebSocket connections (handshake + hello, from a small stdlib-Python client
 #     inlined below) and mdcd's VmRSS before and while they are open; measured first, on the
 #     fresh process, so the connections cannot reuse memory freed by the load cases;
-#  4. per case C = 1, 8, 32: mdc-load, closed loop, C connections of back-to-back 90-frame
-#     binary transitions at S steps (one warm-up round, not measured), in K chunks that
+#  4. per case C = 1, 8, 32 and per mode (whole window: frames when the transition is done;
+#     early: with the "early" field, the first frames after a few steps): mdc-load, closed
+#     loop, C connections of back-to-back 90-frame binary transitions at S steps (one warm-up
+#     round, not measured), the two modes one after the other in each chunk, in K chunks that
 #     alternate with in-process reference samples on the same model and steps: for C = 1
 #     `mdc complete` of one 90-frame transition (the sampling time it reports; wall and CPU
 #     of the process too) and `mdc bench` at batch 1, for C = 8, 32 `mdc bench` at batch C
@@ -39,13 +44,15 @@
 #  5. SIGTERM (the drain must exit 0), then a table (markdown, on stdout) with PASS/MISS per
 #     target and DIR/summary.json.
 # Targets (issue 5): 1 client >= 95% of in-process `mdc complete`; 32 clients >= 80% of the
-# in-process batch-32 rate; 1,000 idle connections <= 50 MB of resident memory.
+# in-process batch-32 rate; 1,000 idle connections <= 50 MB of resident memory; (issue 18) in
+# the early mode the first frame at p50 within 50 ms for 1 client and within 500 ms for 32.
+# The throughput targets are judged on the whole-window mode (the early mode's ratio is shown).
 # Loopback only; every wait is bounded. Needs python3 (stdlib) and curl.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-model="" steps=100 requests="" out="" quick=0 threads=$(nproc)
-idle=1000 strict=0
+model="" steps=50 requests="" out="" quick=0 threads=$(nproc)
+idle=1000 strict=0 early=on
 while [[ $# -gt 0 ]]; do
     case $1 in
     --model) model=$2; shift 2 ;;
@@ -56,6 +63,7 @@ while [[ $# -gt 0 ]]; do
     --threads) threads=$2; shift 2 ;;
     --idle) idle=$2; shift 2 ;;
     --strict) strict=1; shift ;;
+    --early) early=$2; shift 2 ;;
     -h | --help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench-server: unknown option $1 (see --help)" >&2; exit 2 ;;
     esac
@@ -67,6 +75,7 @@ done
 chunks=$((quick ? 2 : 4)) # served chunks per case, each between two in-process samples
 rounds=$((2 * chunks))    # at least 2 requests per connection in each chunk
 [[ $requests =~ ^[1-9][0-9]*$ ]] || { echo "bench-server: --requests needs a positive integer" >&2; exit 2; }
+[[ $early == on || $early =~ ^[1-9][0-9]*:[1-9][0-9]*$ ]] || { echo "bench-server: --early needs K:E (such as 10:30) or on" >&2; exit 2; }
 
 build=${MDC_BUILD_DIR:-build}
 mdc=$build/clients/mdc load=$build/clients/mdc-load mdcd=$build/server/mdcd
@@ -315,7 +324,11 @@ for c in 1 8 32; do
         ticks=$((ticks + $(cpu_ticks) - ticks0))
         # this chunk's "request done" lines (compute_ms over steps: the step time a request saw)
         sed -n "$((line0 + 1)),\$p" "$out/mdcd.log" | grep 'msg="request done"' >>"$out/done-$c.log" || true
-        say "    chunk $k:$(sed -n 's/^  throughput\(.*\) [0-9]* frames.* over \(.*\);.*/\1 over \2/p' "$out/load-$c-$k.log")"
+        say "    chunk $k, whole window:$(sed -n 's/^  throughput\(.*\) [0-9]* frames.* over \(.*\);.*/\1 over \2/p' "$out/load-$c-$k.log")"
+        "$load" --server "127.0.0.1:$port" --connections "$c" --requests "$per" --gap "$gap" \
+            --steps "$steps" --early "$early" --binary --timeout 600 --json "$out/early-$c-$k.json" \
+            >"$out/early-$c-$k.log" 2>&1 || { cat "$out/early-$c-$k.log" >&2; exit 1; }
+        say "    chunk $k, early:$(sed -n 's/^  throughput\(.*\) [0-9]* frames.* over \(.*\);.*/\1 over \2/p' "$out/early-$c-$k.log")"
         ref_sample "$c" "$k"
     done
     curl -s -m 5 "http://127.0.0.1:$port/metrics" >"$out/metrics-$c-after.txt"
@@ -331,7 +344,7 @@ if kill -0 "$pid" 2>/dev/null; then drain_rc=124; else wait "$pid" || drain_rc=$
 trap - EXIT
 say "mdcd drained, exit $drain_rc"
 
-python3 - "$out" "$steps" "$threads" "$drain_rc" "$(($(date +%s) - t_start))" "$model" "$strict" "$chunks" <<'EOF'
+python3 - "$out" "$steps" "$threads" "$drain_rc" "$(($(date +%s) - t_start))" "$model" "$strict" "$chunks" "$early" <<'EOF'
 import json, os, statistics, sys, time
 out, model = sys.argv[1], sys.argv[6]
 steps, threads, drain_rc, elapsed, strict, K = map(int, (sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5], sys.argv[7], sys.argv[8]))
@@ -383,6 +396,22 @@ for c in (1, 8, 32):
             per_req.append(float(f["compute_ms"]) / float(f["steps"]))
     lat = {h: {q: round(med(j["latency_ms"][h][q] for j in chunks), 1) for q in ("p50", "p90", "p99")}
            for h in ("queue_wait", "first_frame", "total")}
+    # the early-frames mode, in the same chunks (after the whole-window run of each)
+    ech = [json.load(open(f"{out}/early-{c}-{k}.json")) for k in range(1, K + 1)]
+    erates = [j["throughput"]["requests_per_s"] for j in ech]
+    eok = sum(j["requests"]["ok"] for j in ech)
+    espan = sum(j["throughput"]["seconds"] for j in ech)
+    elat = {h: {q: round(med(j["latency_ms"][h][q] for j in ech), 1) for q in ("p50", "p90", "p99")}
+            for h in ("queue_wait", "first_frame", "total")}
+    early_case = {
+        "requests_ok": eok,
+        "errors": sum(j["requests"]["errors"] + j["requests"]["violations"] + j["requests"]["lost"] for j in ech),
+        "transitions_per_s": eok / espan if espan else 0, "chunk_transitions_per_s": erates,
+        "paired_ratios": [erates[k] / ((ref_rate[k] + ref_rate[k + 1]) / 2) for k in range(K)],
+        "latency_ms_median_over_chunks": elat,
+    }
+    early_case["ratio"] = med(early_case["paired_ratios"])
+    early_case["ratio_vs_whole"] = med(erates[k] / rates[k] for k in range(K))
     cases.append({
         "connections": c, "chunks": K, "requests_ok": ok,
         "errors": sum(j["requests"]["errors"] + j["requests"]["violations"] + j["requests"]["lost"] for j in chunks),
@@ -401,6 +430,7 @@ for c in (1, 8, 32):
         "server_cpu_s_per_transition": ticks / hz / ok if ok else 0,
         "client_cpu_fraction": max(j["client"]["cpu_fraction"] for j in chunks),
         "client_warnings": sorted({w for j in chunks for w in j["client"]["warnings"]}),
+        "early": early_case,
     })
 idle = json.load(open(f"{out}/idle.json"))
 byc = {c["connections"]: c for c in cases}
@@ -412,11 +442,18 @@ targets = [
     {"name": f"{idle['wanted']} idle connections, resident memory", "value": idle["delta_mb"],
      "limit": 50.0, "unit": "MB",
      "ok": idle["connected"] == idle["wanted"] and idle["hello_replies"] == idle["wanted"] and idle["delta_mb"] <= 50.0},
+    {"name": "early frames, 1 client: first frame p50 (median over chunks)",
+     "value": byc[1]["early"]["latency_ms_median_over_chunks"]["first_frame"]["p50"], "limit": 50.0, "unit": "ms",
+     "ok": byc[1]["early"]["latency_ms_median_over_chunks"]["first_frame"]["p50"] <= 50.0},
+    {"name": "early frames, 32 clients: first frame p50 (median over chunks)",
+     "value": byc[32]["early"]["latency_ms_median_over_chunks"]["first_frame"]["p50"], "limit": 500.0, "unit": "ms",
+     "ok": byc[32]["early"]["latency_ms_median_over_chunks"]["first_frame"]["p50"] <= 500.0},
 ]
 cs = [v[0] for v in comp.values()]
 summary = {
     "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "nproc": os.cpu_count(),
     "openblas_core": corename, "threads": threads, "steps": steps, "gap": 90, "model": model,
+    "early": sys.argv[9],
     "elapsed_s": elapsed, "loadavg_1min": [[x[0], float(x[1])] for x in loadavgs],
     "loadavg_1min_max": max(l1), "loadavg_1min_mean": round(sum(l1) / len(l1), 2),
     "complete_runs": [{"sampling_s": v[0], "wall_s": v[1], "cpu_s": v[2]} for _, v in sorted(comp.items())],
@@ -427,8 +464,8 @@ json.dump(summary, open(f"{out}/summary.json", "w"), indent=1)
 f3 = lambda h: f"{h['p50']:.0f} / {h['p90']:.0f} / {h['p99']:.0f}"
 rng = lambda v, f="{:.2f}": f"{f.format(min(v))}–{f.format(max(v))}"
 print(f"mdcd serving benchmark, {summary['date']}: {summary['nproc']} cores, OpenBLAS {corename}, "
-      f"{threads} BLAS threads, 90-frame gap, {steps} DDIM steps, {K} chunks per case, load "
-      f"average (1 min) {min(l1):.2f}–{max(l1):.2f}, {elapsed} s")
+      f"{threads} BLAS threads, 90-frame gap, {steps} DDIM steps, {K} chunks per case, early "
+      f"frames mode: --early {summary['early']}, load average (1 min) {min(l1):.2f}–{max(l1):.2f}, {elapsed} s")
 print()
 print("| case | served transitions/s | in-process transitions/s | paired ratio (chunks) | total p50 / p90 / p99 ms | queue wait p50 / p90 / p99 ms | first frame p50 / p90 / p99 ms | server mean batch; ms/step: step mean / request median (in-process) | target | result |")
 print("|---|---:|---|---|---|---|---|---|---|---|")
@@ -445,6 +482,15 @@ for c in cases:
           f"{f3(c['latency_ms_median_over_chunks']['first_frame'])} | {c['server_mean_batch']:.1f}; "
           f"{c['server_ms_per_step']:.1f} / {c['server_request_ms_per_step_median']:.1f} ({c['bench_ms_per_step_median']:.1f} at B={n}) | {tgt} | {res} |")
 t = targets[2]
+for c in cases:
+    n, e = c["connections"], c["early"]
+    t = {1: targets[3], 32: targets[4]}.get(n)
+    tgt = f"first frame p50 ≤ {t['limit']:.0f} ms" if t else "—"
+    res = ("PASS" if t["ok"] else "MISS") if t else ""
+    print(f"| mdcd, {n} client{'s' if n > 1 else ''}, early frames ({e['requests_ok']} ok, {e['errors']} err) | "
+          f"{e['transitions_per_s']:.3f} | (as above) | **{e['ratio']:.2f}** ({rng(e['paired_ratios'])}; "
+          f"vs whole window {e['ratio_vs_whole']:.2f}) | {f3(e['latency_ms_median_over_chunks']['total'])} | "
+          f"{f3(e['latency_ms_median_over_chunks']['queue_wait'])} | **{f3(e['latency_ms_median_over_chunks']['first_frame'])}** | | {tgt} | {res} |")
 print(f"| {idle['connected']} idle connections ({idle['hello_replies']} hello replies) | | | | | | | VmRSS "
       f"{idle['rss_kb_before'] / 1024:.1f} → {idle['rss_kb_open'] / 1024:.1f} MB: "
       f"+{idle['delta_mb']:.1f} MB ({idle['kb_per_connection']:.1f} kB each) | ≤ 50 MB | {'PASS' if t['ok'] else 'MISS'} |")

@@ -51,6 +51,7 @@ enum { EX_OK = 0, EX_FAIL = 1, EX_USAGE = 2, EX_LOCAL = 3, EX_DOWN = 4 };
 typedef struct mix_entry {
     double weight;
     int gap, steps, samples, binary, chunk;
+    int early_steps, early_frames; /* --early K:E: the request's "early" field (0: none) */
     int n_sensors;
     char sensors[MAX_SENSORS][MDC_PROTO_SENSOR_MAX + 1]; /* joint names */
     char preset[MDC_PROTO_SENSOR_MAX + 1];

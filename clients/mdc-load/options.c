@@ -60,6 +60,8 @@ static int add_sensor(mix_entry_t *e, const char *joint, const char *where) {
 }
 
 /* {"requests":[{...}, ...]}: every key checked, so a typo is an error, not a default. */
+static int opt_early(const char *v, void *user);
+
 static int load_mix(const char *path, opts_t *o) {
     FILE *f = fopen(path, "rb");
     if (!f) {
@@ -102,6 +104,9 @@ static int load_mix(const char *path, opts_t *o) {
                 e.samples = (int) v;
             else if (!strcmp(key, "chunk") && isnum && v >= 0 && v == floor(v))
                 e.chunk = (int) v;
+            else if (!strcmp(key, "early") && cJSON_IsString(f2) &&
+                     opt_early(f2->valuestring, &e) == 0)
+                ;
             else if (!strcmp(key, "imu_rate") && isnum && v >= 0)
                 e.imu_rate = v;
             else if (!strcmp(key, "encoding") && cJSON_IsString(f2) &&
@@ -138,6 +143,25 @@ static int opt_server(const char *v, void *user) {
 }
 static int opt_sensor(const char *v, void *user) {
     return add_sensor(user, v, "--sensor");
+}
+
+/* --early K:E ("10:30"), or --early on: the server's defaults ("early": true) */
+static int opt_early(const char *v, void *user) {
+    mix_entry_t *e = user;
+    long k = 0, n = 0;
+    char tail = 0;
+    if (!strcmp(v, "on")) {
+        e->early_steps = e->early_frames = -1;
+        return 0;
+    }
+    if (sscanf(v, "%ld:%ld%c", &k, &n, &tail) != 2 || k < 1 || n < 1 || k > 100000 || n > 1000000) {
+        fprintf(stderr, "mdc-load: --early: expected STEPS:FRAMES such as 10:30, or on, got '%s'\n",
+                v);
+        return -1;
+    }
+    e->early_steps = (int) k;
+    e->early_frames = (int) n;
+    return 0;
 }
 
 static int opt_preset(const char *v, void *user) {
@@ -198,6 +222,10 @@ static const mdcc_opt_t options[] = {
               &g.o.mix[0].binary),
     MDCC_INT("--chunk", "--chunk N", "frames per reply message (default: the server's)",
              &g.o.mix[0].chunk, 1, 1000000),
+    MDCC_FN("--early", "--early K:E",
+            "early frames: the first E generated frames after K steps (\"on\": the server's "
+            "defaults; PROTOCOL.md)",
+            opt_early, &g.o.mix[0]),
     MDCC_STRING("--mix", "--mix FILE",
                 "JSON: {\"requests\":[{\"weight\":3,\"gap\":60,\"steps\":20,\n"
                 "\"samples\":1,\"sensors\":[\"l_wrist\"],\"preset\":\"bmi160\",\n"

@@ -110,6 +110,13 @@ int build_templates(void) {
         r.steps = e->steps;
         r.encoding = e->binary ? MDC_PROTO_ENC_BINARY : MDC_PROTO_ENC_JSON;
         r.chunk = e->chunk;
+        if (e->early_steps > 0 || e->early_steps < 0) {
+            /* "on": the defaults the protocol gives "early": true */
+            if (e->early_steps < 0)
+                mdc_proto_early_defaults(r.steps, gap, &r.early_steps, &r.early_frames);
+            else
+                r.early_steps = e->early_steps, r.early_frames = e->early_frames;
+        }
         mdc_proto_imu_spec_t specs[MAX_SENSORS];
         for (int i = 0; i < e->n_sensors; i++) {
             specs[i] = mdc_proto_imu_spec_defaults(mdc_proto_joint_index(e->sensors[i]));

@@ -73,7 +73,15 @@ check("idle: the server saw them and released them",
 check("idle: RSS figures read", i["rss_kb_before"] > 0 and i["rss_kb_open"] > 0,
       f"{i['rss_kb_before']} -> {i['rss_kb_open']} kB")
 check("drain exits 0", s["drain_exit"] == 0, str(s["drain_exit"]))
-check("three targets judged", len(s["targets"]) == 3 and all(isinstance(t["ok"], bool) for t in s["targets"]))
-check("table has a verdict per target", table.count("PASS") + table.count("MISS") >= 3)
+for n, c in sorted(cases.items()):
+    e = c["early"]
+    check(f"{n} clients, early frames: every request ok", e["errors"] == 0 and e["requests_ok"] >= 8,
+          f"{e['requests_ok']} ok, {e['errors']} errors")
+    L = e["latency_ms_median_over_chunks"]
+    check(f"{n} clients, early frames: first frame before the total (p50)",
+          L["first_frame"]["p50"] <= L["total"]["p50"] + 1e-9,
+          f"{L['first_frame']['p50']} / {L['total']['p50']} ms")
+check("five targets judged", len(s["targets"]) == 5 and all(isinstance(t["ok"], bool) for t in s["targets"]))
+check("table has a verdict per target", table.count("PASS") + table.count("MISS") >= 5)
 sys.exit(1 if fails else 0)
 EOF
