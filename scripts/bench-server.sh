@@ -133,7 +133,13 @@ ulimit -n "$(ulimit -Hn)" 2>/dev/null || true
     --max_batch 32 --queue_size 256 --max_connections $((idle + 100)) --drain_timeout 10 \
     --log_level info 2>"$out/mdcd.log" &
 pid=$!
-cleanup() { kill -TERM "$pid" 2>/dev/null && sleep 1 && kill -KILL "$pid" 2>/dev/null; true; }
+aux_pids=""
+cleanup() {
+    for p in $pid $aux_pids; do kill -TERM "$p" 2>/dev/null; done
+    sleep 1
+    for p in $pid $aux_pids; do kill -KILL "$p" 2>/dev/null; done
+    true
+}
 trap cleanup EXIT
 port=""
 for _ in $(seq 300); do
@@ -154,6 +160,35 @@ say "mdcd pid $pid on 127.0.0.1:$port (1 worker x $threads BLAS threads, max_bat
 grep -m1 'cpu budget' "$out/mdcd.log" >&2 || true
 
 cpu_ticks() { awk '{print $14 + $15}' "/proc/$pid/stat"; }
+
+# Two more daemons for the early-frames mode, idle while the others run: "fifo" with today's
+# stepping (every running request steps every time: --latency_rows 0) and "latency" with the
+# default latency scheduling (docs/SERVER.md), so the mode is measured before and after it in
+# the same run. The whole-window mode has no urgent request, so it steps alike in both.
+start_aux() { # NAME ARGS...: starts one, sets aux_port
+    local name=$1 p="" i
+    shift
+    "$mdcd" --model "$model" --listen 127.0.0.1 --port 0 --workers 1 --threads "$threads" \
+        --max_batch 32 --queue_size 256 --drain_timeout 10 --log_level info "$@" \
+        2>"$out/mdcd-$name.log" &
+    aux_pids="$aux_pids $!"
+    for i in $(seq 300); do
+        p=$(sed -n 's/.*msg="listening".* port=\([0-9]*\).*/\1/p' "$out/mdcd-$name.log" | head -n 1)
+        [[ -n $p ]] && break
+        sleep 0.1
+    done
+    [[ -n $p ]] || { cat "$out/mdcd-$name.log" >&2; echo "bench-server: mdcd ($name) did not start" >&2; exit 1; }
+    for i in $(seq 600); do
+        [[ $(curl -s -m 2 "http://127.0.0.1:$p/readyz" || true) == ready* ]] && break
+        sleep 0.1
+    done
+    aux_port=$p
+}
+start_aux fifo --latency_rows 0
+port_fifo=$aux_port
+start_aux latency
+port_lat=$aux_port
+say "early-frames mode: mdcd --latency_rows 0 on port $port_fifo (before), default latency scheduling on $port_lat (after)"
 
 # ---- 3. idle connections (first, on the fresh process: no freed load buffers to reuse) --
 loadavg idle
@@ -312,6 +347,12 @@ for c in 1 8 32; do
     "$load" --server "127.0.0.1:$port" --connections "$c" --requests "$c" --gap "$gap" \
         --steps "$steps" --binary --timeout 600 --quiet --json "$out/warmup-$c.json" \
         >"$out/warmup-$c.log" 2>&1 || { cat "$out/warmup-$c.log" >&2; exit 1; }
+    for p in "$port_fifo" "$port_lat"; do
+        "$load" --server "127.0.0.1:$p" --connections "$c" --requests "$c" --gap "$gap" \
+            --steps "$steps" --early "$early" --binary --timeout 600 --quiet \
+            --json "$out/warmup-$c-$p.json" >"$out/warmup-$c-$p.log" 2>&1 ||
+            { cat "$out/warmup-$c-$p.log" >&2; exit 1; }
+    done
     curl -s -m 5 "http://127.0.0.1:$port/metrics" >"$out/metrics-$c-before.txt"
     ticks=0
     : >"$out/done-$c.log"
@@ -325,10 +366,15 @@ for c in 1 8 32; do
         # this chunk's "request done" lines (compute_ms over steps: the step time a request saw)
         sed -n "$((line0 + 1)),\$p" "$out/mdcd.log" | grep 'msg="request done"' >>"$out/done-$c.log" || true
         say "    chunk $k, whole window:$(sed -n 's/^  throughput\(.*\) [0-9]* frames.* over \(.*\);.*/\1 over \2/p' "$out/load-$c-$k.log")"
-        "$load" --server "127.0.0.1:$port" --connections "$c" --requests "$per" --gap "$gap" \
-            --steps "$steps" --early "$early" --binary --timeout 600 --json "$out/early-$c-$k.json" \
-            >"$out/early-$c-$k.log" 2>&1 || { cat "$out/early-$c-$k.log" >&2; exit 1; }
-        say "    chunk $k, early:$(sed -n 's/^  throughput\(.*\) [0-9]* frames.* over \(.*\);.*/\1 over \2/p' "$out/early-$c-$k.log")"
+        for m in fifo latency; do
+            p=$port_lat
+            [[ $m == fifo ]] && p=$port_fifo
+            "$load" --server "127.0.0.1:$p" --connections "$c" --requests "$per" --gap "$gap" \
+                --steps "$steps" --early "$early" --binary --timeout 600 \
+                --json "$out/early-$m-$c-$k.json" >"$out/early-$m-$c-$k.log" 2>&1 ||
+                { cat "$out/early-$m-$c-$k.log" >&2; exit 1; }
+            say "    chunk $k, early, $m:$(sed -n 's/^  throughput\(.*\) [0-9]* frames.* over \(.*\);.*/\1 over \2/p' "$out/early-$m-$c-$k.log")"
+        done
         ref_sample "$c" "$k"
     done
     curl -s -m 5 "http://127.0.0.1:$port/metrics" >"$out/metrics-$c-after.txt"
@@ -337,6 +383,7 @@ done
 
 # ---- 5. drain and report ----------------------------------------------------------------
 loadavg end
+for p in $aux_pids; do kill -TERM "$p" 2>/dev/null || true; done
 kill -TERM "$pid"
 drain_rc=0
 for _ in $(seq 300); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
@@ -396,22 +443,29 @@ for c in (1, 8, 32):
             per_req.append(float(f["compute_ms"]) / float(f["steps"]))
     lat = {h: {q: round(med(j["latency_ms"][h][q] for j in chunks), 1) for q in ("p50", "p90", "p99")}
            for h in ("queue_wait", "first_frame", "total")}
-    # the early-frames mode, in the same chunks (after the whole-window run of each)
-    ech = [json.load(open(f"{out}/early-{c}-{k}.json")) for k in range(1, K + 1)]
-    erates = [j["throughput"]["requests_per_s"] for j in ech]
-    eok = sum(j["requests"]["ok"] for j in ech)
-    espan = sum(j["throughput"]["seconds"] for j in ech)
-    elat = {h: {q: round(med(j["latency_ms"][h][q] for j in ech), 1) for q in ("p50", "p90", "p99")}
-            for h in ("queue_wait", "first_frame", "total")}
-    early_case = {
-        "requests_ok": eok,
-        "errors": sum(j["requests"]["errors"] + j["requests"]["violations"] + j["requests"]["lost"] for j in ech),
-        "transitions_per_s": eok / espan if espan else 0, "chunk_transitions_per_s": erates,
-        "paired_ratios": [erates[k] / ((ref_rate[k] + ref_rate[k + 1]) / 2) for k in range(K)],
-        "latency_ms_median_over_chunks": elat,
-    }
-    early_case["ratio"] = med(early_case["paired_ratios"])
-    early_case["ratio_vs_whole"] = med(erates[k] / rates[k] for k in range(K))
+    # the early-frames mode, in the same chunks (after the whole-window run of each), on the
+    # daemon without latency scheduling (fifo, "before") and on the one with it ("after")
+    def early_stats(m):
+        ech = [json.load(open(f"{out}/early-{m}-{c}-{k}.json")) for k in range(1, K + 1)]
+        erates = [j["throughput"]["requests_per_s"] for j in ech]
+        eok = sum(j["requests"]["ok"] for j in ech)
+        espan = sum(j["throughput"]["seconds"] for j in ech)
+        elat = {h: {q: round(med(j["latency_ms"][h][q] for j in ech), 1) for q in ("p50", "p90", "p99")}
+                for h in ("queue_wait", "first_frame", "total")}
+        e = {
+            "scheduling": m, "requests_ok": eok,
+            "errors": sum(j["requests"]["errors"] + j["requests"]["violations"] + j["requests"]["lost"] for j in ech),
+            "transitions_per_s": eok / espan if espan else 0, "chunk_transitions_per_s": erates,
+            "paired_ratios": [erates[k] / ((ref_rate[k] + ref_rate[k + 1]) / 2) for k in range(K)],
+            "latency_ms_median_over_chunks": elat,
+        }
+        e["ratio"] = med(e["paired_ratios"])
+        e["ratio_vs_whole"] = med(erates[k] / rates[k] for k in range(K))
+        return e
+    early_case = early_stats("latency")
+    early_fifo = early_stats("fifo")
+    early_case["ratio_vs_fifo"] = med(early_case["chunk_transitions_per_s"][k] / early_fifo["chunk_transitions_per_s"][k]
+                                      for k in range(K))
     cases.append({
         "connections": c, "chunks": K, "requests_ok": ok,
         "errors": sum(j["requests"]["errors"] + j["requests"]["violations"] + j["requests"]["lost"] for j in chunks),
@@ -431,6 +485,7 @@ for c in (1, 8, 32):
         "client_cpu_fraction": max(j["client"]["cpu_fraction"] for j in chunks),
         "client_warnings": sorted({w for j in chunks for w in j["client"]["warnings"]}),
         "early": early_case,
+        "early_fifo": early_fifo,
     })
 idle = json.load(open(f"{out}/idle.json"))
 byc = {c["connections"]: c for c in cases}
@@ -448,6 +503,9 @@ targets = [
     {"name": "early frames, 32 clients: first frame p50 (median over chunks)",
      "value": byc[32]["early"]["latency_ms_median_over_chunks"]["first_frame"]["p50"], "limit": 500.0, "unit": "ms",
      "ok": byc[32]["early"]["latency_ms_median_over_chunks"]["first_frame"]["p50"] <= 500.0},
+    {"name": "early frames, 32 clients: throughput with latency scheduling / without (median over chunks)",
+     "value": byc[32]["early"]["ratio_vs_fifo"], "limit": 0.95, "unit": "ratio",
+     "ok": byc[32]["early"]["ratio_vs_fifo"] >= 0.95},
 ]
 cs = [v[0] for v in comp.values()]
 summary = {
@@ -482,12 +540,17 @@ for c in cases:
           f"{f3(c['latency_ms_median_over_chunks']['first_frame'])} | {c['server_mean_batch']:.1f}; "
           f"{c['server_ms_per_step']:.1f} / {c['server_request_ms_per_step_median']:.1f} ({c['bench_ms_per_step_median']:.1f} at B={n}) | {tgt} | {res} |")
 t = targets[2]
-for c in cases:
-    n, e = c["connections"], c["early"]
-    t = {1: targets[3], 32: targets[4]}.get(n)
+for c, key in [(c, key) for key in ("early_fifo", "early") for c in cases]:
+    n, e = c["connections"], c[key]
+    t = {1: targets[3], 32: targets[4]}.get(n) if key == "early" else None
     tgt = f"first frame p50 ≤ {t['limit']:.0f} ms" if t else "—"
     res = ("PASS" if t["ok"] else "MISS") if t else ""
-    print(f"| mdcd, {n} client{'s' if n > 1 else ''}, early frames ({e['requests_ok']} ok, {e['errors']} err) | "
+    if key == "early" and n == 32:
+        t2 = targets[5]
+        tgt += f"; vs without ≥ {t2['limit']:.2f} ({e['ratio_vs_fifo']:.2f})"
+        res += " / " + ("PASS" if t2["ok"] else "MISS")
+    how = "latency scheduling" if key == "early" else "every request every step"
+    print(f"| mdcd, {n} client{'s' if n > 1 else ''}, early frames, {how} ({e['requests_ok']} ok, {e['errors']} err) | "
           f"{e['transitions_per_s']:.3f} | (as above) | **{e['ratio']:.2f}** ({rng(e['paired_ratios'])}; "
           f"vs whole window {e['ratio_vs_whole']:.2f}) | {f3(e['latency_ms_median_over_chunks']['total'])} | "
           f"{f3(e['latency_ms_median_over_chunks']['queue_wait'])} | **{f3(e['latency_ms_median_over_chunks']['first_frame'])}** | | {tgt} | {res} |")

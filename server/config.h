@@ -40,6 +40,8 @@ typedef struct srv_config {
     int max_inflight;      /* requests in flight per connection */
     int default_steps;     /* sampler steps when a request gives none */
     int progress_every;    /* sampler steps between progress messages */
+    int latency_rows;      /* rows per step while a request waits for its early frames or its
+                            * deadline is near (sched.h, latency scheduling); 0 = off */
     int frames_per_chunk;  /* frames per `frames` message */
     int ping_interval;     /* seconds idle before a ping */
     int ping_timeout;      /* seconds after the ping before hanging up */

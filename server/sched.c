@@ -319,6 +319,8 @@ typedef struct worker {
     srv_request_t **act;
     int n_act;
     group_t groups[MAX_GROUPS];
+    srv_request_t **pick;      /* (max_batch) scratch of pick_rows */
+    double step_s[MAX_GROUPS]; /* the last step's seconds per group (latency scheduling) */
     double *frames_buf;
     unsigned seen_swaps;     /* s->model_swaps when this worker last looked */
 } worker_t;
@@ -770,6 +772,60 @@ static void finish_compose(worker_t *w, srv_request_t *r) {
     srv_request_free(r);
 }
 
+/* Latency scheduling (sched.h): 1 while r waits for its early frames or its deadline is near
+ * (the remaining steps at step_s each would take more than half the time left). */
+static int urgent(const srv_request_t *r, double now, double step_s) {
+    if (r->is_compose || !r->tr) return 0;
+    if (r->tp.early_steps > 0 && mdc_transition_early_frames(r->tr) == 0) return 1;
+    if (r->deadline > 0) {
+        int left = mdc_transition_steps_total(r->tr) - mdc_transition_steps_done(r->tr);
+        return 2.0 * left * step_s > r->deadline - now;
+    }
+    return 0;
+}
+
+/* Unfinished rows of a complete request. */
+static int rows_left(srv_request_t *r) {
+    mdc_job_t **jobs = NULL;
+    int n = mdc_transition_jobs(r->tr, &jobs), rows = 0;
+    for (int j = 0; j < n; j++) rows += !mdc_job_done(jobs[j]);
+    return rows;
+}
+
+static int by_priority(const void *pa, const void *pb) {
+    const srv_request_t *a = *(srv_request_t *const *) pa, *b = *(srv_request_t *const *) pb;
+    if (a->in_batch != b->in_batch) return b->in_batch - a->in_batch; /* taken first */
+    return a->t_recv < b->t_recv ? -1 : a->t_recv > b->t_recv;        /* then oldest first */
+}
+
+/* Marks (in_batch) the complete requests on model m whose rows go into this step. */
+static void pick_rows(worker_t *w, srv_model_t *m, double step_s) {
+    const int cap = w->s->p.latency_rows;
+    srv_request_t **c = w->pick;
+    int n = 0, rows = 0, n_urgent = 0;
+    double now = srv_now();
+    for (int k = 0; k < w->n_act; k++) {
+        srv_request_t *r = w->act[k];
+        if (r->model != m || r->is_compose) continue;
+        r->in_batch = 1;
+        c[n++] = r;
+        rows += rows_left(r);
+        n_urgent += urgent(r, now, step_s);
+    }
+    if (cap <= 0 || rows <= cap || n_urgent == 0) return;
+    for (int i = 0; i < n; i++)
+        c[i]->in_batch = urgent(c[i], now, step_s) || c[i]->skipped >= SRV_MAX_SKIP;
+    qsort(c, (size_t) n, sizeof *c, by_priority);
+    int taken = 0;
+    for (int i = 0; i < n; i++) {
+        int need = rows_left(c[i]);
+        if (c[i]->in_batch || taken + need <= cap) {
+            c[i]->in_batch = 1;
+            taken += need;
+        }
+    }
+}
+
 /* One batched step over all of this worker's requests on model m. */
 static void step_group(worker_t *w, srv_model_t *m) {
     group_t *g = group_for(w, m);
@@ -780,6 +836,8 @@ static void step_group(worker_t *w, srv_model_t *m) {
      * whole junctions from what is left, keeping one junction's rows for every compose after
      * it, so none of them stalls (scompose.h). */
     int reserve = 0;
+    const int gi = (int) (g - w->groups);
+    pick_rows(w, m, w->step_s[gi]);
     for (int k = 0; k < w->n_act; k++) {
         srv_request_t *r = w->act[k];
         if (r->model != m) continue;
@@ -787,6 +845,8 @@ static void step_group(worker_t *w, srv_model_t *m) {
             reserve += srv_compose_min_rows(r);
             continue;
         }
+        r->skipped = r->in_batch ? 0 : r->skipped + 1;
+        if (!r->in_batch) continue;
         mdc_job_t **jobs = NULL;
         int n = mdc_transition_jobs(r->tr, &jobs);
         for (int j = 0; j < n && B < maxb; j++)
@@ -837,12 +897,13 @@ static void step_group(worker_t *w, srv_model_t *m) {
                                        src == MDC_ENUMERIC ? SRV_OUT_MODEL_FAULT : SRV_OUT_FAILED);
     }
     double dt = srv_now() - t0;
+    w->step_s[gi] = dt;
     srv_metrics_observe(SRV_H_STEP, dt);
     srv_metrics_observe(SRV_H_BATCH, B);
     srv_metrics_count(SRV_C_STEPS, 1);
     srv_metrics_count(SRV_C_ROWS, (uint64_t) B);
     for (int k = 0; k < w->n_act; k++)
-        if (w->act[k]->model == m) {
+        if (w->act[k]->model == m && (w->act[k]->is_compose || w->act[k]->in_batch)) {
             w->act[k]->rows_sum += B;
             w->act[k]->n_batches++;
         }
@@ -1017,6 +1078,7 @@ srv_sched_t *srv_sched_new(const srv_sched_params_t *p, srv_outq_t *out) {
         ws[i].s = s;
         ws[i].index = i;
         ws[i].act = calloc((size_t) p->max_batch, sizeof *ws[i].act);
+        ws[i].pick = calloc((size_t) p->max_batch, sizeof *ws[i].pick);
         if (pthread_create(&s->threads[i], NULL, worker_main, &ws[i]) != 0) break;
         s->n_threads++;
     }
@@ -1032,7 +1094,7 @@ void srv_sched_free(srv_sched_t *s) {
     pthread_mutex_unlock(&s->lock);
     for (int i = 0; i < s->n_threads; i++) pthread_join(s->threads[i], NULL);
     worker_t *ws = s->workers;
-    for (int i = 0; i < s->p.workers; i++) free(ws[i].act);
+    for (int i = 0; i < s->p.workers; i++) free(ws[i].act), free(ws[i].pick);
     free(ws);
     /* Submissions after stopping are refused, so the queue is empty here. */
     srv_model_release(s->model);

@@ -11,7 +11,17 @@
  * Batching: every worker keeps a set of active requests and, at each step boundary, admits
  * queued requests while their rows (one per sample) fit in max_batch, then runs ONE
  * mdc_model_forward over the rows of all its active requests (grouped by model, normally one
- * group) and hands every job its row of eps. Requests therefore join and leave the batch at
+ * group) and hands every job its row of eps.
+ *
+ * Latency scheduling (latency_rows > 0): a request is urgent while it waits for its early
+ * frames (PROTOCOL.md "Early frames") or while its deadline is nearer than twice the time its
+ * remaining steps take at the last step's pace. When urgent requests run and the rows of all
+ * exceed latency_rows, a step takes the urgent requests and any request that waited
+ * SRV_MAX_SKIP steps, then the others oldest first, up to latency_rows rows in all (more
+ * when the urgent ones need more); the rest wait for the next step. A smaller step is faster,
+ * so the urgent requests reach their first frames sooner; a request waits at most
+ * SRV_MAX_SKIP steps in a row, so none starves. Without urgent requests every running
+ * request steps every time, as with latency_rows 0. Requests therefore join and leave the batch at
  * step boundaries; a request's samples always run on one worker. Cancel, disconnect, a passed
  * deadline or a drain is honoured at the next step boundary.
  *
@@ -85,6 +95,8 @@ typedef struct srv_request {
     double rig_s;                     /* seconds spent on the rig (done.timings.rig_ms) */
     int steps_since_progress;
     long long early_sent;          /* frame rows sent early (sched.c send_early) */
+    int skipped;                   /* steps in a row it waited (latency scheduling) */
+    int in_batch;                  /* its rows are in the current evaluation */
     long long rows_sum, n_batches; /* batch sizes this request saw */
 } srv_request_t;
 
@@ -102,7 +114,11 @@ typedef struct srv_sched_params {
     int queue_size;
     int progress_every;
     int frames_per_chunk;
+    int latency_rows; /* latency scheduling (above); 0 = off */
 } srv_sched_params_t;
+
+/* Steps a request may wait in a row under latency scheduling. */
+#define SRV_MAX_SKIP 4
 
 typedef struct srv_sched srv_sched_t;
 

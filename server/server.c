@@ -1310,8 +1310,8 @@ int srv_start(const srv_config_t *cfg, uv_loop_t *loop, srv_t **out) {
     uv_signal_start(&s->sig_hup, on_signal, SIGHUP);
     signal(SIGPIPE, SIG_IGN);
 
-    srv_sched_params_t sp = {cfg->workers, cfg->max_batch, cfg->queue_size, cfg->progress_every,
-                             cfg->frames_per_chunk};
+    srv_sched_params_t sp = {cfg->workers,        cfg->max_batch,        cfg->queue_size,
+                             cfg->progress_every, cfg->frames_per_chunk, cfg->latency_rows};
     const double qp95[SRV_Q_COUNT] = {cfg->quality_p95_seam_pos,    cfg->quality_p95_seam_vel,
                                       cfg->quality_p95_seam_acc,    cfg->quality_p95_floor_depth,
                                       cfg->quality_p95_floor_below, cfg->quality_p95_skating};

@@ -81,7 +81,10 @@ for n, c in sorted(cases.items()):
     check(f"{n} clients, early frames: first frame before the total (p50)",
           L["first_frame"]["p50"] <= L["total"]["p50"] + 1e-9,
           f"{L['first_frame']['p50']} / {L['total']['p50']} ms")
-check("five targets judged", len(s["targets"]) == 5 and all(isinstance(t["ok"], bool) for t in s["targets"]))
-check("table has a verdict per target", table.count("PASS") + table.count("MISS") >= 5)
+    f = c["early_fifo"]
+    check(f"{n} clients, early frames without latency scheduling: every request ok",
+          f["errors"] == 0 and f["requests_ok"] >= 8, f"{f['requests_ok']} ok, {f['errors']} errors")
+check("six targets judged", len(s["targets"]) == 6 and all(isinstance(t["ok"], bool) for t in s["targets"]))
+check("table has a verdict per target", table.count("PASS") + table.count("MISS") >= 6)
 sys.exit(1 if fails else 0)
 EOF

@@ -17,6 +17,7 @@ static char g_dir[256], g_model[512];
 static mdcd_t g_d;
 
 enum { GAP = 24, STEPS = 40, K = 6, E = 10, HIS = 4, FUT = 3 };
+enum { SRV_MAX_SKIP_TEST = 4 }; /* server/sched.h SRV_MAX_SKIP */
 
 /* The request JSON of itest.h with an "early" field added (NULL: none). */
 static char *request(const char *id, const itest_opt_t *o, const char *early) {
@@ -145,8 +146,13 @@ static void run_case(int binary, int samples) {
     mdc_motion_t *mine = in_process(&o, K, E), *whole = in_process(&o, 0, 0);
     T_CHECK(mine && whole && mine->n_frames == total, "in-process runs");
     if (mine && whole && sn.r.sample0 && sn.r.next_frame[0] == total) {
-        T_CHECK(!memcmp(sn.r.sample0, mine->pos, sizeof(float) * 51 * total),
-                "the streamed frames differ from the in-process early result");
+        int first_diff = -1;
+        for (int f = 0; f < total && first_diff < 0; f++)
+            if (memcmp(sn.r.sample0 + 51 * f, mine->pos + 51 * f, sizeof(float) * 51))
+                first_diff = f;
+        T_CHECK(first_diff < 0,
+                "the streamed frames differ from the in-process early result from frame %d",
+                first_diff);
         T_CHECK(memcmp(sn.r.sample0, whole->pos, sizeof(float) * 51 * total) != 0,
                 "the streamed frames equal the whole-window result: early did nothing");
     }
@@ -206,6 +212,68 @@ static void test_refused(void) {
     expect_error("{\"steps\":40,\"frames\":5}", 24, "out_of_range", "complete.early.steps");
 }
 
+/* Latency scheduling (sched.h): on daemon d, a long whole-window request w1 runs; an early
+ * request e1 joins. Returns how many steps w1 advanced between e1's acceptance and e1's
+ * first frames (-1 on failure); both must finish (no starvation). */
+static int steps_while_early(mdcd_t *d) {
+    wsc_t c;
+    if (wsc_connect(&c, d->port, MDC_PROTO_SUBPROTOCOL, 2000) < 0) return -1;
+    itest_opt_t o = opts();
+    o.steps = 120;
+    char *w = request("w1", &o, NULL);
+    char *e = request("e1", &o, "{\"steps\":10,\"frames\":10}");
+    wsc_send_text(&c, w, -1);
+    int w_step = 0, p0 = -1, p1 = -1, done = 0, sent_e = 0;
+    double end = itest_now() + 60.0 * itest_scale();
+    while (done < 2 && itest_now() < end) {
+        wsc_msg_t m;
+        if (wsc_recv(&c, 1000, &m) < 0) continue;
+        mdc_proto_smsg_t s;
+        mdc_proto_err_t er;
+        if (m.opcode == WSC_TEXT && mdc_proto_parse_server(m.data, m.len, NULL, &s, &er) == 0) {
+            if (s.type == MDC_PROTO_T_PROGRESS && !strcmp(s.progress.id, "w1")) {
+                w_step = s.progress.step;
+                if (!sent_e && w_step >= 3) {
+                    wsc_send_text(&c, e, -1);
+                    sent_e = 1;
+                }
+            }
+            if (s.type == MDC_PROTO_T_ACCEPTED && !strcmp(s.accepted.id, "e1")) p0 = w_step;
+            if (s.type == MDC_PROTO_T_FRAMES && !strcmp(s.frames.id, "e1") && p1 < 0) p1 = w_step;
+            if (s.type == MDC_PROTO_T_DONE) done++;
+            if (s.type == MDC_PROTO_T_ERROR) {
+                fprintf(stderr, "error: %s\n", s.error.msg);
+                done = 99;
+            }
+            mdc_proto_smsg_free(&s);
+        }
+        wsc_msg_free(&m);
+    }
+    free(w), free(e);
+    wsc_close(&c);
+    T_CHECK(done == 2, "both requests finished (%d done)", done);
+    if (done != 2 || p0 < 0 || p1 < 0) return -1;
+    return p1 - p0;
+}
+
+static void test_latency_scheduling(void) {
+    /* rows 2 <= the default latency_rows 16: both step every time, w1 does ~10 steps */
+    int all = steps_while_early(&g_d);
+    mdcd_t d;
+    const char *extra[] = {"--workers", "1", "--progress_every", "1", "--latency_rows", "1", NULL};
+    T_CHECK(mdcd_start(&d, g_dir, g_model, extra) == 0, "second daemon");
+    int lat = steps_while_early(&d);
+    int code = -1;
+    T_CHECK(mdcd_stop(&d, SIGTERM, 15000, &code) == 0 && code == 0, "exit code %d", code);
+    printf(
+        "  w1 steps while e1 reached its early frames: %d stepping all, %d with latency_rows 1\n",
+        all, lat);
+    T_CHECK(all >= 8, "stepping all: w1 advanced %d steps during e1's 10 (expected ~10)", all);
+    T_CHECK(lat >= 0 && lat <= 6,
+            "latency_rows 1: w1 advanced %d steps during e1's 10 (expected about 10 / (1 + %d))",
+            lat, SRV_MAX_SKIP_TEST);
+}
+
 int main(void) {
     signal(SIGPIPE, SIG_IGN);
     if (itest_tmpdir(g_dir, sizeof g_dir) < 0) T_SKIP("no temp dir");
@@ -213,12 +281,13 @@ int main(void) {
         fprintf(stderr, "could not write the test model\n");
         return 1;
     }
-    const char *extra[] = {"--workers", "1", "--progress_every", "2", NULL};
+    const char *extra[] = {"--workers", "1", "--progress_every", "1", NULL};
     if (mdcd_start(&g_d, g_dir, g_model, extra) < 0) return 1;
     T_RUN(test_early_json);
     T_RUN(test_early_binary_samples);
     T_RUN(test_whole_window);
     T_RUN(test_refused);
+    T_RUN(test_latency_scheduling);
     int code = -1;
     T_CHECK(mdcd_stop(&g_d, SIGTERM, 15000, &code) == 0 && code == 0, "exit code %d", code);
     return T_DONE();
