@@ -40,8 +40,19 @@
  *    the knee's change is smoothed in time (binomial 1 4 6 4 1, twice; faded out at the
  *    seams) and the shin re-aimed at the target: the ankle then misses it by < 1 mm.
  *
- * Limits: the pelvis and upper body are the network's; a contact the pelvis outruns is held
- * only as far as the leg reaches. The ankle's direction to the toes is unknown (17 joints).
+ * 6. Stages added for issue 16 item 3, each with its own switch in the params (off: the
+ *    frames of the steps above, bit for bit): before step 1 the upper-body speed limit
+ *    (speedlimit.h, speed_factor); in step 4 swing clearance (swing_clear: a foot out of
+ *    contact moving faster than off_speed while the other one supports is lifted to at
+ *    least swing_clear, faded in over seam_frames next to a seam); in step 5 knee_forward
+ *    (the IK's hinge axis turned along the hips' left axis, so the knee bends forwards and
+ *    does not flip sides with the network's); after step 5 the floor guarantee (floor_guard:
+ *    an ankle still more than 2 mm under the floor is lifted on bumps and its leg solved
+ *    exactly there, which replaces the per-frame exact solve of a smoothed knee that left
+ *    the ankle low, a knee jump at each switch).
+ *
+ * Limits: the pelvis is the network's; a contact the pelvis outruns is held only as far as
+ * the leg reaches. The ankle's direction to the toes is unknown (17 joints).
  */
 #include "footfix.h"
 
@@ -50,6 +61,7 @@
 #include <string.h>
 
 #include "skeleton.h"
+#include "speedlimit.h"
 
 enum { CTX = 50 }; /* known frames of A and B the detector and rest heights look at */
 
@@ -57,7 +69,16 @@ enum { CTX = 50 }; /* known frames of A and B the detector and rest heights look
  * allows, so a dip at the seam is not turned into a step. */
 #define SEAM_TOL 0.01
 
-mdc_footfix_params_t mdc_footfix_default_params(void) {
+/* The process's defaults (mdc_footfix_set_default_params); unset: the built-in ones. */
+static mdc_footfix_params_t g_defaults;
+static int g_have_defaults;
+
+void mdc_footfix_set_default_params(const mdc_footfix_params_t *p) {
+    if (p) g_defaults = *p;
+    g_have_defaults = p != NULL;
+}
+
+mdc_footfix_params_t mdc_footfix_builtin_params(void) {
     mdc_footfix_params_t p;
     memset(&p, 0, sizeof p);
     p.on_height = 0.03;
@@ -70,7 +91,16 @@ mdc_footfix_params_t mdc_footfix_default_params(void) {
     p.seam_frames = 12;
     p.max_offset = 0.10;
     p.knee_max_deg = 180.0;
+    p.floor_guard = 1;
+    p.knee_forward = 1;
+    p.speed_factor = 1.2;
+    p.speed_passes = 64;
+    p.swing_clear = 0.055;
     return p;
+}
+
+mdc_footfix_params_t mdc_footfix_default_params(void) {
+    return g_have_defaults ? g_defaults : mdc_footfix_builtin_params();
 }
 
 /* Quintic smoothstep on [0, 1]: 0 and 1 at the ends with zero first and second derivative. */
@@ -96,15 +126,23 @@ static double dot3(const double *a, const double *b) {
 /* mdc_footfix_leg_ik with the old bend plane's normal given (hold != NULL) instead of taken
  * from the old knee: the knee then turns about that axis, on the side the old knee was. */
 static int leg_ik(const float *hip, float *knee, float *ankle, const double *target,
-                  double knee_max_deg, const double *hold);
+                  double knee_max_deg, const double *hold, const double *left);
 
 int mdc_footfix_leg_ik(const float *hip, float *knee, float *ankle, const double *target,
                        double knee_max_deg) {
-    return leg_ik(hip, knee, ankle, target, knee_max_deg, NULL);
+    return leg_ik(hip, knee, ankle, target, knee_max_deg, NULL, NULL);
+}
+
+/* The hips' left axis of a pose (right hip to left hip), into L; NULL when off. */
+static const double *left_axis(const float *pose, int on, double *L) {
+    if (!on) return NULL;
+    for (int a = 0; a < 3; a++)
+        L[a] = (double) pose[3 * MDC_J_L_HIP + a] - pose[3 * MDC_J_R_HIP + a];
+    return L;
 }
 
 static int leg_ik(const float *hip, float *knee, float *ankle, const double *target,
-                  double knee_max_deg, const double *hold) {
+                  double knee_max_deg, const double *hold, const double *left) {
     double k0[3], s0[3], t[3];
     for (int a = 0; a < 3; a++) {
         k0[a] = (double) knee[a] - hip[a];
@@ -138,8 +176,19 @@ static int leg_ik(const float *hip, float *knee, float *ankle, const double *tar
      * n = (knee - hip) x (ankle - hip), on the side the old knee was (the hinge axis is kept) */
     double nn[3] = {k0[1] * a0[2] - k0[2] * a0[1], k0[2] * a0[0] - k0[0] * a0[2],
                     k0[0] * a0[1] - k0[1] * a0[0]};
+    if (left) {
+        /* knee_forward: the hinge axis points along the hips' left axis, so the knee bends
+         * forwards (as mdc_metric_angles signs a normal bend), whichever side the network's
+         * knee is on; a straight old leg takes the left axis across the new leg axis */
+        double ln = sqrt(dot3(left, left)), nl = sqrt(dot3(nn, nn));
+        if (dot3(nn, left) < 0)
+            for (int a = 0; a < 3; a++) nn[a] = -nn[a];
+        if (ln > 1e-9 && nl < 1e-3 * L1 * L1)
+            for (int a = 0; a < 3; a++) nn[a] = 1e-3 * L1 * L1 * left[a] / ln;
+    }
     if (hold) {
         double sc = sqrt(dot3(nn, nn)), sg = dot3(nn, hold) < 0 ? -1.0 : 1.0;
+        if (left) sg = dot3(left, hold) < 0 ? -1.0 : 1.0;
         if (sc < 1e-9) sc = L1 * L1;
         for (int a = 0; a < 3; a++) nn[a] = sg * sc * hold[a];
     }
@@ -308,7 +357,7 @@ static double pin_offset(const pin_ctx_t *c, int g) {
  * contact's mean (the network's normals weighted by the bend's sine), faded in and out over
  * HOLD_RAMP frames; the IK turns the knee about the held axis. */
 static void hold_hinges(const float *pose, int n, int hj, int kj, int aj,
-                        const unsigned char *known, double *HN) {
+                        const unsigned char *known, int fwd, double *HN) {
     const int J3 = 3 * MDC_H36M_JOINTS;
     memset(HN, 0, sizeof(double) * 3 * (size_t) n);
     for (int g = 0; g < n;) {
@@ -328,9 +377,11 @@ static void hold_hinges(const float *pose, int n, int hj, int kj, int aj,
                 a[k] = (double) P[3 * aj + k] - P[3 * hj + k];
             c[0] = u[1] * a[2] - u[2] * a[1], c[1] = u[2] * a[0] - u[0] * a[2],
             c[2] = u[0] * a[1] - u[1] * a[0];
-            double lu = sqrt(dot3(u, u)), la = sqrt(dot3(a, a));
+            double lu = sqrt(dot3(u, u)), la = sqrt(dot3(a, a)), L[3];
             if (lu < 1e-9 || la < 1e-9) continue;
-            for (int k = 0; k < 3; k++) m[k] += c[k] / (lu * la); /* |c| / (lu la): the sine */
+            /* knee_forward: a backward network knee counts with its axis turned forwards */
+            double sg = left_axis(P, fwd, L) && dot3(c, L) < 0 ? -1.0 : 1.0;
+            for (int k = 0; k < 3; k++) m[k] += sg * c[k] / (lu * la); /* the sine */
         }
         double mn = sqrt(dot3(m, m));
         if (mn < 1e-3 * (r1 - r0 + 1)) continue; /* straight throughout: no plane to hold */
@@ -355,6 +406,48 @@ static void hold_hinges(const float *pose, int n, int hj, int kj, int aj,
     }
 }
 
+/* The floor guarantee (footfix.h, floor_guard): after the leg solve, an ankle still more
+ * than GUARD_TOL under floor(t) is raised by the upper envelope of quintic bumps of its
+ * residual (zero ramp frames away or at a seam), and that leg is re-solved exactly there
+ * (knee about its own hinge, lengths kept). The bumps make the target, and so the exact
+ * solve's knee, move smoothly; no per-frame switch between solves. Returns the frames whose
+ * target was out of reach. lift and raise are (n) scratch. */
+#define GUARD_TOL 0.002
+static int floor_guard(float *out, int n, const double *floor_, int hj, int kj, int aj,
+                       double knee_max_deg, int fwd, int R, double *lift, double *raise,
+                       mdc_footfix_stats_t *st) {
+    const int J3 = 3 * MDC_H36M_JOINTS;
+    int any = 0, clamped = 0;
+    for (int g = 0; g < n; g++) {
+        lift[g] = fmax(0.0, floor_[g] - GUARD_TOL - out[(size_t) g * J3 + 3 * aj + 1]);
+        any |= lift[g] > 0;
+    }
+    if (!any) return 0;
+    for (int g = 0; g < n; g++) {
+        double up = 0;
+        int k0 = g - R < 0 ? 0 : g - R, k1 = g + R > n - 1 ? n - 1 : g + R;
+        for (int k = k0; k <= k1; k++) {
+            if (!(lift[k] > 0)) continue;
+            int w = g < k ? (k + 1 < R + 1 ? k + 1 : R + 1) : (n - k < R + 1 ? n - k : R + 1);
+            up = fmax(up, lift[k] * smooth5(1.0 - (double) abs(g - k) / w));
+        }
+        /* the floor itself is the target where a bump would stop short of it (a frame next
+         * to a seam, where the bump's width is 1) */
+        raise[g] = fmax(up, lift[g] > 0 ? lift[g] + GUARD_TOL * 0.5 : 0.0);
+    }
+    for (int g = 0; g < n; g++) {
+        if (!(raise[g] > 0)) continue;
+        float *pose = out + (size_t) g * J3;
+        double t[3] = {pose[3 * aj], pose[3 * aj + 1] + raise[g], pose[3 * aj + 2]};
+        double L[3];
+        clamped += leg_ik(pose + 3 * hj, pose + 3 * kj, pose + 3 * aj, t, knee_max_deg, NULL,
+                          left_axis(pose, fwd, L));
+        st->lifted++;
+        st->max_lift = fmax(st->max_lift, raise[g]);
+    }
+    return clamped;
+}
+
 int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b,
                       const mdc_footfix_params_t *p, mdc_footfix_stats_t *stats, mdc_error_t *err) {
     if (stats) memset(stats, 0, sizeof *stats);
@@ -366,6 +459,12 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
                              "gap %d",
                              a->n_frames, a->n_joints, b->n_frames, b->n_joints, n);
     if (n == 0) return MDC_OK;
+    if (p->speed_factor > 0) {
+        mdc_speedlimit_stats_t ss;
+        int rc = mdc_speed_limit(gen, n, a, b, p->speed_factor, p->speed_passes, &ss, err);
+        if (rc < 0) return rc;
+        if (stats) stats->speed_passes = ss.passes;
+    }
     const int J3 = 3 * MDC_H36M_JOINTS, R = p->ramp_frames > 0 ? p->ramp_frames : 1;
     const int na = a->n_frames < CTX ? a->n_frames : CTX,
               nb = b->n_frames < CTX ? b->n_frames : CTX;
@@ -509,6 +608,30 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
             double tol = SEAM_TOL * (1 - smooth5((double) ds / (R + 1)));
             lift[g] = fmax(0.0, s.floor_[na + g] - tol - na3[3 * g + 1]);
         }
+        if (p->swing_clear > 0) {
+            /* swing clearance: a foot out of contact moving faster than off_speed while the
+             * other (the network's) is within on_height of the floor and slower is lifted to
+             * swing_clear at least, by the same bumps as the floor (fading in over
+             * seam_frames next to a seam) */
+            const int oj = j == MDC_J_R_ANKLE ? MDC_J_L_ANKLE : MDC_J_R_ANKLE;
+            for (int g = 0; g < n; g++) {
+                if (known[g]) continue;
+                const float *pp = s.row[na + g - 1] + 3 * j, *qq = s.row[na + g + 1] + 3 * j;
+                double x0 = g > 0 ? na3[3 * (g - 1)] : pp[0],
+                       z0 = g > 0 ? na3[3 * (g - 1) + 2] : pp[2];
+                double x1 = g < n - 1 ? na3[3 * (g + 1)] : qq[0];
+                double z1 = g < n - 1 ? na3[3 * (g + 1) + 2] : qq[2];
+                double v = hypot(x1 - x0, z1 - z0) * rate / 2;
+                const float *o0 = s.row[na + g - 1] + 3 * oj, *o1 = s.row[na + g + 1] + 3 * oj;
+                double ov = hypot(o1[0] - o0[0], o1[2] - o0[2]) * rate / 2;
+                double oh = s.row[na + g][3 * oj + 1] - s.floor_[na + g];
+                if (!(v > p->off_speed && oh < p->on_height && ov < v)) continue;
+                int ds = g + 1 < n - g ? g + 1 : n - g;
+                double want = p->swing_clear * smooth5((double) ds / (RS + 1));
+                lift[g] = fmax(lift[g], s.floor_[na + g] + want - na3[3 * g + 1]);
+                st.swing_lifted++;
+            }
+        }
         for (int g = 0; g < n; g++) {
             double up = 0;
             int k0 = g - R < 0 ? 0 : g - R, k1 = g + R > n - 1 ? n - 1 : g + R;
@@ -528,7 +651,7 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
         /* legs: IK, then the knee's change smoothed in time (a near-straight leg turns a
          * millimetre of ankle into centimetres of knee), the shin re-aimed at the target */
         const int hj = hips[f], kj = knees[f];
-        hold_hinges(out, n, hj, kj, j, known, HN);
+        hold_hinges(out, n, hj, kj, j, known, p->knee_forward, HN);
         int any = 0;
         for (int g = 0; g < n; g++) {
             float *pose = out + (size_t) g * J3;
@@ -540,8 +663,9 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
             if (dd < 1e-7 && !(dot3(hg, hg) > 0)) continue; /* a held plane re-solves anyway */
             float kn[3] = {pose[3 * kj], pose[3 * kj + 1], pose[3 * kj + 2]};
             float an[3] = {pose[3 * j], pose[3 * j + 1], pose[3 * j + 2]};
+            double L[3];
             st.clamped += leg_ik(pose + 3 * hj, kn, an, na3 + 3 * g, p->knee_max_deg,
-                                 dot3(hg, hg) > 0 ? hg : NULL);
+                                 dot3(hg, hg) > 0 ? hg : NULL, left_axis(pose, p->knee_forward, L));
             for (int k = 0; k < 3; k++) D[3 * g + k] = (double) kn[k] - pose[3 * kj + k];
             any = 1;
         }
@@ -582,12 +706,14 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
             ns = sqrt(ns);
             if (ns < 1e-9) continue;
             double ay = knew[1] + L2 * sv[1] / ns;
-            if (ay < s.floor_[na + g] - MAX_MISS && ay < na3[3 * g + 1] - MAX_MISS && g >= RS &&
-                g < n - RS) {
+            if (!p->floor_guard && ay < s.floor_[na + g] - MAX_MISS &&
+                ay < na3[3 * g + 1] - MAX_MISS && g >= RS && g < n - RS) {
                 /* the smoothed knee would leave the ankle under the floor: away from the
                  * seams (where the knee's change fades out) this frame takes the exact solve */
                 const double *hg = HN + 3 * (size_t) g;
-                leg_ik(hip, kn, an, na3 + 3 * g, p->knee_max_deg, dot3(hg, hg) > 0 ? hg : NULL);
+                double L[3];
+                leg_ik(hip, kn, an, na3 + 3 * g, p->knee_max_deg, dot3(hg, hg) > 0 ? hg : NULL,
+                       left_axis(pose, p->knee_forward, L));
                 continue;
             }
             for (int k = 0; k < 3; k++) {
@@ -596,10 +722,14 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
             }
         }
     }
+    if (p->floor_guard)
+        for (int f = 0; f < 2; f++)
+            st.clamped += floor_guard(out, n, s.floor_ + na, hips[f], knees[f], ankles[f],
+                                      p->knee_max_deg, p->knee_forward, R, lift, raise, &st);
     memcpy(gen, out, sizeof(float) * (size_t) n * J3);
     free(out);
     free(HN);
     free(blk);
-    if (stats) *stats = st;
+    if (stats) st.speed_passes = stats->speed_passes, *stats = st;
     return MDC_OK;
 }

@@ -5,12 +5,14 @@
  * For each batch size B of --batches (default 1, 8, 32, 64): one 100-step DDIM transition with
  * B samples (one batched job set, the model's own window: his + gap + fut) of the model under
  * test (--model, default models/default.safetensors) between two halves of a real walk,
- * with the foot solve off, timed as the median of --reps runs (default 3); then the foot
- * solve alone on those B generated gaps, as many times as fit in about half a second (at
- * least 5), median. Both in the same run, so the ratio foot solve / transition is the
- * overhead it adds to a transition at that batch. With the solve off, the transition runs
- * no foot code at all (one flag test). The walk comes from ../shared/data (MDC_SHARED_DIR);
- * without it the case says so and fails.
+ * with the post-processing (foot solve and pose limits) off, timed as the median of --reps
+ * runs (default 3); then the post-processing alone on those B generated gaps (the foot solve
+ * with its speed limit, floor guarantee and swing clearance, then the pose limits), as many
+ * times as fit in about half a second (at least 5), median; then the same with the speed
+ * limit forced through every pass (its most). All in the same run, so the ratio
+ * post-processing / transition is the overhead it adds to a transition at that batch. With
+ * it off, the transition runs no foot code at all (one flag test). The walk comes from
+ * ../shared/data (MDC_SHARED_DIR); without it the case says so and fails.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -20,6 +22,7 @@
 #include "cmd.h"
 #include "bvh.h"
 #include "footfix.h"
+#include "poselimits.h"
 #include "rigout.h"
 #include "transition.h"
 
@@ -33,6 +36,7 @@ static int bench_batch(const mdc_bench_opts_t *o, const mdc_engine_t *eng, const
     tp.sample.seed = 1;
     tp.n_samples = B;
     tp.foot_fix = 0;
+    tp.limits = 0;
     mdc_ctx_t *ctx = mdc_ctx_new(eng->model, B);
     int reps = o->reps > 0 ? o->reps : 3, status = 1;
     double *tt = calloc((size_t) reps, sizeof *tt), *ft = NULL;
@@ -68,39 +72,50 @@ static int bench_batch(const mdc_bench_opts_t *o, const mdc_engine_t *eng, const
     }
     /* the transition's own inputs (a and b are at the model rate, run_footfix) */
     const mdc_motion_t *ar = a, *br = b;
-    mdc_footfix_params_t fp = mdc_footfix_default_params();
-    int cap = 10000, n = 0, pinned = 0;
-    ft = calloc((size_t) cap, sizeof *ft);
-    double spent = 0;
-    while (ft && n < cap && (n < 5 || spent < 500)) {
-        memcpy(work, gen, sizeof(float) * per * (size_t) B);
-        double t0 = mdc_cli_now();
-        int rc = 0;
-        pinned = 0;
-        for (int s = 0; s < B && rc == 0; s++) {
-            mdc_footfix_stats_t st;
-            rc = mdc_footfix_apply(work + per * s, gap, ar, br, &fp, &st, &err);
-            pinned += st.pinned;
+    /* the whole post-processing the engine runs after the last stage: the foot solve (with
+     * its speed limit, floor guarantee and swing clearance) and the pose limits; then the
+     * same with the speed limit forced through all its passes (a cap no joint meets), the
+     * most it can cost */
+    for (int worst = 0; worst < 2; worst++) {
+        mdc_footfix_params_t fp = mdc_footfix_default_params();
+        if (worst) fp.speed_factor = 1e-3;
+        mdc_limits_params_t lp = mdc_limits_default_params();
+        int cap = 10000, n = 0, pinned = 0, passes = 0;
+        free(ft);
+        ft = calloc((size_t) cap, sizeof *ft);
+        double spent = 0;
+        while (ft && n < cap && (n < 5 || spent < 500)) {
+            memcpy(work, gen, sizeof(float) * per * (size_t) B);
+            double t0 = mdc_cli_now();
+            int rc = 0;
+            pinned = passes = 0;
+            for (int s = 0; s < B && rc == 0; s++) {
+                mdc_footfix_stats_t st;
+                rc = mdc_footfix_apply(work + per * s, gap, ar, br, &fp, &st, &err);
+                mdc_limits_apply(work + per * s, gap, &lp, NULL);
+                pinned += st.pinned, passes += st.speed_passes;
+            }
+            double ms = 1000 * (mdc_cli_now() - t0);
+            if (rc < 0) {
+                fprintf(stderr, "mdc bench footfix: %s\n", err.msg);
+                break;
+            }
+            ft[n++] = ms, spent += ms;
         }
-        double ms = 1000 * (mdc_cli_now() - t0);
-        if (rc < 0) {
-            fprintf(stderr, "mdc bench footfix: %s\n", err.msg);
-            break;
-        }
-        ft[n++] = ms, spent += ms;
-    }
-    if (ft && n >= 5) {
+        if (!ft || n < 5) break;
         double f_ms = mdc_bench_median(ft, n);
         fprintf(o->out,
-                "footfix batch %3d: transition (100 steps, gap %d, foot solve off) %9.1f ms; "
-                "foot solve %8.3f ms (%d pinned foot-frames, median of %d) = %.3f%% of the "
-                "transition\n",
-                B, gap, t_ms, f_ms, pinned, n, 100 * f_ms / t_ms);
-        mdc_bench_json(o, "footfix",
+                "footfix batch %3d: transition (100 steps, gap %d, post-processing off) %9.1f "
+                "ms; %s %8.3f ms (%d pinned foot-frames, %d speed passes, median of %d) = "
+                "%.3f%% of the transition\n",
+                B, gap, t_ms, worst ? "worst case (every speed pass)" : "post-processing", f_ms,
+                pinned, passes, n, 100 * f_ms / t_ms);
+        mdc_bench_json(o, worst ? "footfix_worst" : "footfix",
                        "\"batch\":%d,\"gap\":%d,\"steps\":100,\"transition_ms\":%.3f,"
-                       "\"footfix_ms\":%.4f,\"pinned\":%d,\"ratio\":%.6f",
-                       B, gap, t_ms, f_ms, pinned, f_ms / t_ms);
-        status = 0;
+                       "\"footfix_ms\":%.4f,\"pinned\":%d,\"speed_passes\":%d,"
+                       "\"ratio\":%.6f",
+                       B, gap, t_ms, f_ms, pinned, passes, f_ms / t_ms);
+        status = worst ? 0 : 1;
     }
 done:
     free(tt), free(ft), free(gen), free(work);

@@ -7,6 +7,11 @@
  */
 #include "sampleopts.h"
 
+#include <stdio.h>
+#include <string.h>
+
+#include "footfix.h"
+
 static const char *const sampler_names[] = {"ddim", "ddpm", NULL};
 static const int sampler_values[] = {MDC_SAMPLER_DDIM, MDC_SAMPLER_DDPM};
 /* In the order of the message; mdc_pad_parse's names. */
@@ -14,11 +19,31 @@ static const char *const pad_names[] = {"both", "last", "repeat", "zero", "linea
 static const int pad_values[] = {MDC_PAD_BOTH_ENDS, MDC_PAD_LAST_FRAME, MDC_PAD_REPEAT,
                                  MDC_PAD_ZERO, MDC_PAD_LINEAR};
 
+/* --foot-off STAGE: one new stage of the foot solve off (core/footfix.h), for the whole
+ * process (the engine takes the foot solve's defaults). */
+static int foot_off(const char *v, void *user) {
+    (void) user;
+    mdc_footfix_params_t p = mdc_footfix_default_params();
+    if (!strcmp(v, "speed"))
+        p.speed_factor = 0;
+    else if (!strcmp(v, "floor"))
+        p.floor_guard = 0;
+    else if (!strcmp(v, "knee"))
+        p.knee_forward = 0;
+    else if (!strcmp(v, "swing"))
+        p.swing_clear = 0;
+    else {
+        fprintf(stderr, "--foot-off: expected speed, floor, knee or swing, got '%s'\n", v);
+        return -1;
+    }
+    mdc_footfix_set_default_params(&p);
+    return 0;
+}
+
 void mdc_cli_sample_rows(mdc_cli_sample_rows_t *r, mdc_transition_params_t *p, int max_samples) {
     const mdc_cli_sample_rows_t rows = {{
         MDCC_INT("--samples", NULL, NULL, &p->n_samples, 1, max_samples),
-        MDCC_INT("--steps", "--steps S", "sampler steps (default 50)", &p->sample.steps, 1,
-                 100000),
+        MDCC_INT("--steps", "--steps S", "sampler steps (default 50)", &p->sample.steps, 1, 100000),
         MDCC_CHOICE("--sampler", "--sampler NAME", "ddim (default) | ddpm", &p->sample.sampler,
                     sampler_names, sampler_values),
         MDCC_DOUBLE("--eta", "--eta E", "DDIM eta in [0, 1] (default 0)", &p->sample.eta, 0, 1),
@@ -40,6 +65,11 @@ void mdc_cli_sample_rows(mdc_cli_sample_rows_t *r, mdc_transition_params_t *p, i
                  "knees and elbows as generated (default: no backward knee, no elbow\n"
                  "folded below 36 degrees; core/poselimits.h)",
                  &p->limits, 0),
+        MDCC_FN("--foot-off", "--foot-off STAGE",
+                "turn one stage of the foot solve off (repeatable): speed (the upper-body\n"
+                "speed limit), floor (the floor guarantee), knee (knees bent forwards),\n"
+                "swing (swing clearance); core/footfix.h",
+                foot_off, NULL),
     }};
     *r = rows;
 }

@@ -10,7 +10,8 @@
  *
  * Flags: --samples K (1..max_samples; parsed, not listed: each command says what its samples
  * are), --steps S, --seed S, --eta E, --sampler ddim|ddpm, --pad both|last|repeat|zero|linear,
- * --his H, --fut F, --no-blend, --no-bone-fix, --no-foot-fix, --no-limits. The group has no
+ * --his H, --fut F, --no-blend, --no-bone-fix, --no-foot-fix, --no-limits, --foot-off STAGE
+ * (process-wide: mdc_footfix_set_default_params). The group has no
  * style of its own: its messages read "mdc CMD: --steps ..." in the command's style.
  */
 #ifndef MDC_CLI_SAMPLEOPTS_H
@@ -20,7 +21,7 @@
 #include "transition.h"
 
 typedef struct mdc_cli_sample_rows {
-    mdcc_opt_t rows[12];
+    mdcc_opt_t rows[13];
 } mdc_cli_sample_rows_t;
 /* Fills the rows, pointing into *p (which must outlive parsing); --samples K in
  * [1, max_samples]. */

@@ -153,6 +153,51 @@ static void test_foot_below_floor_lifted(void) {
     mdc_motion_free(a), mdc_motion_free(b);
 }
 
+/* The network's dip next to a seam: a standing leg's ankle sinks 4 cm under the floor 3 to 9
+ * frames after seam A (where seam blending ends and the foot solve's seam tolerance and
+ * faded knee used to leave it up to 4 cm under). With the floor guarantee no ankle ends more
+ * than 2.5 mm under the floor anywhere; without it, it stays centimetres under (the test can
+ * fail). Lengths are kept either way. */
+static void test_floor_guard_near_seam(void) {
+    const int n = 40;
+    mdc_motion_t *a = still(30), *b = still(30);
+    float *gen = malloc(sizeof(float) * 3 * MDC_H36M_JOINTS * n);
+    float *orig = malloc(sizeof(float) * 3 * MDC_H36M_JOINTS * n);
+    for (int g = 0; g < n; g++) {
+        float *p = gen + (size_t) g * 3 * MDC_H36M_JOINTS;
+        stand(p);
+        double u = g < 2 || g > 10 ? 0 : sin(M_PI * (g - 2) / 8.0);
+        shift_leg(p, MDC_J_L_KNEE, MDC_J_L_ANKLE, 0, -0.04 * u * u, 0.01 * u);
+    }
+    memcpy(orig, gen, sizeof(float) * 3 * MDC_H36M_JOINTS * n);
+    double lo[2], len[2];
+    for (int on = 0; on < 2; on++) {
+        memcpy(gen, orig, sizeof(float) * 3 * MDC_H36M_JOINTS * n);
+        mdc_footfix_params_t p = mdc_footfix_default_params();
+        p.floor_guard = on;
+        mdc_error_t err = {{0}};
+        T_CHECK(mdc_footfix_apply(gen, n, a, b, &p, NULL, &err) == 0, "apply: %s", err.msg);
+        lo[on] = 1e9, len[on] = 0;
+        for (int g = 0; g < n; g++) {
+            const float *q = gen + (size_t) g * 3 * MDC_H36M_JOINTS;
+            const float *o = orig + (size_t) g * 3 * MDC_H36M_JOINTS;
+            lo[on] = fmin(lo[on], fmin(q[3 * MDC_J_L_ANKLE + 1], q[3 * MDC_J_R_ANKLE + 1]));
+            len[on] = fmax(len[on], fabs(dist(q + 3 * MDC_J_L_HIP, q + 3 * MDC_J_L_KNEE) -
+                                         dist(o + 3 * MDC_J_L_HIP, o + 3 * MDC_J_L_KNEE)));
+            len[on] = fmax(len[on], fabs(dist(q + 3 * MDC_J_L_KNEE, q + 3 * MDC_J_L_ANKLE) -
+                                         dist(o + 3 * MDC_J_L_KNEE, o + 3 * MDC_J_L_ANKLE)));
+        }
+    }
+    printf("dip next to a seam: lowest ankle %.2f cm under the floor without the guarantee, "
+           "%.2f cm with it; bone length error %.1e m\n",
+           100 * (0.08 - lo[0]), 100 * (0.08 - lo[1]), fmax(len[0], len[1]));
+    T_CHECK(0.08 - lo[0] > 0.01, "without the guarantee the dip should stay (%.4f)", 0.08 - lo[0]);
+    T_CHECK(lo[1] >= 0.08 - 0.0025, "ankle %.4f m under the floor", 0.08 - lo[1]);
+    T_CHECK(fmax(len[0], len[1]) < 1e-5, "bone lengths changed by %.3g m", fmax(len[0], len[1]));
+    free(gen), free(orig);
+    mdc_motion_free(a), mdc_motion_free(b);
+}
+
 static void test_leg_ik(void) {
     const float hip[3] = {0, 0.9f, 0};
     float knee[3] = {0, 0.5f, 0.05f}, ankle[3] = {0, 0.1f, 0};
@@ -197,6 +242,7 @@ static void test_bad_input(void) {
 int main(void) {
     T_RUN(test_sliding_foot_pinned);
     T_RUN(test_foot_below_floor_lifted);
+    T_RUN(test_floor_guard_near_seam);
     T_RUN(test_leg_ik);
     T_RUN(test_bad_input);
     return T_DONE();
