@@ -116,7 +116,7 @@ mdc_transition_params_t mdc_transition_default_params(void);
 
 /* The default early_level (of T = 1000), chosen on the validation split (docs/RESULTS.md,
  * "Early frames"). */
-#define MDC_EARLY_LEVEL 100
+#define MDC_EARLY_LEVEL 50
 
 typedef struct mdc_transition mdc_transition_t;
 

@@ -39,7 +39,7 @@ check "equal seeds, equal early scores" \
     "cmp -s <(sed 's/\"wall_s\": [0-9.e+-]*//' '$tmp/early') <(sed 's/\"wall_s\": [0-9.e+-]*//' '$tmp/early2')"
 run table --early 3:4
 check "the table says what was committed" \
-    "grep -q 'early frames: the first 4 gap frames committed after 3 of 8 steps (level 100 of 1000)' '$tmp/table'"
+    "grep -q 'early frames: the first 4 gap frames committed after 3 of 8 steps (level 50 of 1000)' '$tmp/table'"
 
 # bad values: usage errors (2) before anything runs, the transition's own range at run time
 mdc eval --model "$tmp/tiny.safetensors" --data "$a" --early 3 >/dev/null 2>"$tmp/e1"
