@@ -36,10 +36,11 @@
  *     driver and of their links (collars, buttocks) and the pelvis carrier's translation,
  *     least squares on the torso points' absolute targets (pelvis, hips, spine to head,
  *     shoulders; Levenberg-Marquardt, each joint held weakly to where the sweep left it),
- *     and the limbs are aimed again, so their directions stay exact. Fitting one driver at a
- *     time instead (each spine, neck and head driver turned to its own points' best fit,
- *     the chest and collars left as the sweep aimed them) left the CMU shoulders 2.2 cm off
- *     on a generated 03_01 -> 03_02; the joint fit 6.2 mm.
+ *     and the limbs are aimed again, so their directions stay exact (next to a seam the
+ *     holds are strong, so joints the clips keep still start moving gently). Fitting one
+ *     driver at a time instead (each spine, neck and head driver turned to its own points'
+ *     best fit, the chest and collars left as the sweep aimed them) left the CMU shoulders
+ *     2.2 cm off on a generated 03_01 -> 03_02; the joint fit 6.2 mm.
  *   - Retargeted frames (a clip not on the rig, and gaps next to one): tables disagree on
  *     what some points mean (the neck point is the skull base in one, the eyes in another;
  *     the hips sit above or below the pelvis joint), so there the thorax -> head-top
@@ -79,6 +80,14 @@
 #define FIT_HOLD_DRIVER 1e-6
 #define FIT_HOLD_LINK   1e-5
 #define FIT_MU0         3e-4
+/* Next to a seam the holds are FIT_SEAM_HOLD times stronger, released quadratically over
+ * FIT_SEAM_S seconds of the gap: the fit moves joints the clips hold still (Bandai's Spine,
+ * CMU's collars), and starting to move them at the seam's frame is a jolt. Chosen on the
+ * validation split (mdc eval --rig --gap 60 --seed 1, 104 Bandai and 10 CMU windows): the
+ * worst joint against its own p95 x28.74 -> x10.45 (Bandai) and x10.93 -> x5.46 (CMU), the
+ * 17 points unchanged (mean 0.8 / 0.7 mm, worst 13.6 / 6.4 mm). */
+#define FIT_SEAM_HOLD 1e5
+#define FIT_SEAM_S    0.1
 
 /* The points of the torso fit: the pelvis, hips, spine to head, shoulders. */
 static const int fit_point[FIT_POINTS] = {MDC_J_PELVIS, MDC_J_R_HIP,      MDC_J_L_HIP,
@@ -691,6 +700,7 @@ int mdc_rig_matches(const mdc_rig_t *rig, const mdc_bvh_t *bvh, const mdc_skelma
 typedef struct scratch {
     double *q, *t, *wp, *wq; /* (nj, 4), (nj, 3), (nj, 3), (nj, 4) */
     double *sq, *st;         /* (nj, 4), (nj, 3): the torso fit's best pose so far */
+    double hold_scale;       /* factor on the torso fit's holds (1; more next to a seam) */
 } scratch_t;
 
 static void place_pelvis(const mdc_rig_t *rig, const double *target_f, scratch_t *s) {
@@ -829,7 +839,8 @@ static void fit_torso(const mdc_rig_t *rig, const double *Tf, scratch_t *s) {
                 res[3 * i + a] = sc * (X[3 * h + a] - Tf[3 * h + a]);
                 cost += res[3 * i + a] * res[3 * i + a];
             }
-        for (int p = 0; p < 3 * nf; p++) cost += rig->fit_hold[p / 3] * dev[p] * dev[p];
+        for (int p = 0; p < 3 * nf; p++)
+            cost += s->hold_scale * rig->fit_hold[p / 3] * dev[p] * dev[p];
         if (!(cost <= best)) {
             /* Worse: back to the best pose, damped harder. */
             memcpy(s->q, s->sq, (size_t) nj * 4 * sizeof(double));
@@ -854,7 +865,8 @@ static void fit_torso(const mdc_rig_t *rig, const double *Tf, scratch_t *s) {
         }
         /* Normal equations point by point, over the columns that move the point. */
         memset(A, 0, (size_t) nd * nd * sizeof(double));
-        for (int p = 0; p < nd; p++) g[p] = p < 3 * nf ? -rig->fit_hold[p / 3] * dev[p] : 0;
+        for (int p = 0; p < nd; p++)
+            g[p] = p < 3 * nf ? -s->hold_scale * rig->fit_hold[p / 3] * dev[p] : 0;
         for (int i = 0; i < FIT_POINTS; i++) {
             int h = fit_point[i], col[MAXD], nc = 0;
             const rule_t *r = &rig->rule[h];
@@ -897,7 +909,8 @@ static void fit_torso(const mdc_rig_t *rig, const double *Tf, scratch_t *s) {
                 }
             }
         }
-        for (int p = 0; p < nd; p++) A[p * nd + p] += (p < 3 * nf ? rig->fit_hold[p / 3] : 0) + mu;
+        for (int p = 0; p < nd; p++)
+            A[p * nd + p] += (p < 3 * nf ? s->hold_scale * rig->fit_hold[p / 3] : 0) + mu;
         if (!spd_solve(A, g, nd)) break;
         for (int p = 0; p < nd; p++) dev[p] += g[p];
         /* The mover's shift (world, metres) in its parent's frame, then the rotations,
@@ -1253,7 +1266,8 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
     double *ta = qb1 + 4 * nj, *tb = ta + 3 * nj;
     double *tmpq = tb + 3 * nj, *tmpt = tmpq + 4 * nj;
     double *qx = tmpt + 3 * nj, *tx = qx + 4 * nj;
-    scratch_t s = {work, work + 4 * nj, work + 7 * nj, work + 10 * nj, tx + 3 * nj, tx + 7 * nj};
+    scratch_t s = {work, work + 4 * nj, work + 7 * nj, work + 10 * nj, tx + 3 * nj, tx + 7 * nj,
+                   1.0};
     int rc = MDC_OK;
     /* Clip parts first: the gaps start from their poses. */
     for (int k = 0; k < n_parts; k += 2) {
@@ -1401,6 +1415,10 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
             for (int c = 0; c < 51; c++)
                 seq->target[(size_t) (seq->first[k] + f) * 51 + c] = (float) P[c];
             double rw = wa + w * (wb - wa);
+            /* Next to a seam the torso fit is held to the sweep's pose, released over
+             * FIT_SEAM_S (see FIT_SEAM_HOLD). */
+            double xs = fmax(0, 1 - fmin(tau_a, tau_b) / FIT_SEAM_S);
+            s.hold_scale = 1 + FIT_SEAM_HOLD * xs * xs;
             if (!retg || rw >= 1) {
                 solve_frame(rig, P, p.passes, rw, retg, &s);
             } else {

@@ -138,14 +138,14 @@ check "compose --rig a: A's rig, layout ${layout:-?} sums to the frames" \
     "[[ $rc == 0 && -n '$layout' ]] && diff <(hier $a) <(hier $tmp/s.bvh) >/dev/null && [[ \$(( ${layout//,/+} )) == \$(sed -n 's/^Frames: *//p' $tmp/s.bvh) ]]"
 
 # Positions: the 17 points of the solved frames against the generated motion they were solved
-# for (--rig-joints), A and B on one rig, at the default 100 steps. The pelvis layout (the
-# transition's bone fix) and the torso's position refinement (core/rig.c) keep the hips and
-# legs within 1 cm on both rigs (the CMU pair had 6 cm before: the network's pelvis point
-# drifts against the hips mid-gap) and every Bandai point within 1 cm. On CMU (B is another
-# subject, retargeted) the neck and head are within 1 cm since every table's neck is the skull
-# base (they were 14 and 21 mm when CMU's was the eyes); the shoulders and arms are within
-# 2 cm (14.8 mm at worst with the bundled model, 2026-12-21: mid-gap, where the frames take
-# on B's proportions, the chest's fit leaves the shoulders off by up to that).
+# for (--rig-joints), at the default steps. When A and B share the rig (the Bandai walk -> bow;
+# CMU 03_01 -> 03_02 and 13_10 -> 13_11, one subject each) every point is within 1 cm
+# (docs/RIGS.md): the torso is one least-squares fit of the rig's torso joints (core/rig.c),
+# the limbs' directions are exact. Measured 2026-12-22 with the bundled model: Bandai 2.8 mm,
+# CMU 9.9 and 3.7 mm at worst (03_01 -> 03_02 is the least-squares optimum there: the network
+# bends the spine off the hip line where the rig can only bend at the abdomen; 21.9 mm with
+# one driver fitted at a time). CMU 03_01 -> 13_10 (another subject, B retargeted): every
+# point within 1.5 cm (9.2 mm measured; 14.5 mm before the joint fit).
 points() { # name A B
     mdc complete --model "$model" --from "$2" --to "$3" --gap 60 --seed 1 --out "$tmp/$1.bvh" \
         --rig-joints "$tmp/$1.json" --quiet >/dev/null 2>&1 || return 1
@@ -169,16 +169,26 @@ check "Bandai rig: hips and legs within 1 cm ($(worst_of "$pb" 'hip|knee|ankle')
     "[[ -n '$pb' ]] && awk 'BEGIN { exit !($(worst_of "$pb" 'hip|knee|ankle') < 10) }'"
 check "Bandai rig: every point within 1 cm ($(worst_of "$pb" '.') mm)" \
     "[[ -n '$pb' ]] && awk 'BEGIN { exit !($(worst_of "$pb" '.') < 10) }'"
-cmu2=$data/cmu/train/13/13_10.bvh
-if [[ -f $cmu2 ]]; then
-    pc=$(points cmu "$cmu" "$cmu2")
-    echo "CMU 03_01 -> 13_10, worst per point (mm): $pc"
-    check "CMU rig: hips and legs within 1 cm ($(worst_of "$pc" 'hip|knee|ankle') mm)" \
+c1=$data/cmu/train/03/03_02.bvh c2=$data/cmu/train/13/13_10.bvh c3=$data/cmu/train/13/13_11.bvh
+if [[ -f $c1 ]]; then
+    pc=$(points cmu_same "$cmu" "$c1")
+    echo "CMU 03_01 -> 03_02 (one subject), worst per point (mm): $pc"
+    check "CMU rig, one subject (03_01 -> 03_02): every point within 1 cm ($(worst_of "$pc" '.') mm)" \
+        "[[ -n '$pc' ]] && awk 'BEGIN { exit !($(worst_of "$pc" '.') < 10) }'"
+fi
+if [[ -f $c2 && -f $c3 ]]; then
+    pc=$(points cmu_same2 "$c2" "$c3")
+    echo "CMU 13_10 -> 13_11 (one subject), worst per point (mm): $pc"
+    check "CMU rig, one subject (13_10 -> 13_11): every point within 1 cm ($(worst_of "$pc" '.') mm)" \
+        "[[ -n '$pc' ]] && awk 'BEGIN { exit !($(worst_of "$pc" '.') < 10) }'"
+fi
+if [[ -f $c2 ]]; then
+    pc=$(points cmu "$cmu" "$c2")
+    echo "CMU 03_01 -> 13_10 (two subjects), worst per point (mm): $pc"
+    check "CMU rig, two subjects: hips and legs within 1 cm ($(worst_of "$pc" 'hip|knee|ankle') mm)" \
         "[[ -n '$pc' ]] && awk 'BEGIN { exit !($(worst_of "$pc" 'hip|knee|ankle') < 10) }'"
-    check "CMU rig: neck and head within 1 cm ($(worst_of "$pc" '^(neck|head)') mm)" \
-        "[[ -n '$pc' ]] && awk 'BEGIN { exit !($(worst_of "$pc" '^(neck|head)') < 10) }'"
-    check "CMU rig: every point within 2 cm ($(worst_of "$pc" '.') mm)" \
-        "[[ -n '$pc' ]] && awk 'BEGIN { exit !($(worst_of "$pc" '.') < 20) }'"
+    check "CMU rig, two subjects: every point within 1.5 cm ($(worst_of "$pc" '.') mm)" \
+        "[[ -n '$pc' ]] && awk 'BEGIN { exit !($(worst_of "$pc" '.') < 15) }'"
 fi
 echo "$fail failed"
 [[ $fail == 0 ]]

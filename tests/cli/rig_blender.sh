@@ -2,8 +2,11 @@
 # Blender round trip of rig outputs: mdc complete writes a transition on clip A's own rig
 # (Bandai, 22 joints; CMU, 38 joints with fingers), Blender's BVH importer reads it, and every
 # joint's world position per frame is compared with mdc's own (mdc complete --rig-joints),
-# mapped and unmapped joints listed apart. Skipped without blender (Debian: apt-get install
-# blender), the shared data or the bundled model.
+# mapped and unmapped joints listed apart. Where A and B share the rig, the 17 points are also
+# computed from Blender's own import (its joints and, for the head top, its bone rotations,
+# through the rig's table) and checked against the generated motion the solve aimed at: every
+# point within 1 cm (docs/RIGS.md). Skipped without blender (Debian: apt-get install blender),
+# the shared data or the bundled model.
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
 src=$(cd "$here/../.." && pwd)
@@ -23,6 +26,86 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail=0
 check() { if eval "$2"; then echo "ok      $1"; else echo "not ok  $1"; fail=$((fail + 1)); fi; }
+
+# Blender side of the 17-point check: every bone's head and its rotation from the rest pose
+# (a BVH rest pose has every joint unrotated, so that is the joint's world rotation), per frame.
+cat >"$tmp/rot.py" <<'PY'
+import builtins, json, sys
+import bpy
+import io_anim_bvh.import_bvh as ib
+src, out = sys.argv[sys.argv.index("--") + 1:][:2]
+bpy.ops.wm.read_factory_settings(use_empty=True)
+# Blender 3.4.1 on Python 3.11: its BVH importer asks for open(..., 'rU') (rig_blender.py)
+ib.open = lambda f, m="r", *a, **k: builtins.open(f, m.replace("U", ""), *a, **k)
+bpy.ops.import_anim.bvh(filepath=src, global_scale=1.0, frame_start=1, use_fps_scale=False,
+                        update_scene_fps=True, rotate_mode='NATIVE', axis_forward='-Z', axis_up='Y')
+arm = [o for o in bpy.context.scene.objects if o.type == 'ARMATURE'][0]
+sc, mw = bpy.context.scene, arm.matrix_world.to_3x3()
+f0, f1 = [int(round(x)) for x in arm.animation_data.action.frame_range]
+names, heads, rots = [b.name for b in arm.pose.bones], [], []
+for f in range(f0, f1 + 1):
+    sc.frame_set(f)
+    heads.append([list(arm.matrix_world @ arm.pose.bones[n].head) for n in names])
+    rots.append([[list(r) for r in mw @ pb.matrix.to_3x3() @ pb.bone.matrix_local.to_3x3().inverted()
+                  @ mw.inverted()] for pb in (arm.pose.bones[n] for n in names)])
+json.dump({"names": names, "heads": heads, "rots": rots}, open(out, "w"))
+print("blender: rotations of %d bones over %d frames" % (len(names), len(heads)))
+PY
+
+# The 17 points from Blender's import (through the table file) against the solve's targets:
+# every point within 1 cm. name table
+blender_points() {
+    local name=$1 table=$2
+    blender -b --factory-startup --python "$tmp/rot.py" -- "$tmp/$name.bvh" "$tmp/$name.rot.json" \
+        >"$tmp/$name.rlog" 2>&1
+    python3 - "$tmp/$name.rot.json" "$tmp/$name.json" "$table" >"$tmp/$name.pts" <<'PY'
+import json, math, sys
+b, m = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+rules, scale = {}, 1.0
+for line in open(sys.argv[3]):
+    w = line.split("#")[0].split()
+    if len(w) >= 2 and w[0] == "scale":
+        scale = float(w[1])
+    elif len(w) >= 2 and w[0] == "axes":
+        assert w[1:4] == ["X", "Y", "Z"], "table axes other than X Y Z"
+    elif len(w) >= 3 and w[1] in ("joint", "mean", "lerp", "offset"):
+        rules[w[0]] = (w[1], w[2:])
+idx = {n: i for i, n in enumerate(b["names"])}
+f = lambda p: [p[0], p[2], -p[1]]  # Blender world (Z up) -> the file's axes
+names = ("pelvis r_hip r_knee r_ankle l_hip l_knee l_ankle spine thorax neck head l_shoulder "
+         "l_elbow l_wrist r_shoulder r_elbow r_wrist").split()
+def point(H, R, n):
+    kind, a = rules[n]
+    if kind == "joint":
+        return f(H[idx[a[0]]])
+    if kind == "mean":
+        ps = [f(H[idx[j]]) for j in a]
+        return [sum(p[c] for p in ps) / len(ps) for c in range(3)]
+    if kind == "lerp":
+        p, q, t = f(H[idx[a[0]]]), f(H[idx[a[1]]]), float(a[2])
+        return [p[c] + t * (q[c] - p[c]) for c in range(3)]
+    v = [float(x) for x in a[1:4]]
+    vb, r = [v[0], -v[2], v[1]], R[idx[a[0]]]  # the offset in Blender's world axes
+    rv = [sum(r[i][k] * vb[k] for k in range(3)) for i in range(3)]
+    return [x + y for x, y in zip(f(H[idx[a[0]]]), f(rv))]
+err = [[] for _ in names]
+for H, R, T in zip(b["heads"], b["rots"], m["target17"]):
+    if T is None:
+        continue
+    for j, n in enumerate(names):
+        p = [scale * x for x in point(H, R, n)]
+        err[j].append(1000 * math.dist(p, T[j]))
+print("Blender's 17 points of the generated frames (%d) against their targets, mean/worst (mm): "
+      "%s" % (len(err[0]), ", ".join("%s %.1f/%.1f" % (n, sum(e) / len(e), max(e))
+                                     for n, e in zip(names, err))))
+print("worst point %.1f mm" % max(max(e) for e in err))
+PY
+    cat "$tmp/$name.pts"
+    local w
+    w=$(sed -n 's/^worst point \([0-9.]*\) mm$/\1/p' "$tmp/$name.pts")
+    check "$name: one rig, every point within 1 cm in Blender's import (${w:-?} mm)" \
+        "[[ -n '$w' ]] && awk -v w='$w' 'BEGIN { exit !(w < 10) }'"
+}
 
 round_trip() { # name A B
     local name=$1 a=$2 b=$3
@@ -74,6 +157,14 @@ PY
         "[[ -n '$worst' ]] && awk -v w='$worst' 'BEGIN { exit !(w < 0.05) }'"
 }
 round_trip bandai "$d1/dataset-1_walk_normal_001.bvh" "$d1/dataset-1_bow_normal_001.bvh"
+blender_points bandai "$src/skeletons/bandai.map"
 round_trip cmu "$cmu/03/03_01.bvh" "$cmu/13/13_10.bvh"
+for p in "03/03_01 03/03_02" "13/13_10 13/13_11"; do
+    set -- $p
+    [[ -f $cmu/$1.bvh && -f $cmu/$2.bvh ]] || continue
+    name=cmu_${1#*/}_${2#*/}
+    round_trip "$name" "$cmu/$1.bvh" "$cmu/$2.bvh"
+    blender_points "$name" "$src/skeletons/cmu-daz.map"
+done
 echo "$fail failed"
 [[ $fail == 0 ]]

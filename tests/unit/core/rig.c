@@ -4,8 +4,9 @@
  * On real clips from ../shared/data (skipped when absent):
  *   - a clip's own frames, cut into A | gap | B, with the gap's true positions given as if
  *     generated: copied rows are the file's rows bit for bit; the solved gap frames' limb
- *     directions are exact and every mapped point is within 1 cm of the truth (printed);
- *   - the rotation-space seams of that reconstruction stay within the clip's own p95;
+ *     directions are exact and every mapped point is within 2 mm of the truth (printed);
+ *   - the rotation-space seams of that reconstruction (the worst joint, and the head) are
+ *     those of the real clip cut at the same frames;
  *   - retargeting Bandai clips onto the CMU rig: the rig's bones, the limb directions of the
  *     motion, and the lower ankle on the scaled motion's height;
  *   - a rig lacking a mapped joint is refused, naming it.
@@ -117,7 +118,9 @@ static void self_reconstruction(const char *path, const char *what) {
         printf("self reconstruction on %s: %d solved frames, mapped points mean %.2f mm, worst "
                "%.2f mm (%s); limb directions worst %.4f deg\n",
                what, ng, 1000 * sum / (ng * 17), 1000 * worst, mdc_h36m_names[worst_j], worst_dir);
-        T_CHECK(worst < 0.01, "worst mapped point %.2f mm >= 10 mm", 1000 * worst);
+        /* The truth is a pose of the rig, so the fit reaches it: 0.48 mm at worst on the
+         * Bandai walk, 0.31 mm on CMU 03_01 (1.64 and 0.22 mm with one driver at a time). */
+        T_CHECK(worst < 0.002, "worst mapped point %.2f mm >= 2 mm", 1000 * worst);
         T_CHECK(worst_dir < 0.05, "limb direction off by %.4f deg", worst_dir);
         /* Euler curves of the generated frames run on without wraps (importers interpolate
          * channel values; a 360-degree wrap would spin a joint). Near gimbal lock, which the
@@ -152,13 +155,42 @@ static void self_reconstruction(const char *path, const char *what) {
                b->joints[rs.seam[0].worst_joint].name, b->joints[rs.seam[1].worst_joint].name,
                rs.clip_vel_p95, rs.clip_acc_p95);
         T_CHECK(rs.n_seams == 2, "%d seams", rs.n_seams);
-        /* The head's twist about its own axis is not in the 17 points (the neck point is the
-         * skull base, docs/RIGS.md), so the solve takes it from the base pose blended between
-         * the clips: on CMU 03_01 at 120 Hz the head joint's seam acceleration is 2.2 x the
-         * clip's p95 (9,339 against 4,196 deg/s^2; every other joint under 1.5 x). */
-        for (int s = 0; s < 2; s++)
-            T_CHECK(rs.seam[s].acc <= 2.5 * rs.clip_acc_p95, "seam %d acc %.0f > 2.5 x p95 %.0f",
-                    s, rs.seam[s].acc, rs.clip_acc_p95);
+        /* Against the real clip cut at the same frames (its own rows through the gap): the
+         * seams' worst joint, and the head, whose turn about its own axis is not in the 17
+         * points (the neck point is the skull base, docs/RIGS.md) and comes from the base
+         * pose blended between the clips. On CMU 03_01 the head's seam is 2.2 x the clip's
+         * p95 (9,339 deg/s^2 against 4,196), but the real head there is as fast (9,478): the
+         * clip's own motion at that cut, not the blend. */
+        mdc_rig_seq_t truth = *seq;
+        mdc_bvh_t tb = *b;
+        tb.values = b->values + (size_t) (off + drop) * nc;
+        tb.n_frames = na + ng + nb;
+        truth.bvh = &tb;
+        mdc_rig_rot_stats_t rt;
+        T_CHECK(mdc_rig_seams(&truth, &rt, &err) == 0, "%s", err.msg);
+        int head = mdc_bvh_find(b, map->rule[MDC_J_NECK].src[0]); /* the skull base joint */
+        double *va = malloc((size_t) (na + ng + nb) * sizeof(double)),
+               *aa = malloc((size_t) (na + ng + nb) * sizeof(double)),
+               *at = malloc((size_t) (na + ng + nb) * sizeof(double));
+        if (head >= 0 && va && aa && at && rt.n_seams == 2) {
+            mdc_rig_joint_rates(seq->bvh, head, va, aa);
+            mdc_rig_joint_rates(&tb, head, va, at);
+            for (int sd = 0; sd < 2; sd++) {
+                int sx = sd ? na + ng : na; /* first frame after the seam */
+                double hs = fmax(aa[sx - 2], aa[sx - 1]), ht = fmax(at[sx - 2], at[sx - 1]);
+                printf("seam %d: worst joint %.0f deg/s^2 (the real clip %.0f), %s %.0f (real "
+                       "%.0f); clip p95 %.0f\n",
+                       sd, rs.seam[sd].acc, rt.seam[sd].acc, b->joints[head].name, hs, ht,
+                       rs.clip_acc_p95);
+                T_CHECK(rs.seam[sd].acc <= 1.05 * rt.seam[sd].acc + 0.05 * rs.clip_acc_p95,
+                        "seam %d acc %.0f > 1.05 x the real clip's %.0f", sd, rs.seam[sd].acc,
+                        rt.seam[sd].acc);
+                T_CHECK(hs <= 1.1 * ht + 0.05 * rs.clip_acc_p95,
+                        "seam %d: head acc %.0f > 1.1 x the real clip's %.0f", sd, hs, ht);
+            }
+        }
+        free(va), free(aa), free(at);
+        mdc_rig_rot_stats_free(&rt);
         mdc_rig_rot_stats_free(&rs);
         mdc_motion_free(o);
     }
