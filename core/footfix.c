@@ -133,6 +133,10 @@ int mdc_footfix_leg_ik(const float *hip, float *knee, float *ankle, const double
     return leg_ik(hip, knee, ankle, target, knee_max_deg, NULL, NULL);
 }
 
+/* Share of L1^2 of the left axis added to the hinge axis (knee_forward): a leg bent 20
+ * degrees has |(knee - hip) x (ankle - hip)| of about 0.3 L1^2. */
+#define KNEE_LEAN 0.05
+
 /* The hips' left axis of a pose (right hip to left hip), into L; NULL when off. */
 static const double *left_axis(const float *pose, int on, double *L) {
     if (!on) return NULL;
@@ -181,10 +185,18 @@ static int leg_ik(const float *hip, float *knee, float *ankle, const double *tar
          * forwards (as mdc_metric_angles signs a normal bend), whichever side the network's
          * knee is on; a straight old leg takes the left axis across the new leg axis */
         double ln = sqrt(dot3(left, left)), nl = sqrt(dot3(nn, nn));
-        if (dot3(nn, left) < 0)
-            for (int a = 0; a < 3; a++) nn[a] = -nn[a];
-        if (ln > 1e-9 && nl < 1e-3 * L1 * L1)
-            for (int a = 0; a < 3; a++) nn[a] = 1e-3 * L1 * L1 * left[a] / ln;
+        /* a backward axis is reflected across the plane normal to the left axis (not
+         * negated): the identity where it crosses that plane, so a knee turned sideways
+         * does not jump from one side to the other */
+        const double nd = ln > 1e-9 ? dot3(nn, left) / (ln * ln) : 0.0;
+        if (nd < 0)
+            for (int a = 0; a < 3; a++) nn[a] -= 2 * nd * left[a];
+        /* and a near-straight leg's axis, whose direction the network's knee sets by
+         * millimetres, leans on the left axis (a fixed share of L1^2 added), so the knee
+         * does not swing sideways from frame to frame where the solve bends it */
+        (void) nl;
+        if (ln > 1e-9)
+            for (int a = 0; a < 3; a++) nn[a] += KNEE_LEAN * L1 * L1 * left[a] / ln;
     }
     if (hold) {
         double sc = sqrt(dot3(nn, nn)), sg = dot3(nn, hold) < 0 ? -1.0 : 1.0;

@@ -7,7 +7,9 @@
  * the bones of the joint's chain (the joint, its parents up to the spine). Marked bone
  * vectors take the 1-2-1 mean of their neighbours in time (INNER sweeps, each from the frames
  * before it; faded out over SEAM_FADE frames next to a seam), are scaled back to their own
- * length, and the upper body is rebuilt from the pelvis outwards. A step over
+ * length, and the upper body is rebuilt from the pelvis outwards. A pelvis over its own cap
+ * (the network's trajectory surging with each step) is smoothed the same way as a point,
+ * the legs moving with it. A step over
  * its cap gets slower with each pass while its neighbours take up the difference, so a
  * burst spreads until every step is under the cap.
  */
@@ -78,6 +80,14 @@ int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t
         for (int i = 0; i + 1 < N; i++) {
             /* what the pelvis does alone the upper body's bones cannot slow down */
             const double vp = step_speed(old + (size_t) i * J3, old + (size_t) (i + 1) * J3, rate);
+            /* a pelvis over its own cap (the trajectory surging) is smoothed as a point; the
+             * whole body moves with it */
+            if (vp > cap[0]) {
+                over++;
+                if (vp / cap[0] > worst) worst = vp / cap[0];
+                for (int f = i - spread + 1; f <= i + spread; f++)
+                    if (f >= 1 && f <= n) mark[(size_t) f * J] = 1;
+            }
             for (int j = FIRST; j < J; j++) {
                 double c = cap[j] > vp ? cap[j] : vp;
                 double r = step_speed(old + (size_t) i * J3 + 3 * j,
@@ -101,7 +111,7 @@ int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t
                 const float *P0 = old + (size_t) (f - 1) * J3, *P1 = old + (size_t) f * J3,
                             *P2 = old + (size_t) (f + 1) * J3;
                 float *o = gen + (size_t) (f - 1) * J3;
-                int any = 0;
+                int any = mark[(size_t) f * J];
                 for (int k = FIRST; k < J; k++) any |= mark[(size_t) f * J + k];
                 if (!any) continue;
                 /* next to a seam the smoothing fades out (the known frames' velocity and
@@ -109,6 +119,15 @@ int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t
                 const int ds = f < n + 1 - f ? f : n + 1 - f;
                 const double x = (double) ds / (SEAM_FADE + 1);
                 const double wf = x >= 1 ? 1.0 : x * x * x * (x * (6 * x - 15) + 10);
+                if (mark[(size_t) f * J]) {
+                    /* the pelvis point: 1-2-1 in time; the legs move with it (the upper body
+                     * is rebuilt on it below) */
+                    double d[3];
+                    for (int c = 0; c < 3; c++)
+                        d[c] = wf * (0.25 * P0[c] - 0.5 * P1[c] + 0.25 * P2[c]);
+                    for (int k = 0; k < FIRST; k++)
+                        for (int c = 0; c < 3; c++) o[3 * k + c] = (float) (P1[3 * k + c] + d[c]);
+                }
                 for (int k = FIRST; k < J; k++) {
                     const int par = mdc_h36m_parents[k];
                     double v[3], L = 0, M = 0;

@@ -15,10 +15,12 @@
  * spine to it) are smoothed in time there (1-2-1, four sweeps a pass, over a span that
  * widens with the passes; the last frame of a and the first of b held fixed, the smoothing
  * faded out over the 6 frames next to each), each kept at its length, and the upper body
- * rebuilt from the pelvis; repeated until no step is over or max_iter passes. A
+ * rebuilt from the pelvis; a pelvis over its own cap (the trajectory surging, 0.6 to 3.2 m/s
+ * within a running step where the clip runs at 2.1) is smoothed the same way, the whole body
+ * moving with it; repeated until no step is over or max_iter passes. A
  * burst is spread over more frames with the same start and end, so the motion keeps its
- * path and the seams their frames. Pelvis and legs are left to the trajectory and the foot
- * solve.
+ * path and the seams their frames. The legs' own motion is left to the foot solve, which
+ * runs after.
  *
  *   mdc_speedlimit_stats_t st;
  *   mdc_speed_limit(gen, n, a, b, 1.2, 64, &st);   // gen: (n, 17, 3), changed in place
@@ -42,9 +44,9 @@ typedef struct mdc_speedlimit_stats {
     double worst_before, worst_after; /* largest speed over cap ratio */
 } mdc_speedlimit_stats_t;
 
-/* Limits the upper-body joint speeds of gen (n, 17, 3), between a's last frame and b's first
- * (17-joint motions at gen's rate, rate taken from a). factor <= 0 or n < 1: nothing.
- * Errors: shapes, out of memory (gen unchanged). st may be NULL. */
+/* Limits the pelvis and upper-body joint speeds of gen (n, 17, 3), between a's last frame and b's
+ * first (17-joint motions at gen's rate, rate taken from a). factor <= 0 or n < 1: nothing. Errors:
+ * shapes, out of memory (gen unchanged). st may be NULL. */
 int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b, double factor,
                     int max_iter, mdc_speedlimit_stats_t *st, mdc_error_t *err);
 

@@ -1,7 +1,8 @@
 /*
  * speedlimit.c - tests of core/speedlimit.c on a synthetic body: a wrist that jumps 40 cm in
  * four frames mid-gap (the network's bursts) ends under the cap with every bone length, the
- * pelvis and the legs kept and the burst's start and end in place; off (factor 0) and on
+ * pelvis and the legs kept and the burst's start and end in place; a pelvis surge ends under
+ * its cap with the body's shape kept; off (factor 0) and on
  * motion already under its cap, nothing changes, bit for bit; bad shapes are refused.
  */
 #include "speedlimit.h"
@@ -122,8 +123,48 @@ static void test_slow_untouched(void) {
     mdc_motion_free(a), mdc_motion_free(b);
 }
 
+/* The trajectory surging: the whole body jumps 12 cm forwards in three frames mid-gap. The
+ * pelvis ends under its cap, the body keeps its shape (every bone length) and goes where
+ * it went. */
+static void test_pelvis_surge(void) {
+    const int n = 50, s0 = 22;
+    mdc_motion_t *a = still(20, 0), *b = still(20, 0);
+    for (int t = 0; t < 20; t++)
+        for (int j = 0; j < MDC_H36M_JOINTS; j++) mdc_motion_at(b, t, j)[2] += 0.12f;
+    float *gen = malloc(sizeof(float) * J3 * n), *orig = malloc(sizeof(float) * J3 * n);
+    for (int g = 0; g < n; g++) {
+        float *p = gen + (size_t) g * J3;
+        stand(p), forearm(p, 0);
+        double u = g < s0 ? 0 : g >= s0 + 3 ? 1 : (g - s0 + 1) / 4.0;
+        for (int j = 0; j < MDC_H36M_JOINTS; j++) p[3 * j + 2] += (float) (0.12 * u);
+    }
+    memcpy(orig, gen, sizeof(float) * J3 * n);
+    mdc_speedlimit_stats_t st;
+    mdc_error_t err = {{0}};
+    T_CHECK(mdc_speed_limit(gen, n, a, b, 1.2, 64, &st, &err) == 0, "limit: %s", err.msg);
+    double worst = 0, worst0 = 0, worst_len = 0;
+    for (int g = 0; g + 1 < n; g++) {
+        worst = fmax(worst, step(gen + (size_t) g * J3, gen + (size_t) (g + 1) * J3, 0));
+        worst0 = fmax(worst0, step(orig + (size_t) g * J3, orig + (size_t) (g + 1) * J3, 0));
+        for (int j = 1; j < MDC_H36M_JOINTS; j++)
+            worst_len = fmax(
+                worst_len, fabs(blen(gen + (size_t) g * J3, j) - blen(orig + (size_t) g * J3, j)));
+    }
+    printf("pelvis surge: %.2f m/s before, %.3f after (cap 1.2), %d passes, bone length error "
+           "%.2e m\n",
+           worst0, worst, st.passes, worst_len);
+    T_CHECK(worst0 > 1.4, "test input should surge (%.2f)", worst0);
+    T_CHECK(worst <= 1.2 * 1.0001, "pelvis still at %.3f m/s", worst);
+    T_CHECK(worst_len < 1e-5, "bone lengths changed by %.3g m", worst_len);
+    T_CHECK(step(gen + (size_t) (n - 1) * J3, orig + (size_t) (n - 1) * J3, 0) / RATE < 0.002,
+            "last frame moved");
+    free(gen), free(orig);
+    mdc_motion_free(a), mdc_motion_free(b);
+}
+
 int main(void) {
     T_RUN(test_burst_spread);
+    T_RUN(test_pelvis_surge);
     T_RUN(test_slow_untouched);
     return T_DONE();
 }
