@@ -26,7 +26,7 @@
 # first sample at >= 60 s (after warm-up: first batches run, first cancels and disconnects
 # handled, allocator pools grown; the 2nd sample in runs under 2 minutes), also growth from
 # the 2nd sample (with --reload-every, growth compares samples taken with one model resident:
-# the lowest of the first three from the baseline on against the lowest of the last three,
+# the median of the first three from the baseline on against the median of the last three,
 # since a sample taken while two models are resident is one model size higher), p99 per
 # chunk and its drift = median p99 of the last 6 chunks / median p99 of chunks 2-7 - 1 (chunk
 # 1 is warm-up), the load average before and after.
@@ -239,13 +239,16 @@ if len(rss) >= 2:
     growth = 100.0 * (rss[-1] - rss[bi]) / rss[bi]
 # With reloads, a sample can fall while the old and the new model are both resident (the old
 # one until its last request ends), one model size higher. Growth then compares like with
-# like: samples with one model resident, the lowest of the first three from the baseline on
-# against the lowest of the last three (requests in flight only ever add to a sample, so the
-# lowest is the steady state; a leak raises it too).
+# like: samples with one model resident, the median of the first three from the baseline on
+# against the median of the last three. Not the lowest: requests in flight add to a sample,
+# and the sample right after a reload can fall below the steady state (the old model's pages
+# just returned to the system, the allocator's arenas not yet grown back: 35.6 MB between
+# 37.5-38.7 MB in one loaded run), so one outlier either way moves neither median; a leak
+# raises both the middle and the end.
 trough = None
 one = [s["rss_kb"] for s in samples[bi:] if s["models"] == 1]
 if len(one) >= 4:
-    t0k, t1k = min(one[:3]), min(one[-3:])
+    t0k, t1k = st.median(one[:3]), st.median(one[-3:])
     trough = 100.0 * (t1k - t0k) / t0k
 if reload_every and trough is not None:
     growth = trough
@@ -296,7 +299,7 @@ if reload_every:
     print("SIGHUP every %d s: %d reloads ok, %d failed as meant (truncated file)" %
           (reload_every, reloads_ok, reloads_failed))
 if rss:
-    if trough is not None: print("RSS with one model resident, lowest of 3 (baseline on vs last): growth %.2f%%" % trough)
+    if trough is not None: print("RSS with one model resident, median of 3 (baseline on vs last): growth %.2f%%" % trough)
     print("RSS kB first %d, 2nd sample %s, baseline %s (sample at %s s), last %d, max %d; "
           "growth from baseline %s%% (from the 2nd sample %s%%)" %
           (rss[0], rss[1] if len(rss) > 1 else "-", rss[bi] if len(rss) > 1 else "-",
