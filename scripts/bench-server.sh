@@ -539,7 +539,6 @@ for c in cases:
           f"{f3(c['latency_ms_median_over_chunks']['total'])} | {f3(c['latency_ms_median_over_chunks']['queue_wait'])} | "
           f"{f3(c['latency_ms_median_over_chunks']['first_frame'])} | {c['server_mean_batch']:.1f}; "
           f"{c['server_ms_per_step']:.1f} / {c['server_request_ms_per_step_median']:.1f} ({c['bench_ms_per_step_median']:.1f} at B={n}) | {tgt} | {res} |")
-t = targets[2]
 for c, key in [(c, key) for key in ("early_fifo", "early") for c in cases]:
     n, e = c["connections"], c[key]
     t = {1: targets[3], 32: targets[4]}.get(n) if key == "early" else None
@@ -554,6 +553,7 @@ for c, key in [(c, key) for key in ("early_fifo", "early") for c in cases]:
           f"{e['transitions_per_s']:.3f} | (as above) | **{e['ratio']:.2f}** ({rng(e['paired_ratios'])}; "
           f"vs whole window {e['ratio_vs_whole']:.2f}) | {f3(e['latency_ms_median_over_chunks']['total'])} | "
           f"{f3(e['latency_ms_median_over_chunks']['queue_wait'])} | **{f3(e['latency_ms_median_over_chunks']['first_frame'])}** | | {tgt} | {res} |")
+t = targets[2]
 print(f"| {idle['connected']} idle connections ({idle['hello_replies']} hello replies) | | | | | | | VmRSS "
       f"{idle['rss_kb_before'] / 1024:.1f} → {idle['rss_kb_open'] / 1024:.1f} MB: "
       f"+{idle['delta_mb']:.1f} MB ({idle['kb_per_connection']:.1f} kB each) | ≤ 50 MB | {'PASS' if t['ok'] else 'MISS'} |")
