@@ -135,6 +135,10 @@ if [[ -n $lp ]]; then
     check "live: /healthz still 200 while draining (no liveness restart)" test "$h" = 200
     wait "$lp"
     check "live: the request in flight still ended done" grep -q "1 sent, 1 ok" "$tmp/load.txt"
+    if ! grep -q "1 sent, 1 ok" "$tmp/load.txt"; then
+        echo "mdc-load said:"; sed 's/^/    /' "$tmp/load.txt"
+        grep -E 'level=(warn|error)' "$tmp/mdcd.log" | head -5
+    fi
 fi
 for _ in $(seq 300); do kill -0 $pid 2>/dev/null || break; sleep 0.1; done
 wait $pid
