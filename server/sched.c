@@ -794,7 +794,8 @@ static int rows_left(srv_request_t *r) {
 
 static int by_priority(const void *pa, const void *pb) {
     const srv_request_t *a = *(srv_request_t *const *) pa, *b = *(srv_request_t *const *) pb;
-    if (a->in_batch != b->in_batch) return b->in_batch - a->in_batch; /* taken first */
+    if (a->in_batch != b->in_batch) return b->in_batch - a->in_batch; /* waited: taken first */
+    if (a->urgent_now != b->urgent_now) return b->urgent_now - a->urgent_now;
     return a->t_recv < b->t_recv ? -1 : a->t_recv > b->t_recv;        /* then oldest first */
 }
 
@@ -813,13 +814,15 @@ static void pick_rows(worker_t *w, srv_model_t *m, double step_s) {
         n_urgent += urgent(r, now, step_s);
     }
     if (cap <= 0 || rows <= cap || n_urgent == 0) return;
-    for (int i = 0; i < n; i++)
-        c[i]->in_batch = urgent(c[i], now, step_s) || c[i]->skipped >= SRV_MAX_SKIP;
+    for (int i = 0; i < n; i++) {
+        c[i]->urgent_now = urgent(c[i], now, step_s);
+        c[i]->in_batch = c[i]->skipped >= SRV_MAX_SKIP;
+    }
     qsort(c, (size_t) n, sizeof *c, by_priority);
     int taken = 0;
     for (int i = 0; i < n; i++) {
         int need = rows_left(c[i]);
-        if (c[i]->in_batch || taken + need <= cap) {
+        if (c[i]->in_batch || taken == 0 || taken + need <= cap) {
             c[i]->in_batch = 1;
             taken += need;
         }

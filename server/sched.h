@@ -16,11 +16,12 @@
  * Latency scheduling (latency_rows > 0): a request is urgent while it waits for its early
  * frames (PROTOCOL.md "Early frames") or while its deadline is nearer than twice the time its
  * remaining steps take at the last step's pace. When urgent requests run and the rows of all
- * exceed latency_rows, a step takes the urgent requests and any request that waited
- * SRV_MAX_SKIP steps, then the others oldest first, up to latency_rows rows in all (more
- * when the urgent ones need more); the rest wait for the next step. A smaller step is faster,
- * so the urgent requests reach their first frames sooner; a request waits at most
- * SRV_MAX_SKIP steps in a row, so none starves. Without urgent requests every running
+ * exceed latency_rows, a step takes every request that waited SRV_MAX_SKIP steps in a row,
+ * then the urgent requests oldest first, then the others oldest first, up to latency_rows
+ * rows in all (more when the ones that waited need more, and at least one request); the rest
+ * wait for the next step. A smaller step is faster, so the urgent requests reach their first
+ * frames sooner, also when many arrive together; a request waits at most SRV_MAX_SKIP steps
+ * in a row, so none starves. Without urgent requests every running
  * request steps every time, as with latency_rows 0. Requests therefore join and leave the batch at
  * step boundaries; a request's samples always run on one worker. Cancel, disconnect, a passed
  * deadline or a drain is honoured at the next step boundary.
@@ -97,6 +98,7 @@ typedef struct srv_request {
     long long early_sent;          /* frame rows sent early (sched.c send_early) */
     int skipped;                   /* steps in a row it waited (latency scheduling) */
     int in_batch;                  /* its rows are in the current evaluation */
+    int urgent_now;                /* urgent at this step (latency scheduling) */
     long long rows_sum, n_batches; /* batch sizes this request saw */
 } srv_request_t;
 
