@@ -841,7 +841,7 @@ static void fit_torso(const mdc_rig_t *rig, const double *Tf, scratch_t *s) {
             }
         for (int p = 0; p < 3 * nf; p++)
             cost += s->hold_scale * rig->fit_hold[p / 3] * dev[p] * dev[p];
-        if (!(cost <= best)) {
+        if (it > 0 && !(cost <= best)) {
             /* Worse: back to the best pose, damped harder. */
             memcpy(s->q, s->sq, (size_t) nj * 4 * sizeof(double));
             memcpy(s->t, s->st, (size_t) nj * 3 * sizeof(double));
