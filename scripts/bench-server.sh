@@ -163,7 +163,7 @@ cpu_ticks() { awk '{print $14 + $15}' "/proc/$pid/stat"; }
 
 # Two more daemons for the early-frames mode, idle while the others run: "fifo" with today's
 # stepping (every running request steps every time: --latency_rows 0) and "latency" with the
-# default latency scheduling (docs/SERVER.md), so the mode is measured before and after it in
+# latency scheduling at 16 rows (docs/SERVER.md), so the mode is measured before and after it in
 # the same run. The whole-window mode has no urgent request, so it steps alike in both.
 start_aux() { # NAME ARGS...: starts one, sets aux_port
     local name=$1 p="" i
@@ -186,9 +186,9 @@ start_aux() { # NAME ARGS...: starts one, sets aux_port
 }
 start_aux fifo --latency_rows 0
 port_fifo=$aux_port
-start_aux latency
+start_aux latency --latency_rows 16
 port_lat=$aux_port
-say "early-frames mode: mdcd --latency_rows 0 on port $port_fifo (before), default latency scheduling on $port_lat (after)"
+say "early-frames mode: mdcd --latency_rows 0 on port $port_fifo (before), --latency_rows 16 on $port_lat (after)"
 
 # ---- 3. idle connections (first, on the fresh process: no freed load buffers to reuse) --
 loadavg idle

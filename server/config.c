@@ -58,7 +58,7 @@ static const opt_t opts[] = {
      "requests queued or running per connection (more are answered `busy`)"},
     {"default_steps", OPT_INT, 1, 1000, "50", OFF(default_steps),
      "DDIM sampler steps when a request names none"},
-    {"latency_rows", OPT_INT, 0, 4096, "16", OFF(latency_rows),
+    {"latency_rows", OPT_INT, 0, 4096, "0", OFF(latency_rows),
      "latency scheduling: while a request waits for its early frames or nears its deadline, a "
      "step takes those first and at most this many rows in all (the others wait a step or a "
      "few); 0 = off: every running request steps every time"},

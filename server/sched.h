@@ -116,7 +116,7 @@ typedef struct srv_sched_params {
     int queue_size;
     int progress_every;
     int frames_per_chunk;
-    int latency_rows; /* latency scheduling (above); 0 = off */
+    int latency_rows; /* latency scheduling (above); 0 = off (the config's default) */
 } srv_sched_params_t;
 
 /* Steps a request may wait in a row under latency scheduling. */

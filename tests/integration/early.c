@@ -257,7 +257,7 @@ static int steps_while_early(mdcd_t *d) {
 }
 
 static void test_latency_scheduling(void) {
-    /* rows 2 <= the default latency_rows 16: both step every time, w1 does ~10 steps */
+    /* latency scheduling off (the default): both step every time, w1 does ~10 steps */
     int all = steps_while_early(&g_d);
     mdcd_t d;
     const char *extra[] = {"--workers", "1", "--progress_every", "1", "--latency_rows", "1", NULL};
