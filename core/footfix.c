@@ -183,8 +183,8 @@ static int leg_ik(const float *hip, float *knee, float *ankle, const double *tar
     if (left) {
         /* knee_forward: the hinge axis points along the hips' left axis, so the knee bends
          * forwards (as mdc_metric_angles signs a normal bend), whichever side the network's
-         * knee is on; a straight old leg takes the left axis across the new leg axis */
-        double ln = sqrt(dot3(left, left)), nl = sqrt(dot3(nn, nn));
+         * knee is on */
+        const double ln = sqrt(dot3(left, left));
         /* a backward axis is reflected across the plane normal to the left axis (not
          * negated): the identity where it crosses that plane, so a knee turned sideways
          * does not jump from one side to the other */
@@ -194,7 +194,6 @@ static int leg_ik(const float *hip, float *knee, float *ankle, const double *tar
         /* and a near-straight leg's axis, whose direction the network's knee sets by
          * millimetres, leans on the left axis (a fixed share of L1^2 added), so the knee
          * does not swing sideways from frame to frame where the solve bends it */
-        (void) nl;
         if (ln > 1e-9)
             for (int a = 0; a < 3; a++) nn[a] += KNEE_LEAN * L1 * L1 * left[a] / ln;
     }
