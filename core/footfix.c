@@ -96,6 +96,7 @@ mdc_footfix_params_t mdc_footfix_builtin_params(void) {
     p.speed_factor = 1.2;
     p.speed_passes = 64;
     p.swing_clear = 0.055;
+    p.leg_speed = 1;
     return p;
 }
 
@@ -731,6 +732,26 @@ int mdc_footfix_apply(float *gen, int n, const mdc_motion_t *a, const mdc_motion
                 kn[k] = (float) knew[k];
                 an[k] = (float) (knew[k] + L2 * sv[k] / ns);
             }
+        }
+    }
+    if (p->speed_factor > 0 && p->leg_speed) {
+        /* the legs' speed limit, off the pinned frames (after the solve, before the floor
+         * guarantee, which has the last word on the ankles' height) */
+        unsigned char *frozen = malloc((size_t) 2 * n);
+        if (!frozen) {
+            free(out), free(HN), free(blk);
+            return mdc_error_set(err, MDC_ENOMEM, "foot solve: out of memory for %d frames", n);
+        }
+        for (int g = 0; g < n; g++)
+            for (int f = 0; f < 2; f++)
+                frozen[2 * g + f] = ((unsigned char *) (Wt + (size_t) f * n))[g];
+        mdc_speedlimit_stats_t ls;
+        int rc =
+            mdc_speed_limit_legs(out, n, a, b, p->speed_factor, p->speed_passes, frozen, &ls, err);
+        free(frozen);
+        if (rc < 0) {
+            free(out), free(HN), free(blk);
+            return rc;
         }
     }
     if (p->floor_guard)

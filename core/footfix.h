@@ -72,6 +72,9 @@ typedef struct mdc_footfix_params {
                            * its chain's bones in time where it is over (core/speedlimit.h);
                            * 0: off */
     int speed_passes;     /* most smoothing passes of the speed limit, 64 */
+    int leg_speed;        /* 1 (default, with speed_factor > 0): after the leg solve, the
+                           * knees and ankles off the pinned frames get the same limit
+                           * (mdc_speed_limit_legs); 0: off */
     double swing_clear;   /* 0.055 (default): a foot out of contact moving faster than
                            * off_speed while the other one is within on_height of the floor and
                            * slower (it supports) is lifted to at least this over the floor

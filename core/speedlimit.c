@@ -46,8 +46,18 @@ static double step_speed(const float *p, const float *q, double rate) {
     return sqrt(dx * dx + dy * dy + dz * dz) * rate;
 }
 
-int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b, double factor,
-                    int max_iter, mdc_speedlimit_stats_t *st, mdc_error_t *err) {
+/* legs 0: the pelvis and the upper body (movable bones spine..wrists); 1: the legs' knees
+ * and ankles (bones hip->knee, knee->ankle), frames where frozen[f * 2 + side] is set left
+ * alone (frozen may be NULL). */
+static int limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b, double factor,
+                 int max_iter, int legs, const unsigned char *frozen, mdc_speedlimit_stats_t *st,
+                 mdc_error_t *err) {
+    unsigned char movable[J] = {0};
+    if (legs)
+        movable[MDC_J_R_KNEE] = movable[MDC_J_R_ANKLE] = 1,
+        movable[MDC_J_L_KNEE] = movable[MDC_J_L_ANKLE] = 1;
+    else
+        for (int k = FIRST; k < J; k++) movable[k] = 1;
     mdc_speedlimit_stats_t s;
     memset(&s, 0, sizeof s);
     if (st) *st = s;
@@ -82,13 +92,19 @@ int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t
             const double vp = step_speed(old + (size_t) i * J3, old + (size_t) (i + 1) * J3, rate);
             /* a pelvis over its own cap (the trajectory surging) is smoothed as a point; the
              * whole body moves with it */
-            if (vp > cap[0]) {
+            if (!legs && vp > cap[0]) {
                 over++;
                 if (vp / cap[0] > worst) worst = vp / cap[0];
                 for (int f = i - spread + 1; f <= i + spread; f++)
                     if (f >= 1 && f <= n) mark[(size_t) f * J] = 1;
             }
-            for (int j = FIRST; j < J; j++) {
+            for (int j = 1; j < J; j++) {
+                if (!movable[j]) continue;
+                const int side = j < MDC_J_L_HIP ? 0 : 1; /* legs: right 1-3, left 4-6 */
+                if (legs && frozen &&
+                    ((i >= 1 && i <= n && frozen[(size_t) (i - 1) * 2 + side]) ||
+                     (i + 1 <= n && frozen[(size_t) i * 2 + side])))
+                    continue;
                 double c = cap[j] > vp ? cap[j] : vp;
                 double r = step_speed(old + (size_t) i * J3 + 3 * j,
                                       old + (size_t) (i + 1) * J3 + 3 * j, rate) /
@@ -96,9 +112,11 @@ int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t
                 if (r > worst) worst = r;
                 if (!(r > 1.0)) continue;
                 over++;
-                for (int k = j; k >= FIRST; k = mdc_h36m_parents[k])
+                for (int k = j; k > 0 && movable[k]; k = mdc_h36m_parents[k])
                     for (int f = i - spread + 1; f <= i + spread; f++)
-                        if (f >= 1 && f <= n) mark[(size_t) f * J + k] = 1;
+                        if (f >= 1 && f <= n &&
+                            !(legs && frozen && frozen[(size_t) (f - 1) * 2 + side]))
+                            mark[(size_t) f * J + k] = 1;
             }
         }
         if (pass == 0) s.over_before = over, s.worst_before = worst;
@@ -112,7 +130,7 @@ int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t
                             *P2 = old + (size_t) (f + 1) * J3;
                 float *o = gen + (size_t) (f - 1) * J3;
                 int any = mark[(size_t) f * J];
-                for (int k = FIRST; k < J; k++) any |= mark[(size_t) f * J + k];
+                for (int k = 1; k < J; k++) any |= mark[(size_t) f * J + k];
                 if (!any) continue;
                 /* next to a seam the smoothing fades out (the known frames' velocity and
                  * acceleration carry on into the gap, as seam blending made them) */
@@ -128,7 +146,8 @@ int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t
                     for (int k = 0; k < FIRST; k++)
                         for (int c = 0; c < 3; c++) o[3 * k + c] = (float) (P1[3 * k + c] + d[c]);
                 }
-                for (int k = FIRST; k < J; k++) {
+                for (int k = 1; k < J; k++) {
+                    if (!movable[k]) continue;
                     const int par = mdc_h36m_parents[k];
                     double v[3], L = 0, M = 0;
                     for (int c = 0; c < 3; c++) {
@@ -153,4 +172,15 @@ int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t
     free(old), free(mark);
     if (st) *st = s;
     return MDC_OK;
+}
+
+int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b, double factor,
+                    int max_iter, mdc_speedlimit_stats_t *st, mdc_error_t *err) {
+    return limit(gen, n, a, b, factor, max_iter, 0, NULL, st, err);
+}
+
+int mdc_speed_limit_legs(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b,
+                         double factor, int max_iter, const unsigned char *frozen,
+                         mdc_speedlimit_stats_t *st, mdc_error_t *err) {
+    return limit(gen, n, a, b, factor, max_iter, 1, frozen, st, err);
 }

@@ -50,6 +50,13 @@ typedef struct mdc_speedlimit_stats {
 int mdc_speed_limit(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b, double factor,
                     int max_iter, mdc_speedlimit_stats_t *st, mdc_error_t *err);
 
+/* The same for the legs' knees and ankles (the bones hip -> knee -> ankle smoothed, hips and
+ * everything else kept), after the foot solve: frames where frozen[g * 2 + side] is set
+ * (side 0 right, 1 left; (n, 2), NULL: none) are left alone, so a planted foot stays. */
+int mdc_speed_limit_legs(float *gen, int n, const mdc_motion_t *a, const mdc_motion_t *b,
+                         double factor, int max_iter, const unsigned char *frozen,
+                         mdc_speedlimit_stats_t *st, mdc_error_t *err);
+
 #ifdef __cplusplus
 }
 #endif

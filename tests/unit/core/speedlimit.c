@@ -162,9 +162,63 @@ static void test_pelvis_surge(void) {
     mdc_motion_free(a), mdc_motion_free(b);
 }
 
+/* The legs after the foot solve: the right knee and ankle kick 30 cm forwards in three
+ * frames. Under the cap after, lengths kept, hips and pelvis untouched; with every frame of
+ * that leg frozen (a planted foot), nothing moves. */
+static void test_leg_kick(void) {
+    const int n = 50, s0 = 20;
+    mdc_motion_t *a = still(20, 0), *b = still(20, 0);
+    float *gen = malloc(sizeof(float) * J3 * n), *orig = malloc(sizeof(float) * J3 * n);
+    for (int g = 0; g < n; g++) {
+        float *p = gen + (size_t) g * J3;
+        stand(p), forearm(p, 0);
+        double u = g < s0 ? 0 : g >= s0 + 3 ? 1 : (g - s0 + 1) / 4.0, th = 0.7 * u;
+        /* the whole leg turns about the hip by th (thigh and shin straight) */
+        const float *h = p + 3 * MDC_J_R_HIP;
+        for (int k = 0; k < 2; k++) {
+            float *q = p + 3 * (k ? MDC_J_R_ANKLE : MDC_J_R_KNEE);
+            double r = h[1] - q[1];
+            q[1] = (float) (h[1] - r * cos(th)), q[2] = (float) (h[2] + r * sin(th));
+        }
+    }
+    for (int t = 0; t < 20; t++)
+        memcpy(mdc_motion_at(b, t, 0), gen + (size_t) (n - 1) * J3, sizeof(float) * J3);
+    memcpy(orig, gen, sizeof(float) * J3 * n);
+    mdc_speedlimit_stats_t st;
+    mdc_error_t err = {{0}};
+    T_CHECK(mdc_speed_limit_legs(gen, n, a, b, 1.2, 64, NULL, &st, &err) == 0, "legs: %s", err.msg);
+    double worst = 0, worst0 = 0, worst_len = 0;
+    for (int g = 0; g + 1 < n; g++) {
+        const float *p = gen + (size_t) g * J3, *q = gen + (size_t) (g + 1) * J3;
+        const float *p0 = orig + (size_t) g * J3, *q0 = orig + (size_t) (g + 1) * J3;
+        worst = fmax(worst, fmax(step(p, q, MDC_J_R_KNEE), step(p, q, MDC_J_R_ANKLE)));
+        worst0 = fmax(worst0, fmax(step(p0, q0, MDC_J_R_KNEE), step(p0, q0, MDC_J_R_ANKLE)));
+        for (int j = 1; j < MDC_H36M_JOINTS; j++)
+            worst_len = fmax(worst_len, fabs(blen(p, j) - blen(p0, j)));
+        for (int j = 0; j < MDC_H36M_JOINTS; j++)
+            if (j != MDC_J_R_KNEE && j != MDC_J_R_ANKLE)
+                T_CHECK(!memcmp(p + 3 * j, p0 + 3 * j, sizeof(float) * 3), "frame %d joint %d", g,
+                        j);
+    }
+    printf("leg kick: %.2f m/s before, %.3f after (cap 1.2), %d passes, bone length error "
+           "%.2e m\n",
+           worst0, worst, st.passes, worst_len);
+    T_CHECK(worst0 > 2.0, "test input should kick (%.2f)", worst0);
+    T_CHECK(worst <= 1.2 * 1.0001, "leg still at %.3f m/s", worst);
+    T_CHECK(worst_len < 1e-5, "bone lengths changed by %.3g m", worst_len);
+    unsigned char *frozen = malloc((size_t) 2 * n);
+    for (int g = 0; g < n; g++) frozen[2 * g] = 1, frozen[2 * g + 1] = 0;
+    memcpy(gen, orig, sizeof(float) * J3 * n);
+    T_CHECK(mdc_speed_limit_legs(gen, n, a, b, 1.2, 64, frozen, &st, &err) == 0, "frozen");
+    T_CHECK(!memcmp(gen, orig, sizeof(float) * J3 * n), "a frozen leg moved");
+    free(frozen), free(gen), free(orig);
+    mdc_motion_free(a), mdc_motion_free(b);
+}
+
 int main(void) {
     T_RUN(test_burst_spread);
     T_RUN(test_pelvis_surge);
+    T_RUN(test_leg_kick);
     T_RUN(test_slow_untouched);
     return T_DONE();
 }
