@@ -24,7 +24,8 @@
  *
  * Noise draw order (one stream per job; the golden fixtures of tests/ref replay PyTorch's
  * noise through params.noise in exactly this order, with the sizes given):
- *   1. at mdc_job_new: the initial x ~ N(0, I), K*F values, row-major (k, f);
+ *   1. at mdc_job_new: the initial x ~ N(0, I), K*F values, row-major (k, f), then scaled
+ *      by params.temperature (1: unchanged);
  *   2. at each step, in sampler order (DDIM i = steps-1 .. 0, DDPM t = T-1 .. 0):
  *      a. z, K*F values, iff the update is stochastic and tp >= 0
  *         (DDIM: eta > 0; DDPM: always);
@@ -204,6 +205,7 @@ mdc_sample_params_t mdc_sample_default_params(void) {
     p.complete = 1;
     p.noise = NULL;
     p.noise_user = NULL;
+    p.temperature = 1.0;
     return p;
 }
 
@@ -286,6 +288,9 @@ int mdc_job_new(const mdc_schedule_t *s, const mdc_dct_t *dct, const mdc_task_t 
         return mdc_error_set(err, MDC_EINVAL, "job: unknown sampler %d (0 = DDIM, 1 = DDPM)",
                              params->sampler);
     }
+    if (!(params->temperature >= 0.0 && params->temperature <= 2.0))
+        return mdc_error_set(err, MDC_ERANGE, "job: temperature = %g, expected a value in [0, 2]",
+                             params->temperature);
     /* relax_steps >= total releases the relaxed entries at every step; not an error, so a
      * configured 20 still works with a 10-step sampler. */
     if (params->relax_steps < 0)
@@ -370,6 +375,8 @@ int mdc_job_new(const mdc_schedule_t *s, const mdc_dct_t *dct, const mdc_task_t 
         mdc_job_free(job);
         return mdc_error_set(err, rc, "job: the noise source failed drawing the initial x");
     }
+    if (params->temperature != 1.0)
+        for (size_t i = 0; i < nk; i++) job->x[i] = (float) (params->temperature * job->x[i]);
     *out = job;
     return MDC_OK;
 }

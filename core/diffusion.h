@@ -133,6 +133,12 @@ typedef struct mdc_sample_params {
      * clamped to what leaves every step a distinct level; 0 (default): even steps. */
     int front_steps;
     int front_level;
+    /* Sampling temperature: the initial x is drawn as temperature * N(0, I) (the draws
+     * themselves, their order and the per-step noise are unchanged). 1 (default here): the
+     * model's prior, the reference sampler; below 1 starts nearer the mode. The transitions'
+     * default is MDC_TRANSITION_TEMPERATURE (core/transition.h), chosen on the validation
+     * split. Range [0, 2]. */
+    double temperature;
 } mdc_sample_params_t;
 
 mdc_sample_params_t mdc_sample_default_params(void);

@@ -212,6 +212,7 @@ mdc_transition_params_t mdc_transition_default_params(void) {
     p.fut = 0;
     p.pad = MDC_PAD_BOTH_ENDS;
     p.sample = mdc_sample_default_params();
+    p.sample.temperature = MDC_TRANSITION_TEMPERATURE;
     p.seam_blend = 1;
     p.bone_fix = 1;
     p.foot_fix = 1;

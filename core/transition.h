@@ -118,6 +118,11 @@ mdc_transition_params_t mdc_transition_default_params(void);
  * "Early frames"). */
 #define MDC_EARLY_LEVEL 50
 
+/* The transitions' sampling temperature (sample.temperature: the initial noise's scale),
+ * chosen on the validation split (docs/RESULTS.md, "Sampling temperature"); the sampler's
+ * own default, 1, is the reference sampler the golden tests replay. */
+#define MDC_TRANSITION_TEMPERATURE 0.8
+
 typedef struct mdc_transition mdc_transition_t;
 
 /* Longest gap accepted, in frames at the model rate (60 s at 50 Hz). */

@@ -511,7 +511,7 @@ static void jstr(const char *key, const char *v) {
 
 static void print_json(const eval_t *e, const char *split, const char *scheme,
                        const char *sampler, int steps,
-                       double eta, uint64_t seed) {
+                       double eta, double temperature, uint64_t seed) {
     for (int mth = 0; mth < N_METHODS; mth++) {
         const score_t *s = &e->sc[mth];
         if (!s->run) continue;
@@ -522,10 +522,10 @@ static void print_json(const eval_t *e, const char *split, const char *scheme,
         jstr("split", split);
         jstr("split_scheme", scheme);
         printf("\"windows\": %d, \"samples\": %d, \"his\": %d, \"gap\": %d, \"fut\": %d, "
-               "\"sampler\": \"%s\", \"steps\": %d, \"eta\": %g, \"seed\": %llu, "
-               "\"rate\": %g, ",
+               "\"sampler\": \"%s\", \"steps\": %d, \"eta\": %g, \"temperature\": %g, "
+               "\"seed\": %llu, \"rate\": %g, ",
                e->n_win, mth == M_ZERO || mth == M_MODEL ? e->K : 1, e->his, e->gap, e->fut,
-               sampler, steps, eta, (unsigned long long) seed, e->rate);
+               sampler, steps, eta, temperature, (unsigned long long) seed, e->rate);
         if (e->early_steps > 0)
             printf("\"early_steps\": %d, \"early_frames\": %d, ", e->early_steps, e->early_frames);
         jnum("apd", o.apd, 0), jnum("ade", o.ade, 0), jnum("fde", o.fde, 0);
@@ -622,7 +622,7 @@ typedef struct opts {
     int n_data;
     long his, fut, samples, windows, stride, steps, seed, batch, threads;
     int sampler; /* mdc_sampler_kind_t */
-    double eta;
+    double eta, temperature;
     long gaps[MAX_GAPS];
     int n_gaps;
     int split; /* MDC_SPLIT_TRAIN, MDC_SPLIT_VAL, or 2 = all */
@@ -765,6 +765,10 @@ static const mdcc_opt_t options[] = {
     MDCC_CHOICE("--sampler", "--sampler NAME", "ddim (default) | ddpm", &opt.sampler, sampler_names,
                 sampler_values),
     MDCC_DOUBLE("--eta", "--eta E", "DDIM eta in [0, 1] (default 0)", &opt.eta, 0, 1),
+    MDCC_DOUBLE("--temperature", "--temperature T",
+                "scale of the initial noise in [0, 2] (default " MDCC_STR(
+                    MDC_TRANSITION_TEMPERATURE) "; 1: the model's prior)",
+                &opt.temperature, 0, 2),
     MDCC_INT64("--seed", "--seed S", "seed (default 0)", &opt.seed, 0, 0x7fffffffL),
     MDCC_FN("--split", "--split NAME", "val (default) | train | all", opt_split, NULL),
     MDCC_FN("--split-scheme", "--split-scheme S",
@@ -836,6 +840,7 @@ static const mdcc_opt_style_t style = {
 static int parse(int argc, char **argv, opts_t *o) {
     memset(&opt, 0, sizeof opt);
     opt.samples = 10, opt.steps = 50, opt.batch = 64, opt.split = MDC_SPLIT_VAL;
+    opt.temperature = MDC_TRANSITION_TEMPERATURE;
     opt.split_name = "val";
     opt.scheme = -1, opt.mm_stride = 2, opt.mm_blend = 10;
     for (int i = 1; i < argc; i++) {
@@ -1017,12 +1022,12 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
                 "%smdc eval: %s (%d features, %d Hz, %d-frame window), %s split (%s scheme): %d "
                 "windows of %d+%d+%d frames (of %ld that fit, stride %d) from %d of the %d clips "
                 "that fit (%d of %d clips too short: --list names them); K=%d, %s %ld steps "
-                "(eta %g), seed %ld, %d BLAS threads\n",
+                "(eta %g, temperature %g), seed %ld, %d BLAS threads\n",
                 not_first && !o->json ? "\n" : "", o->model, S->cfg->n_feat, S->cfg->rate_hz,
                 S->cfg->window, o->split_name, mdc_split_scheme_name(o->scheme), e.n_win, e.his,
                 e.gap, e.fut, n_all, S->stride, n_used, n_fit, S->n_clips - n_fit, S->n_clips, e.K,
-                o->sampler == MDC_SAMPLER_DDPM ? "DDPM" : "DDIM", o->steps, o->eta, o->seed,
-                S->threads);
+                o->sampler == MDC_SAMPLER_DDPM ? "DDPM" : "DDIM", o->steps, o->eta,
+                o->temperature, o->seed, S->threads);
     fflush(stdout);
 
     /* Methods. */
@@ -1064,6 +1069,7 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
     tp.sample.steps = (int) o->steps;
     tp.sample.sampler = o->sampler;
     tp.sample.eta = o->eta;
+    tp.sample.temperature = o->temperature;
     tp.sample.seed = (uint64_t) o->seed;
     tp.seam_blend = !o->no_blend;
     tp.bone_fix = !o->no_bone_fix;
@@ -1093,7 +1099,7 @@ static int eval_gap(const setup_t *S, int gap, int not_first, sweep_row_t *row) 
     if (o->json)
         print_json(&e, o->split_name, mdc_split_scheme_name(o->scheme),
                    o->sampler == MDC_SAMPLER_DDPM ? "ddpm" : "ddim",
-                   (int) o->steps, o->eta, (uint64_t) o->seed);
+                   (int) o->steps, o->eta, o->temperature, (uint64_t) o->seed);
     else
         print_tables(&e);
     if (o->csv || o->by_action) {
@@ -1359,6 +1365,7 @@ static int run(int argc, char **argv) {
         mdc_transition_params_t rtp = mdc_transition_default_params();
         rtp.gap = (int) o.gaps[0], rtp.his = S.his, rtp.fut = S.fut;
         rtp.sample.steps = (int) o.steps, rtp.sample.sampler = o.sampler, rtp.sample.eta = o.eta;
+        rtp.sample.temperature = o.temperature;
         rtp.sample.seed = (uint64_t) o.seed;
         rtp.seam_blend = !o.no_blend, rtp.bone_fix = !o.no_bone_fix;
         rtp.foot_fix = !o.no_foot_fix;

@@ -47,6 +47,10 @@ void mdc_cli_sample_rows(mdc_cli_sample_rows_t *r, mdc_transition_params_t *p, i
         MDCC_CHOICE("--sampler", "--sampler NAME", "ddim (default) | ddpm", &p->sample.sampler,
                     sampler_names, sampler_values),
         MDCC_DOUBLE("--eta", "--eta E", "DDIM eta in [0, 1] (default 0)", &p->sample.eta, 0, 1),
+        MDCC_DOUBLE("--temperature", "--temperature T",
+                    "scale of the initial noise in [0, 2] (default " MDCC_STR(
+                        MDC_TRANSITION_TEMPERATURE) "; 1: the model's prior)",
+                    &p->sample.temperature, 0, 2),
         MDCC_INT64("--seed", "--seed S", "seed (default 0)", &p->sample.seed, 0, 0x7fffffffL),
         MDCC_CHOICE("--pad", "--pad NAME", "both (default) | last | repeat | zero | linear",
                     &p->pad, pad_names, pad_values),

@@ -9,7 +9,8 @@
  *                          MDC_CLI_SAMPLE_GROUP(sr), ... };
  *
  * Flags: --samples K (1..max_samples; parsed, not listed: each command says what its samples
- * are), --steps S, --seed S, --eta E, --sampler ddim|ddpm, --pad both|last|repeat|zero|linear,
+ * are), --steps S, --seed S, --eta E, --temperature T, --sampler ddim|ddpm,
+ * --pad both|last|repeat|zero|linear,
  * --his H, --fut F, --no-blend, --no-bone-fix, --no-foot-fix, --no-limits, --foot-off STAGE
  * (process-wide: mdc_footfix_set_default_params). The group has no
  * style of its own: its messages read "mdc CMD: --steps ..." in the command's style.
@@ -21,7 +22,7 @@
 #include "transition.h"
 
 typedef struct mdc_cli_sample_rows {
-    mdcc_opt_t rows[13];
+    mdcc_opt_t rows[14];
 } mdc_cli_sample_rows_t;
 /* Fills the rows, pointing into *p (which must outlive parsing); --samples K in
  * [1, max_samples]. */

@@ -274,10 +274,11 @@ check "motion matching takes the foot solve (--no-foot-fix changes its row)" \
     "[[ -s $tmp/mm_on && -s $tmp/mm_off ]] && ! cmp -s $tmp/mm_on $tmp/mm_off"
 
 # Pose limits (core/poselimits.h) are on by default, as in mdc complete: the untrained model's
-# knees bend backwards and its elbows fold only with --no-limits.
+# knees bend backwards and its elbows fold only with --no-limits (at temperature 1: from the
+# default 0.8's smaller start its elbows stay open, so there would be nothing to limit).
 for lim in on off; do
     mdc eval --model "$tmp/tiny.safetensors" --data "$a" --data "$b" --data "$c" --split all \
-        --gap 9 --samples 1 --steps 2 --windows 6 --no-zero --json --quiet \
+        --gap 9 --samples 1 --steps 2 --windows 6 --no-zero --json --quiet --temperature 1 \
         $([[ $lim == off ]] && echo --no-limits) 2>/dev/null | grep '"model ' >"$tmp/lim_$lim"
 done
 $py - "$tmp/lim_on" "$tmp/lim_off" >"$tmp/lim" 2>&1 <<'EOF'
