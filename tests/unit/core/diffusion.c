@@ -3,6 +3,7 @@
  * the batched driver on a tiny real model. The fake denoisers go through the job API, so only
  * the last test needs core/model.c. */
 #include "diffusion.h"
+#include "transition.h"
 #include "testutil.h"
 
 #include <math.h>
@@ -14,8 +15,7 @@ void mdc__completion_mix(const mdc_dct_t *dct, size_t n_feat, const float *mask,
 
 /* ------------------------------------------------------------------ helpers */
 
-typedef void (*denoise_fn)(void *u, const float *x, int t, const float *cond, float *eps,
-                           size_t n);
+typedef void (*denoise_fn)(void *u, const float *x, int t, const float *cond, float *eps, size_t n);
 
 /* Drives one job to the end with a fake denoiser. */
 static int run_job(mdc_job_t *job, denoise_fn f, void *u, size_t n) {
@@ -32,8 +32,7 @@ static int run_job(mdc_job_t *job, denoise_fn f, void *u, size_t n) {
 /* A smooth, mildly non-linear denoiser that depends on x, t and the condition. With a
  * schedule in u it behaves like a trained network (the exact noise estimate for data
  * N(0, 0.25), see gauss_denoiser, plus non-linear terms), so magnitudes stay realistic. */
-static void fake_denoiser(void *u, const float *x, int t, const float *cond, float *eps,
-                          size_t n) {
+static void fake_denoiser(void *u, const float *x, int t, const float *cond, float *eps, size_t n) {
     const mdc_schedule_t *s = u;
     double a = s ? s->alpha_bar[t] : 0.0, c = s ? sqrt(1 - a) / (0.25 * a + 1 - a) : 0.0;
     for (size_t e = 0; e < n; e++)
@@ -92,7 +91,7 @@ typedef struct {
     int complete, use_cond;
     const float *mask, *relax; /* (W, F); relax may be NULL */
     int relax_steps;
-    const float *padded;       /* (W, F) */
+    const float *padded; /* (W, F) */
 } ref_cfg_t;
 
 static size_t ref_sample(const ref_cfg_t *c, const float *noise, denoise_fn f, void *u,
@@ -143,7 +142,8 @@ static size_t ref_sample(const ref_cfg_t *c, const float *noise, denoise_fn f, v
             if (tp >= 0) used += nk;
             for (size_t e = 0; e < nk; e++) {
                 double x0 = (xf[e] - sqrt(1 - at) * eps[e]) / sqrt(at);
-                double mean = sqrt(ap) * beta / (1 - at) * x0 + sqrt(1 - beta) * (1 - ap) / (1 - at) * xf[e];
+                double mean =
+                    sqrt(ap) * beta / (1 - at) * x0 + sqrt(1 - beta) * (1 - ap) / (1 - at) * xf[e];
                 x[e] = mean + (tp >= 0 ? sqrt(beta * (1 - ap) / (1 - at)) * z[e] : 0);
             }
         }
@@ -201,11 +201,11 @@ static void test_padding_hand_made(void) {
     task.known[0 * 3 + 2] = 1, task.known[9 * 3 + 2] = 5;
     task.mask[0 * 3 + 2] = task.mask[9 * 3 + 2] = 1;
     static const float want0[5][10] = {
-        {0, 0, 10, 20, 0, 0, 0, 30, 0, 0},                 /* zero */
-        {20, 30, 10, 20, 30, 10, 20, 30, 10, 20},          /* repeat, period 3 from frame 2 */
-        {10, 10, 10, 20, 20, 20, 20, 30, 30, 30},          /* last */
-        {10, 10, 10, 20, 20, 20, 30, 30, 30, 30},          /* both: frame 5 ties -> earlier */
-        {10, 10, 10, 20, 22.5f, 25, 27.5f, 30, 30, 30},    /* linear, held outside */
+        {0, 0, 10, 20, 0, 0, 0, 30, 0, 0},              /* zero */
+        {20, 30, 10, 20, 30, 10, 20, 30, 10, 20},       /* repeat, period 3 from frame 2 */
+        {10, 10, 10, 20, 20, 20, 20, 30, 30, 30},       /* last */
+        {10, 10, 10, 20, 20, 20, 30, 30, 30, 30},       /* both: frame 5 ties -> earlier */
+        {10, 10, 10, 20, 22.5f, 25, 27.5f, 30, 30, 30}, /* linear, held outside */
     };
     static const float want2[5][10] = {
         {1, 0, 0, 0, 0, 0, 0, 0, 0, 5},
@@ -384,9 +384,8 @@ static void replay_case(const char *name, int T, int sampler, int steps, double 
         T_CHECK(run_job(job, fake_denoiser, &s, nk) == 0, "%s: run", name);
         float padded[24 * 3];
         mdc_task_padded(&task, padded);
-        ref_cfg_t c = {&s,      W,        K,          F,           sampler,    steps,
-                       eta,     complete, use_cond,   task.mask,   task.relax, relax_steps,
-                       padded};
+        ref_cfg_t c = {&s,       W,        K,         F,          sampler,     steps, eta,
+                       complete, use_cond, task.mask, task.relax, relax_steps, padded};
         double xr[8 * 3];
         size_t used = ref_sample(&c, rec.vals, fake_denoiser, &s, xr);
         double worst = 0, scale = 0;
@@ -409,12 +408,17 @@ static void replay_case(const char *name, int T, int sampler, int steps, double 
 }
 
 static void test_replay_against_reference(void) {
-    replay_case("ddim 10 eta0 complete", 1000, MDC_SAMPLER_DDIM, 10, 0.0, 1, 1, 0, MDC_PAD_BOTH_ENDS);
-    replay_case("ddim 100 eta0 complete", 1000, MDC_SAMPLER_DDIM, 100, 0.0, 1, 1, 0, MDC_PAD_LINEAR);
-    replay_case("ddim 37 eta0.5 relax 5", 1000, MDC_SAMPLER_DDIM, 37, 0.5, 1, 0, 5, MDC_PAD_LAST_FRAME);
+    replay_case("ddim 10 eta0 complete", 1000, MDC_SAMPLER_DDIM, 10, 0.0, 1, 1, 0,
+                MDC_PAD_BOTH_ENDS);
+    replay_case("ddim 100 eta0 complete", 1000, MDC_SAMPLER_DDIM, 100, 0.0, 1, 1, 0,
+                MDC_PAD_LINEAR);
+    replay_case("ddim 37 eta0.5 relax 5", 1000, MDC_SAMPLER_DDIM, 37, 0.5, 1, 0, 5,
+                MDC_PAD_LAST_FRAME);
     replay_case("ddim 13 eta1 no complete", 1000, MDC_SAMPLER_DDIM, 13, 1.0, 0, 1, 0, MDC_PAD_ZERO);
-    replay_case("ddim T=50 all steps eta0.3", 50, MDC_SAMPLER_DDIM, 50, 0.3, 1, 1, 0, MDC_PAD_REPEAT);
-    replay_case("ddpm T=60 complete relax", 60, MDC_SAMPLER_DDPM, 0, 0.0, 1, 1, 7, MDC_PAD_BOTH_ENDS);
+    replay_case("ddim T=50 all steps eta0.3", 50, MDC_SAMPLER_DDIM, 50, 0.3, 1, 1, 0,
+                MDC_PAD_REPEAT);
+    replay_case("ddpm T=60 complete relax", 60, MDC_SAMPLER_DDPM, 0, 0.0, 1, 1, 7,
+                MDC_PAD_BOTH_ENDS);
     replay_case("ddpm T=40 plain", 40, MDC_SAMPLER_DDPM, 0, 0.0, 0, 0, 0, MDC_PAD_BOTH_ENDS);
 }
 
@@ -473,8 +477,8 @@ static void test_oracle_ddim(void) {
             worst = fmax(worst, fabs(x[e] - want));
             dev = fmax(dev, fabs(x[e] - x0[e]));
         }
-        printf("  steps %4d eta %.1f: |x - expected| = %.3g, |x - x0| = %.3g\n", steps, eta,
-               worst, dev);
+        printf("  steps %4d eta %.1f: |x - expected| = %.3g, |x - x0| = %.3g\n", steps, eta, worst,
+               dev);
         T_CHECK(worst < 1e-4, "steps %d: worst %g", steps, worst);
         if (steps == 1000) T_CHECK(dev < 1e-4, "steps = T must land on x0: %g", dev);
         mdc_job_free(job);
@@ -606,8 +610,8 @@ static void order_case(const char *name, int T, int sampler, int steps, double e
     for (int c = 0; c < rec.n_calls && c < 4096; c++) bad += rec.sizes[c] != (size_t) K * F;
     printf("  %-32s %4d calls of K*F = %d values (want %d)\n", name, rec.n_calls, K * F,
            want_calls);
-    T_CHECK(rec.n_calls == want_calls && bad == 0, "%s: %d calls, %d bad sizes", name,
-            rec.n_calls, bad);
+    T_CHECK(rec.n_calls == want_calls && bad == 0, "%s: %d calls, %d bad sizes", name, rec.n_calls,
+            bad);
     mdc_job_free(job);
     free(rec.vals);
     mdc_task_close(&task);
@@ -648,8 +652,7 @@ static void test_noise_order(void) {
     T_CHECK(mdc_job_new(&s, &dct, &task, &sp, &job, &err) == 0, "job");
     int rc = run_job(job, fake_denoiser, NULL, (size_t) K * F);
     T_CHECK(rc == MDC_EIO, "failing source mid-run gave %d", rc);
-    T_CHECK(mdc_job_steps_done(job) == 2 && mdc_job_done(job), "done %d",
-            mdc_job_steps_done(job));
+    T_CHECK(mdc_job_steps_done(job) == 2 && mdc_job_done(job), "done %d", mdc_job_steps_done(job));
     float eps[12] = {0};
     T_CHECK(mdc_job_step(job, eps) == MDC_EIO, "a failed job keeps failing");
     mdc_job_free(job);
@@ -893,6 +896,59 @@ static void test_job_api(void) {
     mdc_schedule_close(&s);
 }
 
+/* Temperature scales the initial x and nothing else: same seed, x0 = t * x0 at t = 1 bit for
+ * bit in float, the same draws afterwards (so a job at t = 1 is the reference sampler), and a
+ * value outside [0, 2] is refused by name. */
+static void test_temperature(void) {
+    const int W = 24, K = 8, F = 3;
+    const size_t nk = (size_t) K * F;
+    mdc_schedule_t s;
+    mdc_schedule_init(&s, MDC_SCHED_COSINE, 1000, NULL);
+    mdc_dct_t dct;
+    mdc_dct_init(&dct, W, K);
+    mdc_task_t task;
+    make_task(&task, W, F, K, 6, 4);
+    mdc_sample_params_t sp = mdc_sample_default_params();
+    T_CHECK(sp.temperature == 1.0, "the sampler's default temperature is 1 (%g)", sp.temperature);
+    sp.steps = 10, sp.seed = 5;
+    mdc_job_t *ref = NULL, *cold = NULL;
+    T_CHECK(mdc_job_new(&s, &dct, &task, &sp, &ref, NULL) == 0, "job at 1");
+    sp.temperature = 0.5;
+    T_CHECK(mdc_job_new(&s, &dct, &task, &sp, &cold, NULL) == 0, "job at 0.5");
+    if (ref && cold) {
+        int same = 1, moved = 0;
+        for (size_t i = 0; i < nk; i++) {
+            same &= mdc_job_x(cold)[i] == (float) (0.5 * mdc_job_x(ref)[i]);
+            moved |= mdc_job_x(ref)[i] != 0.0f;
+        }
+        T_CHECK(same && moved, "x at 0.5 is half of x at 1");
+        /* one step of each with the same eps: they differ (the start differs) but stay finite */
+        float eps[8 * 3];
+        for (size_t i = 0; i < nk; i++) eps[i] = 0.1f;
+        T_CHECK(mdc_job_step(ref, eps) == 0 && mdc_job_step(cold, eps) == 0, "steps");
+        T_CHECK(max_abs_diff_f(mdc_job_x(ref), mdc_job_x(cold), nk) > 0, "different starts");
+    }
+    mdc_job_free(ref);
+    mdc_job_free(cold);
+    const double bad[] = {-0.1, 2.5, NAN};
+    for (int i = 0; i < 3; i++) {
+        sp.temperature = bad[i];
+        mdc_job_t *j = NULL;
+        mdc_error_t err;
+        int rc = mdc_job_new(&s, &dct, &task, &sp, &j, &err);
+        T_CHECK(rc == MDC_ERANGE && !j && strstr(err.msg, "temperature"), "temperature %g: rc %d",
+                bad[i], rc);
+        if (rc == MDC_ERANGE && i == 1) printf("  %s\n", err.msg);
+        mdc_job_free(j);
+    }
+    mdc_transition_params_t tp = mdc_transition_default_params();
+    T_CHECK(tp.sample.temperature == MDC_TRANSITION_TEMPERATURE, "transitions default to %g",
+            MDC_TRANSITION_TEMPERATURE);
+    mdc_task_close(&task);
+    mdc_dct_close(&dct);
+    mdc_schedule_close(&s);
+}
+
 static void test_relax_switch(void) {
     /* relax_steps = 0 ignores task.relax (identical bits to no relax); relax_steps > 0 changes
      * the sample, and only the final steps: the first (steps - relax_steps) steps agree bit
@@ -1109,7 +1165,8 @@ static void test_sample_jobs_batching(void) {
     }
     double dm = max_abs_diff_f(mdc_job_x(manual), mdc_job_x(alone[0]), nk);
     double dj = max_abs_diff_f(mdc_job_x(alone[0]), mdc_job_x(alone[2]), nk);
-    printf("  batched vs one at a time: worst relative %.3g; manual loop vs alone: %.3g; two seeds differ "
+    printf("  batched vs one at a time: worst relative %.3g; manual loop vs alone: %.3g; two seeds "
+           "differ "
            "by %.3g\n",
            worst, dm, dj);
     T_CHECK(worst < 1e-5 && dm < 1e-5, "batched %g manual %g", worst, dm);
@@ -1127,10 +1184,10 @@ static void test_sample_jobs_batching(void) {
     rc = mdc_sample_jobs(m, ctx2, more, NJ, on_progress, on_cancel, &cc, &err);
     int done = 0;
     for (int j = 0; j < NJ; j++) done += mdc_job_steps_done(more[j]);
-    printf("  cancel after 3: %s (%s), %d progress calls, %d job-steps done\n",
-           mdc_status_name(rc), err.msg, cc.n_progress, done);
-    T_CHECK(rc == MDC_ECANCELED && cc.n_progress == 3 && done == 6, "cancel: rc %d, %d calls",
-            rc, cc.n_progress);
+    printf("  cancel after 3: %s (%s), %d progress calls, %d job-steps done\n", mdc_status_name(rc),
+           err.msg, cc.n_progress, done);
+    T_CHECK(rc == MDC_ECANCELED && cc.n_progress == 3 && done == 6, "cancel: rc %d, %d calls", rc,
+            cc.n_progress);
     /* the cancelled jobs can be resumed to completion */
     T_CHECK(mdc_sample_jobs(m, ctx2, more, NJ, NULL, NULL, NULL, &err) == 0, "resume");
 
@@ -1189,6 +1246,7 @@ int main(void) {
     T_RUN(test_ddpm_equals_ddim_eta1_full_grid);
     T_RUN(test_gaussian_data);
     T_RUN(test_job_api);
+    T_RUN(test_temperature);
     T_RUN(test_relax_switch);
     T_RUN(test_validation);
     T_RUN(test_sample_jobs_batching);
