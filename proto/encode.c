@@ -482,6 +482,7 @@ int mdc_proto_encode_request(mdc_proto_buf_t *b, int type, const char *id,
         (complete && r->n_clips != 2) || r->n_imu < 0 || (r->n_imu && !r->imu) || r->sampler < 0 ||
         r->sampler > 1 || r->padding < 0 || r->padding > 4 || r->encoding < 0 || r->encoding > 1 ||
         !isfinite(r->eta) || !isfinite(r->deadline_ms) || r->output < 0 || r->output > 2 ||
+        !(r->temperature == -1 || (r->temperature >= 0 && r->temperature <= 2)) ||
         r->early_steps < 0 || r->early_frames < 0 || (r->early_steps > 0) != (r->early_frames > 0))
         return MDC_PROTO_ERANGE;
     for (int i = 0; i < r->n_clips; i++) {
@@ -537,6 +538,7 @@ int mdc_proto_encode_request(mdc_proto_buf_t *b, int type, const char *id,
     w_kint(b, "samples", r->samples);
     w_kint(b, "steps", r->steps);
     w_kdbl(b, "eta", r->eta);
+    if (r->temperature >= 0) w_kdbl(b, "temperature", r->temperature);
     if (r->has_seed) w_seed(b, "seed", r->seed);
     w_kstr(b, "sampler", mdc_proto_sampler_name(r->sampler));
     w_kstr(b, "padding", mdc_proto_pad_name(r->padding));

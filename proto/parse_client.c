@@ -18,7 +18,7 @@
 static const char *const samplers[] = {"ddim", "ddpm"};
 static const char *const paddings[] = {"zero", "repeat", "last", "both", "linear"};
 static const char *const encodings[] = {"json", "binary"};
-static const char *const places[] = {"align", "translate", "none"}; /* mdc_proto_place_t */
+static const char *const places[] = {"align", "translate", "none"};      /* mdc_proto_place_t */
 static const char *const outputs[] = {"positions", "rotations", "both"}; /* mdc_proto_output_t */
 
 #define NELEM(a) ((int) (sizeof(a) / sizeof((a)[0])))
@@ -195,6 +195,7 @@ static int parse_common(mdc__pctx_t *c, const cJSON *obj, mdc_proto_request_t *r
     if ((rc = mdc__get_int(c, obj, "steps", 0, 1, L->max_steps, dsteps, &v)) < 0) return rc;
     r->steps = (int) v;
     if ((rc = mdc__get_num(c, obj, "eta", 0, 0.0, 1.0, 0.0, &r->eta)) < 0 ||
+        (rc = mdc__get_num(c, obj, "temperature", 0, 0.0, 2.0, -1.0, &r->temperature)) < 0 ||
         (rc = mdc__get_seed(c, obj, "seed", &r->has_seed, &r->seed)) < 0 ||
         (rc = mdc__get_enum(c, obj, "sampler", samplers, NELEM(samplers), 0, &r->sampler)) < 0 ||
         (rc = mdc__get_enum(c, obj, "padding", paddings, NELEM(paddings), MDC_PROTO_PAD_BOTH,
@@ -307,11 +308,11 @@ static int parse_request(mdc__pctx_t *c, const cJSON *obj, int type, mdc_proto_r
     static const char *const complete_fields[] = {
         "type",     "id",    "clip_a",  "clip_b",  "gap",       "samples",   "steps",
         "eta",      "seed",  "sampler", "padding", "context_a", "context_b", "deadline_ms",
-        "encoding", "chunk", "imu",     "output",  "contacts",  "early"};
+        "encoding", "chunk", "imu",     "output",  "contacts",  "early",     "temperature"};
     static const char *const compose_fields[] = {
         "type",  "id",      "clips",   "gaps",      "samples",   "steps",       "eta",
         "seed",  "sampler", "padding", "context_a", "context_b", "deadline_ms", "encoding",
-        "chunk", "imu",     "place",   "output",    "contacts",  "early"};
+        "chunk", "imu",     "place",   "output",    "contacts",  "early",       "temperature"};
     const mdc_proto_limits_t *L = c->lim;
     int rc = type == MDC_PROTO_T_COMPLETE
                  ? mdc__check_fields(c, obj, complete_fields, NELEM(complete_fields))
@@ -411,8 +412,8 @@ static int parse_request(mdc__pctx_t *c, const cJSON *obj, int type, mdc_proto_r
         }
     int rot = r->clips[0].n_rig_joints > 0;
     if ((rc = mdc__get_enum(c, obj, "output", outputs, NELEM(outputs),
-                            rot ? MDC_PROTO_OUT_ROTATIONS : MDC_PROTO_OUT_POSITIONS,
-                            &r->output)) < 0 ||
+                            rot ? MDC_PROTO_OUT_ROTATIONS : MDC_PROTO_OUT_POSITIONS, &r->output)) <
+            0 ||
         (rc = mdc__get_bool(c, obj, "contacts", 0, 0, &r->contacts)) < 0)
         return rc;
     if (!rot && r->output != MDC_PROTO_OUT_POSITIONS) {

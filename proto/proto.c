@@ -79,8 +79,8 @@ int mdc_proto_code_parse(const char *wire) {
 }
 
 static const char *const type_names[] = {
-    "none",     "hello",    "complete", "compose", "cancel", "status",
-    "accepted", "progress", "frames",   "imu",     "done",   "error",  "rig",
+    "none",     "hello",  "complete", "compose", "cancel", "status", "accepted",
+    "progress", "frames", "imu",      "done",    "error",  "rig",
 };
 
 const char *mdc_proto_type_name(int type) {
@@ -140,6 +140,7 @@ mdc_proto_request_t mdc_proto_request_defaults(const mdc_proto_limits_t *lim) {
     r.sampler = MDC_PROTO_SAMPLER_DDIM;
     r.padding = MDC_PROTO_PAD_BOTH;
     r.encoding = MDC_PROTO_ENC_JSON;
+    r.temperature = -1;
     return r;
 }
 

@@ -108,9 +108,9 @@ int mdc_proto_segment_index(const char *name);
     X(EINTERNAL, -17, "internal", "server-side failure (out of memory, model error)")              \
     X(EBAD_BINARY, -18, "bad_binary", "a binary message is malformed")                             \
     X(ELIMIT, -19, "limit", "per-connection limit reached (requests in flight, output)")           \
-    X(EMODEL_FAULT, -20, "model_fault", "the model produced NaN or Inf while sampling")        \
-    X(EBAD_RIG, -21, "bad_rig", "a rig declaration that cannot be used (tree, names, mapping)")   \
-    X(ERIG_CONFLICT, -22, "rig_conflict", "a second, different rig on the same connection")     \
+    X(EMODEL_FAULT, -20, "model_fault", "the model produced NaN or Inf while sampling")            \
+    X(EBAD_RIG, -21, "bad_rig", "a rig declaration that cannot be used (tree, names, mapping)")    \
+    X(ERIG_CONFLICT, -22, "rig_conflict", "a second, different rig on the same connection")        \
     X(ENO_RIG, -23, "no_rig", "rotation clips on a connection that declared no rig")
 
 typedef enum mdc_proto_code {
@@ -293,6 +293,8 @@ typedef struct mdc_proto_request {
                                 * early_frames gap frames after this many sampler steps;
                                 * 0 (default) = off, both 0 */
     int early_frames;
+    double temperature; /* minor 5: sampling temperature, 0..2 (the initial noise's
+                         * scale); -1 (default): absent, the server's own */
 } mdc_proto_request_t;
 
 /* The early frames `"early": true` asks for, given the request's steps and gap: the steps
@@ -312,8 +314,8 @@ const char *mdc_proto_output_name(int o); /* "positions", "rotations", "both" */
 
 /* ------------------------------------------------------------------ rigs (minor 3) */
 
-#define MDC_PROTO_RIG_MAX_JOINTS 256 /* joints of a declared rig (End Sites not counted) */
-#define MDC_PROTO_RIG_NAME_MAX   63  /* bytes of a rig joint name */
+#define MDC_PROTO_RIG_MAX_JOINTS 256  /* joints of a declared rig (End Sites not counted) */
+#define MDC_PROTO_RIG_NAME_MAX   63   /* bytes of a rig joint name */
 #define MDC_PROTO_RIG_QUAT_TOL   1e-3 /* | |q| - 1 | allowed for a rotation quaternion */
 
 /* Euler orders of a rig joint (R = R_a R_b R_c, as BVH channels compose). */
@@ -334,11 +336,11 @@ typedef struct mdc_proto_rig {
     char *bvh;
     size_t bvh_len;
     int n_joints;
-    mdc_proto_rig_joint_t *joints; /* (n_joints) declared order */
+    mdc_proto_rig_joint_t *joints;               /* (n_joints) declared order */
     char root_joint[MDC_PROTO_RIG_NAME_MAX + 1]; /* "" = the root */
-    int units;                     /* -1 inferred, else 0 m, 1 cm, 2 mm, 3 in */
+    int units;                                   /* -1 inferred, else 0 m, 1 cm, 2 mm, 3 in */
     int has_pose;
-    float *pose_rot;               /* (n_joints, 4) normalised, when has_pose */
+    float *pose_rot; /* (n_joints, 4) normalised, when has_pose */
     float pose_root[3];
 } mdc_proto_rig_t;
 
@@ -420,10 +422,10 @@ typedef struct mdc_proto_frames {
     int sample;
     int first, count;
     double rate;
-    const float *data; /* borrowed when encoding; owned by the smsg when decoded */
-    int n_rig_joints;          /* 0: no rotations */
-    const float *rotations;    /* (count, n_rig_joints, 4) w x y z */
-    const float *root;         /* (count, 3) rig units */
+    const float *data;             /* borrowed when encoding; owned by the smsg when decoded */
+    int n_rig_joints;              /* 0: no rotations */
+    const float *rotations;        /* (count, n_rig_joints, 4) w x y z */
+    const float *root;             /* (count, 3) rig units */
     const unsigned char *contacts; /* (count) or NULL */
 } mdc_proto_frames_t;
 
@@ -492,10 +494,10 @@ typedef struct mdc_proto_done {
 
 /* One of the 17 joints' mapping onto a rig, in the rig reply. */
 typedef struct mdc_proto_rig_rule {
-    char rule[8];                                 /* "joint", "mean", "offset", "lerp" */
-    int n_from;                                   /* 0..8 */
-    char from[8][MDC_PROTO_RIG_NAME_MAX + 1];    /* rig joints it is computed from */
-    char why[256];                                /* the mapper's reason */
+    char rule[8];                             /* "joint", "mean", "offset", "lerp" */
+    int n_from;                               /* 0..8 */
+    char from[8][MDC_PROTO_RIG_NAME_MAX + 1]; /* rig joints it is computed from */
+    char why[256];                            /* the mapper's reason */
 } mdc_proto_rig_rule_t;
 
 /* The server's answer to a rig declaration. */
@@ -504,12 +506,12 @@ typedef struct mdc_proto_rig_reply {
     const char (*names)[MDC_PROTO_RIG_NAME_MAX + 1]; /* (n_joints) rig order */
     const int *parents;                              /* (n_joints), -1 for the root */
     char root_joint[MDC_PROTO_RIG_NAME_MAX + 1];
-    double scale;                                    /* rig units -> metres */
+    double scale; /* rig units -> metres */
     char units[128], up[128], facing[256], family[128];
-    int n_mapping;                                   /* 17 from a server (fewer tolerated) */
-    mdc_proto_rig_rule_t mapping[MDC_PROTO_JOINTS];  /* protocol joint order */
+    int n_mapping;                                  /* 17 from a server (fewer tolerated) */
+    mdc_proto_rig_rule_t mapping[MDC_PROTO_JOINTS]; /* protocol joint order */
     int n_unmapped;
-    const int *unmapped;                             /* (n_unmapped) indices into names */
+    const int *unmapped; /* (n_unmapped) indices into names */
 } mdc_proto_rig_reply_t;
 
 typedef enum mdc_proto_req_state_kind {
@@ -552,7 +554,7 @@ typedef struct mdc_proto_smsg {
     mdc_proto_err_t error; /* type ERROR: code, id, msg as sent */
     mdc_proto_status_reply_t status;
     mdc_proto_rig_reply_t rig; /* type RIG */
-    void *own_[6]; /* internal: allocations behind the const pointers above */
+    void *own_[6];             /* internal: allocations behind the const pointers above */
 } mdc_proto_smsg_t;
 
 /* Parses one server text message (for clients). Same strictness as parse_client, except that

@@ -100,7 +100,7 @@ struct srv_sched {
     pthread_cond_t wake;
     srv_request_t *q_head, *q_tail; /* pending FIFO */
     int q_len;
-    srv_request_t *active;          /* registry of admitted requests (doubly linked) */
+    srv_request_t *active; /* registry of admitted requests (doubly linked) */
     int n_active;
     srv_model_t *model;
     unsigned model_swaps; /* srv_sched_set_model calls */
@@ -111,8 +111,14 @@ struct srv_sched {
 };
 
 static void q_unlink(srv_sched_t *s, srv_request_t *r) {
-    if (r->prev) r->prev->next = r->next; else s->q_head = r->next;
-    if (r->next) r->next->prev = r->prev; else s->q_tail = r->prev;
+    if (r->prev)
+        r->prev->next = r->next;
+    else
+        s->q_head = r->next;
+    if (r->next)
+        r->next->prev = r->prev;
+    else
+        s->q_tail = r->prev;
     r->next = r->prev = NULL;
     s->q_len--;
     srv_metrics_gauge_add(SRV_G_QUEUE, -1);
@@ -128,7 +134,10 @@ static void active_link(srv_sched_t *s, srv_request_t *r) {
 }
 
 static void active_unlink(srv_sched_t *s, srv_request_t *r) {
-    if (r->prev) r->prev->next = r->next; else s->active = r->next;
+    if (r->prev)
+        r->prev->next = r->next;
+    else
+        s->active = r->next;
     if (r->next) r->next->prev = r->prev;
     r->next = r->prev = NULL;
     s->n_active--;
@@ -136,8 +145,10 @@ static void active_unlink(srv_sched_t *s, srv_request_t *r) {
 }
 
 static void emit(srv_sched_t *s, srv_msg_t *m) {
-    if (m) srv_outq_push(s->out, m);
-    else srv_log(SRV_LOG_ERROR, "out of memory encoding a message", NULL);
+    if (m)
+        srv_outq_push(s->out, m);
+    else
+        srv_log(SRV_LOG_ERROR, "out of memory encoding a message", NULL);
 }
 
 /* Ends a request that is no longer linked anywhere: one final error (none after a
@@ -155,12 +166,11 @@ static void end_request_code(srv_sched_t *s, srv_request_t *r, int outcome, int 
     srv_metrics_request_outcome(outcome);
     srv_metrics_observe(SRV_H_TOTAL, srv_now() - r->t_recv);
     char q[96];
-    srv_log(outcome == SRV_OUT_FAILED || outcome == SRV_OUT_MODEL_FAULT ? SRV_LOG_ERROR
-                                                                        : SRV_LOG_INFO,
-            "request ended",
-            "conn=%llu req=%s outcome=%s reason=%s", (unsigned long long) r->conn_id,
-            srv_log_quote(q, sizeof q, r->id, strlen(r->id), 60), srv_outcome_name(outcome),
-            srv_log_quote((char[256]){0}, 256, message, strlen(message), 200));
+    srv_log(
+        outcome == SRV_OUT_FAILED || outcome == SRV_OUT_MODEL_FAULT ? SRV_LOG_ERROR : SRV_LOG_INFO,
+        "request ended", "conn=%llu req=%s outcome=%s reason=%s", (unsigned long long) r->conn_id,
+        srv_log_quote(q, sizeof q, r->id, strlen(r->id), 60), srv_outcome_name(outcome),
+        srv_log_quote((char[256]){0}, 256, message, strlen(message), 200));
     srv_request_free(r);
 }
 
@@ -170,14 +180,19 @@ static void end_request(srv_sched_t *s, srv_request_t *r, int outcome, const cha
 
 static const char *outcome_message(int outcome) {
     switch (outcome) {
-    case SRV_OUT_CANCELLED: return "cancelled by the client";
-    case SRV_OUT_DEADLINE: return "the request's deadline passed before it finished";
-    case SRV_OUT_SHUTDOWN: return "the server is shutting down; retry on another instance";
-    case SRV_OUT_DISCONNECTED: return "connection closed";
+    case SRV_OUT_CANCELLED:
+        return "cancelled by the client";
+    case SRV_OUT_DEADLINE:
+        return "the request's deadline passed before it finished";
+    case SRV_OUT_SHUTDOWN:
+        return "the server is shutting down; retry on another instance";
+    case SRV_OUT_DISCONNECTED:
+        return "connection closed";
     case SRV_OUT_MODEL_FAULT:
         return "the model produced a non-finite value (NaN or Inf) at a sampler step; the "
                "request was ended, and retrying will not help until the model is replaced";
-    default: return "internal error";
+    default:
+        return "internal error";
     }
 }
 
@@ -192,7 +207,10 @@ int srv_sched_submit(srv_sched_t *s, srv_request_t *r, int *position) {
     r->state = 0;
     r->next = NULL;
     r->prev = s->q_tail;
-    if (s->q_tail) s->q_tail->next = r; else s->q_head = r;
+    if (s->q_tail)
+        s->q_tail->next = r;
+    else
+        s->q_head = r;
     s->q_tail = r;
     if (position) *position = s->q_len;
     s->q_len++;
@@ -251,7 +269,8 @@ int srv_sched_expire(srv_sched_t *s, double now) {
     while (ended) {
         srv_request_t *nx = ended->next;
         ended->next = NULL;
-        end_request(s, ended, SRV_OUT_DEADLINE, "the request's deadline passed while it was queued");
+        end_request(s, ended, SRV_OUT_DEADLINE,
+                    "the request's deadline passed while it was queued");
         ended = nx;
     }
     return n;
@@ -322,7 +341,7 @@ typedef struct worker {
     srv_request_t **pick;      /* (max_batch) scratch of pick_rows */
     double step_s[MAX_GROUPS]; /* the last step's seconds per group (latency scheduling) */
     double *frames_buf;
-    unsigned seen_swaps;     /* s->model_swaps when this worker last looked */
+    unsigned seen_swaps; /* s->model_swaps when this worker last looked */
 } worker_t;
 
 static void group_close(group_t *g) {
@@ -422,6 +441,7 @@ static int build_inputs(srv_request_t *r, mdc_error_t *err) {
     p.sample.sampler = q->sampler;
     p.sample.steps = q->steps;
     p.sample.eta = q->eta;
+    if (q->temperature >= 0) p.sample.temperature = q->temperature;
     p.sample.seed = r->seed;
     p.early_steps = q->early_steps;
     p.early_frames = q->early_frames;
@@ -527,7 +547,8 @@ static long long stream_imu(srv_sched_t *s, srv_request_t *r, const mdc_motion_t
         for (int f = 0; f < out.n_samples && !atomic_load(&r->stop); f += chunk) {
             int n = out.n_samples - f < chunk ? out.n_samples - f : chunk;
             for (int k = 0; k < n; k++)
-                memcpy(buf + (size_t) k * (size_t) ch, mdc_imu_at(&out, 0, f + k), sizeof(float) * (size_t) ch);
+                memcpy(buf + (size_t) k * (size_t) ch, mdc_imu_at(&out, 0, f + k),
+                       sizeof(float) * (size_t) ch);
             srv_msg_t *msg = srv_wire_imu(r, smp, i, f, n, ch, out.rate, buf);
             if (!msg) {
                 free(buf);
@@ -796,7 +817,7 @@ static int by_priority(const void *pa, const void *pb) {
     const srv_request_t *a = *(srv_request_t *const *) pa, *b = *(srv_request_t *const *) pb;
     if (a->in_batch != b->in_batch) return b->in_batch - a->in_batch; /* waited: taken first */
     if (a->urgent_now != b->urgent_now) return b->urgent_now - a->urgent_now;
-    return a->t_recv < b->t_recv ? -1 : a->t_recv > b->t_recv;        /* then oldest first */
+    return a->t_recv < b->t_recv ? -1 : a->t_recv > b->t_recv; /* then oldest first */
 }
 
 /* Marks (in_batch) the complete requests on model m whose rows go into this step. */
@@ -870,8 +891,10 @@ static void step_group(worker_t *w, srv_model_t *m) {
         mdc_job_t *job = g->jobs[b];
         memcpy(g->x + (size_t) b * (size_t) g->kf, mdc_job_x(job), sizeof(float) * (size_t) g->kf);
         const float *c = mdc_job_cond(job);
-        if (c) memcpy(g->cond + (size_t) b * (size_t) g->kf, c, sizeof(float) * (size_t) g->kf);
-        else memset(g->cond + (size_t) b * (size_t) g->kf, 0, sizeof(float) * (size_t) g->kf);
+        if (c)
+            memcpy(g->cond + (size_t) b * (size_t) g->kf, c, sizeof(float) * (size_t) g->kf);
+        else
+            memset(g->cond + (size_t) b * (size_t) g->kf, 0, sizeof(float) * (size_t) g->kf);
         g->has_cond[b] = c != NULL;
         g->t[b] = mdc_job_timestep(job);
     }
@@ -994,7 +1017,10 @@ static void *worker_main(void *arg) {
         int n_before = w->n_act;
         for (int k = 0; k < w->n_act;) {
             srv_request_t *r = w->act[k];
-            if (atomic_load(&r->stop)) { k++; continue; } /* handled next round */
+            if (atomic_load(&r->stop)) {
+                k++;
+                continue;
+            } /* handled next round */
             if (r->is_compose) {
                 mdc_error_t err = {{0}};
                 int chunk = r->chunk > 0 ? r->chunk : s->p.frames_per_chunk;

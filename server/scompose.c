@@ -320,6 +320,7 @@ int srv_compose_start(srv_request_t *r, srv_outq_t *out, int chunk, int *proto_c
     cp.tp.sample.sampler = q->sampler;
     cp.tp.sample.steps = q->steps;
     cp.tp.sample.eta = q->eta;
+    if (q->temperature >= 0) cp.tp.sample.temperature = q->temperature;
     cp.tp.sample.seed = r->seed;
     cp.place = q->place == MDC_PROTO_PLACE_NONE        ? MDC_PLACE_NONE
                : q->place == MDC_PROTO_PLACE_TRANSLATE ? MDC_PLACE_TRANSLATE

@@ -28,6 +28,7 @@ typedef struct itest_opt {
     int binary;             /* encoding binary */
     double deadline_ms;
     int chunk;
+    double temperature;     /* default -1: not sent (the server's default) */
     int n_imu;                        /* IMU sensors wanted */
     mdc_proto_imu_spec_t imu[4];
 } itest_opt_t;
@@ -40,6 +41,7 @@ static ITEST_UNUSED itest_opt_t itest_default_opt(void) {
     o.samples = 1;
     o.steps = 10;
     o.seed = 1;
+    o.temperature = -1;
     return o;
 }
 
@@ -110,6 +112,7 @@ static ITEST_UNUSED char *itest_request_json(const char *id, const itest_opt_t *
     r.encoding = o->binary ? MDC_PROTO_ENC_BINARY : MDC_PROTO_ENC_JSON;
     r.deadline_ms = o->deadline_ms;
     r.chunk = o->chunk;
+    r.temperature = o->temperature;
     r.n_imu = o->n_imu;
     r.imu = o->n_imu ? (mdc_proto_imu_spec_t *) o->imu : NULL;
     mdc_proto_buf_t b;

@@ -22,17 +22,23 @@ static void test_http(void) {
     T_CHECK(itest_http_get(g_d.port, "/readyz", &st, &body) == 0 && st == 200, "readyz %d", st);
     free(body);
     T_CHECK(itest_http_get(g_d.port, "/metrics", &st, &body) == 0 && st == 200, "metrics %d", st);
-    static const char *const names[] = {"mdcd_build_info", "mdcd_requests_total{outcome=\"done\"}",
-                                        "mdcd_queue_depth", "mdcd_active_requests",
+    static const char *const names[] = {"mdcd_build_info",
+                                        "mdcd_requests_total{outcome=\"done\"}",
+                                        "mdcd_queue_depth",
+                                        "mdcd_active_requests",
                                         "mdcd_queue_wait_seconds_bucket",
                                         "mdcd_time_to_first_frame_seconds_count",
-                                        "mdcd_request_duration_seconds_sum", "mdcd_batch_size_bucket",
-                                        "mdcd_step_seconds_count", "mdcd_frames_total",
-                                        "mdcd_imu_samples_total", "mdcd_connections"};
+                                        "mdcd_request_duration_seconds_sum",
+                                        "mdcd_batch_size_bucket",
+                                        "mdcd_step_seconds_count",
+                                        "mdcd_frames_total",
+                                        "mdcd_imu_samples_total",
+                                        "mdcd_connections"};
     for (size_t i = 0; i < sizeof names / sizeof *names; i++)
         T_CHECK(body && strstr(body, names[i]), "metric %s missing", names[i]);
     free(body);
-    T_CHECK(itest_http_get(g_d.port, "/nothing-here.js", &st, &body) == 0 && st == 404, "404 %d", st);
+    T_CHECK(itest_http_get(g_d.port, "/nothing-here.js", &st, &body) == 0 && st == 404, "404 %d",
+            st);
     free(body);
     /* a static file from web_root (the test dir) */
     char path[600];
@@ -52,14 +58,16 @@ static void test_hello(void) {
     wsc_t c;
     T_CHECK(wsc_connect(&c, g_d.port, MDC_PROTO_SUBPROTOCOL, 2000) == 0, "connect");
     mdc_proto_smsg_t s;
-    int rc = itest_roundtrip(&c, "{\"type\":\"hello\",\"version\":1,\"client\":\"itest\"}", -1, &s, 5000);
+    int rc = itest_roundtrip(&c, "{\"type\":\"hello\",\"version\":1,\"client\":\"itest\"}", -1, &s,
+                             5000);
     T_CHECK(rc == 0 && s.type == MDC_PROTO_T_HELLO, "hello reply rc %d type %d", rc, s.type);
     T_CHECK(s.hello.version == 1, "version %d", s.hello.version);
     T_CHECK(s.hello.model.window == 40 && s.hello.model.features == 48, "model window %d F %d",
             s.hello.model.window, s.hello.model.features);
     T_CHECK(s.hello.limits.max_samples == 8, "limits.max_samples %d", s.hello.limits.max_samples);
     int has_bmi = 0;
-    for (int i = 0; i < s.hello.n_presets; i++) has_bmi |= strcmp(s.hello.presets[i], "bmi160") == 0;
+    for (int i = 0; i < s.hello.n_presets; i++)
+        has_bmi |= strcmp(s.hello.presets[i], "bmi160") == 0;
     T_CHECK(s.hello.n_presets >= 2 && has_bmi, "IMU presets offered: %d", s.hello.n_presets);
     printf("  hello: server %s, model %s, %lld params, rate %g\n", s.hello.server,
            s.hello.model.name, s.hello.model.params, s.hello.rate);
@@ -81,7 +89,8 @@ static void run_one(const itest_opt_t *o, const char *id) {
     wsc_send_text(&c, req, -1);
     itest_result_t r;
     int rc = itest_collect(&c, id, 20000, &r);
-    T_CHECK(rc == 0 && r.done, "request ended rc=%d done=%d error=%s %s", rc, r.done, r.code, r.message);
+    T_CHECK(rc == 0 && r.done, "request ended rc=%d done=%d error=%s %s", rc, r.done, r.code,
+            r.message);
     T_CHECK(r.accepted, "accepted before done");
     T_CHECK(r.frames_ok, "frames well-formed and in order");
     int expect = 4 + o->gap + 3; /* test model: t_his 4, t_fut 3 */
@@ -102,7 +111,8 @@ static void run_one(const itest_opt_t *o, const char *id) {
     long long imu_rows = 0;
     for (int s = 0; s < o->samples; s++)
         for (int k = 0; k < o->n_imu; k++) imu_rows += r.next_imu[s][k];
-    T_CHECK(r.d.imu_sent == imu_rows, "done.imu_sent %lld, rows received %lld", r.d.imu_sent, imu_rows);
+    T_CHECK(r.d.imu_sent == imu_rows, "done.imu_sent %lld, rows received %lld", r.d.imu_sent,
+            imu_rows);
     T_CHECK(r.d.frames_sent == (long long) expect * o->samples, "done.frames_sent %lld",
             r.d.frames_sent);
     /* quality.feet (minor 4): one row per sample, shares in [0, 1], depth >= 0 */
@@ -112,11 +122,14 @@ static void run_one(const itest_opt_t *o, const char *id) {
                     r.feet[s].floor_below <= 1 && r.feet[s].skating >= 0 && r.feet[s].skating <= 1,
                 "sample %d feet: depth %g below %g skating %g", s, r.feet[s].floor_depth,
                 r.feet[s].floor_below, r.feet[s].skating);
-    if (o->n_imu) T_CHECK(r.n_imu_msgs > 0 && r.d.imu_sent > 0, "imu messages %d, done.imu_sent %lld",
-                          r.n_imu_msgs, r.d.imu_sent);
-    if (o->binary) T_CHECK(r.n_binary == r.n_frame_msgs + r.n_imu_msgs && r.n_binary > 0,
-                           "binary %d of %d", r.n_binary, r.n_frame_msgs + r.n_imu_msgs);
-    else T_CHECK(r.n_binary == 0, "no binary in json mode");
+    if (o->n_imu)
+        T_CHECK(r.n_imu_msgs > 0 && r.d.imu_sent > 0, "imu messages %d, done.imu_sent %lld",
+                r.n_imu_msgs, r.d.imu_sent);
+    if (o->binary)
+        T_CHECK(r.n_binary == r.n_frame_msgs + r.n_imu_msgs && r.n_binary > 0, "binary %d of %d",
+                r.n_binary, r.n_frame_msgs + r.n_imu_msgs);
+    else
+        T_CHECK(r.n_binary == 0, "no binary in json mode");
     /* the 4 context frames of A are the last 4 input frames, exactly */
     if (r.sample0 && r.next_frame[0] >= 4) {
         float *a = itest_clip(o->frames_a, 0.0, 1.0);
@@ -127,12 +140,14 @@ static void run_one(const itest_opt_t *o, const char *id) {
         }
         free(a);
         T_CHECK(worst <= 1e-5, "A context differs from the input by %.3g m", worst);
-        printf("  %s: %d frames x %d samples, %d frame chunks, %d imu chunks (%lld rows), %d progress, "
+        printf("  %s: %d frames x %d samples, %d frame chunks, %d imu chunks (%lld rows), %d "
+               "progress, "
                "A context worst diff %.2g m, %.1f ms, batch mean %.1f\n",
                id, expect, o->samples, r.n_frame_msgs, r.n_imu_msgs, r.d.imu_sent, r.n_progress,
                worst, (r.t_end - t0) * 1e3, r.d.batch_mean);
     }
-    T_CHECK(r.d.steps == (long long) o->steps * o->samples || r.d.steps > 0, "steps %lld", r.d.steps);
+    T_CHECK(r.d.steps == (long long) o->steps * o->samples || r.d.steps > 0, "steps %lld",
+            r.d.steps);
     itest_result_free(&r);
     free(req);
     wsc_close(&c);
@@ -154,6 +169,53 @@ static void test_happy_binary(void) {
     o.gap = 30;
     itest_add_imu(&o, "r_ankle", "mpu6050", 60, 0);
     run_one(&o, "happy-bin");
+}
+
+/* The request's temperature reaches the sampler: the same seeded request at the server's
+ * default (absent), at 0.8 (the transitions' default) and at 1 and 0.3. */
+static void test_temperature(void) {
+    wsc_t c;
+    T_CHECK(wsc_connect(&c, g_d.port, MDC_PROTO_SUBPROTOCOL, 2000) == 0, "connect");
+    const double t[4] = {-1, 0.8, 1.0, 0.3};
+    itest_result_t r[4];
+    for (int i = 0; i < 4; i++) {
+        itest_opt_t o = itest_default_opt();
+        o.gap = 20, o.steps = 12, o.seed = 9, o.temperature = t[i];
+        char id[16];
+        snprintf(id, sizeof id, "temp-%d", i);
+        char *req = itest_request_json(id, &o);
+        wsc_send_text(&c, req, -1);
+        free(req);
+        T_CHECK(itest_collect(&c, id, 30000, &r[i]) == 0 && r[i].done && r[i].sample0,
+                "temperature %g: %s", t[i], r[i].code);
+    }
+    int nf = r[0].next_frame[0];
+    double d[4] = {0, 0, 0, 0};
+    for (int i = 1; i < 4; i++)
+        for (int k = 0; r[0].sample0 && r[i].sample0 && nf == r[i].next_frame[0] && k < nf * 51;
+             k++)
+            d[i] = fmax(d[i], fabs(r[0].sample0[k] - r[i].sample0[k]));
+    printf("  same seed, largest frame difference from the default: at 0.8 %.3g m, at 1 %.3g m, "
+           "at 0.3 %.3g m\n",
+           d[1], d[2], d[3]);
+    T_CHECK(d[1] == 0, "absent and 0.8 differ by %g m", d[1]);
+    T_CHECK(d[2] > 1e-6 && d[3] > 1e-6, "1 and 0.3 change the frames (%g, %g)", d[2], d[3]);
+    /* out of range: refused by name */
+    itest_opt_t o = itest_default_opt();
+    o.temperature = 1.5;
+    char *req = itest_request_json("temp-bad", &o);
+    char *p = strstr(req, "\"temperature\":1.5");
+    T_CHECK(p != NULL, "the encoder wrote the field");
+    if (p) memcpy(p, "\"temperature\":7.5", 17);
+    wsc_send_text(&c, req, -1);
+    free(req);
+    itest_result_t bad;
+    T_CHECK(itest_collect(&c, "temp-bad", 10000, &bad) == 0 && bad.error &&
+                strstr(bad.message, "temperature"),
+            "7.5 refused naming the field: '%s'", bad.message);
+    itest_result_free(&bad);
+    for (int i = 0; i < 4; i++) itest_result_free(&r[i]);
+    wsc_close(&c);
 }
 
 /* Continuous batching must not change results: the same seeded request run alone and run
@@ -207,8 +269,8 @@ static void test_batching_invariance(void) {
     T_CHECK(crowd.d.batch_mean > 2.0, "crowd batch mean %.2f (expected neighbours in the batch)",
             crowd.d.batch_mean);
     int nf = alone.next_frame[0];
-    T_CHECK(nf == crowd.next_frame[0] && nf > 0 && alone.sample0 && crowd.sample0, "frames %d vs %d",
-            nf, crowd.next_frame[0]);
+    T_CHECK(nf == crowd.next_frame[0] && nf > 0 && alone.sample0 && crowd.sample0,
+            "frames %d vs %d", nf, crowd.next_frame[0]);
     double worst = 0;
     for (int i = 0; alone.sample0 && crowd.sample0 && i < nf * 51; i++) {
         double d = fabs(alone.sample0[i] - crowd.sample0[i]);
@@ -278,7 +340,8 @@ static void test_cancel(void) {
         ended = itest_feed(&r, "long-1", &m);
         wsc_msg_free(&m);
     }
-    T_CHECK(ended && r.error && strcmp(r.code, "cancelled") == 0, "ended %d code '%s'", ended, r.code);
+    T_CHECK(ended && r.error && strcmp(r.code, "cancelled") == 0, "ended %d code '%s'", ended,
+            r.code);
     printf("  cancel answered in %.1f ms\n", (itest_now() - t0) * 1e3);
     /* cancelling again: unknown id */
     mdc_proto_smsg_t s;
@@ -341,15 +404,17 @@ static void test_status_and_dup(void) {
     int st = 0;
     char *body = NULL;
     itest_http_get(g_d.port, "/metrics", &st, &body);
-    double ssum = itest_metric(body, "mdcd_step_seconds_sum"), scount = itest_metric(body, "mdcd_step_seconds_count");
+    double ssum = itest_metric(body, "mdcd_step_seconds_sum"),
+           scount = itest_metric(body, "mdcd_step_seconds_count");
     double steps_after = itest_metric(body, "mdcd_steps_total");
     free(body);
     double mean_step = scount > 0 ? ssum / scount : 0;
     /* between the abort and "active 0": at most a couple of steps (the one running, maybe one
      * more started before the close was seen) plus the metrics polling */
     T_CHECK(steps_after - steps <= 3, "%g steps ran after the disconnect", steps_after - steps);
-    printf("  disconnect: active back to 0 in %.1f ms (mean step %.1f ms, %g steps after the abort)\n",
-           dt * 1e3, mean_step * 1e3, steps_after - steps);
+    printf(
+        "  disconnect: active back to 0 in %.1f ms (mean step %.1f ms, %g steps after the abort)\n",
+        dt * 1e3, mean_step * 1e3, steps_after - steps);
     T_CHECK(mdcd_wait_log(&g_d, "outcome=disconnected", 1, 3000) == 0, "disconnect logged");
 }
 
@@ -458,6 +523,7 @@ int main(void) {
     T_RUN(test_happy_json);
     T_RUN(test_happy_binary);
     T_RUN(test_batching_invariance);
+    T_RUN(test_temperature);
     T_RUN(test_cancel);
     T_RUN(test_status_and_dup);
     T_RUN(test_deadline);

@@ -66,6 +66,7 @@ static void test_complete_defaults(void) {
     T_CHECK(r->clips[0].trim_first == 0 && r->clips[0].trim_count == 25, "trim %d %d",
             r->clips[0].trim_first, r->clips[0].trim_count);
     T_CHECK(r->samples == 1 && r->steps == 50 && r->eta == 0 && !r->has_seed, "defaults");
+    T_CHECK(r->temperature == -1, "temperature absent: -1 (%g)", r->temperature);
     T_CHECK(r->sampler == MDC_PROTO_SAMPLER_DDIM && r->padding == MDC_PROTO_PAD_BOTH &&
                 r->encoding == MDC_PROTO_ENC_JSON,
             "enum defaults %d %d %d", r->sampler, r->padding, r->encoding);
@@ -92,7 +93,8 @@ static void test_complete_defaults(void) {
 static void test_complete_full(void) {
     char *s = make_complete(
         5, 6,
-        ",\"samples\":4,\"steps\":50,\"eta\":0.5,\"seed\":\"18446744073709551615\","
+        ",\"samples\":4,\"steps\":50,\"eta\":0.5,\"temperature\":0.65,\"seed\":"
+        "\"18446744073709551615\","
         "\"sampler\":\"ddpm\",\"padding\":\"linear\",\"context_a\":10,\"context_b\":12,"
         "\"deadline_ms\":2500.5,\"encoding\":\"binary\",\"chunk\":30,"
         "\"imu\":[{\"joint\":\"l_wrist\",\"preset\":\"bmi160\",\"rate\":100},"
@@ -111,6 +113,7 @@ static void test_complete_full(void) {
     const mdc_proto_request_t *r = &m.req;
     T_CHECK(r->samples == 4 && r->steps == 50 && r->eta == 0.5, "samples %d steps %d eta %g",
             r->samples, r->steps, r->eta);
+    T_CHECK(r->temperature == 0.65, "temperature %g", r->temperature);
     T_CHECK(r->has_seed && r->seed == UINT64_MAX, "seed %llu", (unsigned long long) r->seed);
     T_CHECK(r->sampler == MDC_PROTO_SAMPLER_DDPM && r->padding == MDC_PROTO_PAD_LINEAR &&
                 r->encoding == MDC_PROTO_ENC_BINARY,
@@ -246,8 +249,8 @@ static void test_errors(void) {
         {"\"hello\"", MDC_PROTO_EBAD_JSON, "message", "got a string", 0},
         {"{\"type\":\"status\",\"id\":\"\xff\"}", MDC_PROTO_EBAD_JSON, "", "UTF-8", 0},
         /* U+0000 would cut the string short ("a\u0000b" read as "a"): refused, field named */
-        {"{\"type\":\"cancel\",\"id\":\"a\\u0000b\"}", MDC_PROTO_EBAD_FIELD, "cancel.id",
-         "U+0000", 0},
+        {"{\"type\":\"cancel\",\"id\":\"a\\u0000b\"}", MDC_PROTO_EBAD_FIELD, "cancel.id", "U+0000",
+         0},
         {"{\"type\":\"complete\",\"id\":\"r1\",\"client_tag\\u0000\":1}", MDC_PROTO_EBAD_FIELD,
          NULL, "U+0000", 1},
         {"{\"id\":\"r1\"}", MDC_PROTO_EMISSING, "message", "no \"type\"", 1},
@@ -326,6 +329,8 @@ static void test_errors_in_frames(void) {
         {",\"steps\":1001", MDC_PROTO_ERANGE, "complete.steps", "out of range [1, 1000]"},
         {",\"eta\":1.5", MDC_PROTO_ERANGE, "complete.eta", "out of range [0, 1]"},
         {",\"eta\":\"0\"", MDC_PROTO_EBAD_TYPE, "complete.eta", "got a string"},
+        {",\"temperature\":2.5", MDC_PROTO_ERANGE, "complete.temperature", "out of range [0, 2]"},
+        {",\"temperature\":-0.1", MDC_PROTO_ERANGE, "complete.temperature", "out of range [0, 2]"},
         {",\"sampler\":\"euler\"", MDC_PROTO_EBAD_FIELD, "complete.sampler",
          "unknown value 'euler' (one of: ddim, ddpm)"},
         {",\"padding\":\"mirror\"", MDC_PROTO_EBAD_FIELD, "complete.padding", "one of: zero"},
