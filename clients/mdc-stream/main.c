@@ -75,7 +75,7 @@ typedef struct opts {
     const char *from, *to, *out, *imu_out;
     int gap, samples, steps, has_seed, binary, context_a, context_b, chunk, quiet, mag;
     uint64_t seed;
-    double eta, deadline_ms, imu_rate, timeout_s;
+    double eta, temperature, deadline_ms, imu_rate, timeout_s;
     int sampler, padding;
     int n_sensors;
     mdc_proto_imu_spec_t sensors[MAX_SENSORS];
@@ -268,6 +268,7 @@ static void send_request(void) {
     r.samples = g.o.samples;
     if (g.o.steps) r.steps = g.o.steps;
     r.eta = g.o.eta;
+    r.temperature = g.o.temperature;
     r.has_seed = g.o.has_seed;
     r.seed = g.o.seed;
     r.sampler = g.o.sampler;
@@ -363,6 +364,7 @@ static void send_compose(void) {
         r.samples = g.o.samples;
         if (g.o.steps) r.steps = g.o.steps;
         r.eta = g.o.eta;
+        r.temperature = g.o.temperature;
         r.has_seed = g.o.has_seed;
         r.seed = g.o.seed;
         r.sampler = g.o.sampler;
@@ -952,6 +954,8 @@ static const mdcc_opt_t options[] = {
     MDCC_U64("--seed", "--seed S", "seed (default: the server picks one and it is printed)",
              &g.o.seed, &g.o.has_seed),
     MDCC_DOUBLE("--eta", "--eta E", "DDIM eta in [0, 1] (default 0)", &g.o.eta, 0, 1),
+    MDCC_DOUBLE("--temperature", "--temperature T",
+                "sampling temperature in [0, 2] (default: the server's)", &g.o.temperature, 0, 2),
     MDCC_CHOICE("--sampler", "--sampler NAME", "ddim (default) | ddpm", &g.o.sampler, sampler_names,
                 sampler_values),
     MDCC_CHOICE("--padding", "--padding NAME", "both (default) | zero | repeat | last | linear",
@@ -993,6 +997,7 @@ static int parse_args(int argc, char **argv, opts_t *o) {
     static char idbuf[64];
     memset(o, 0, sizeof *o);
     o->samples = 1;
+    o->temperature = -1; /* not sent */
     o->timeout_s = 120;
     o->padding = MDC_PROTO_PAD_BOTH;
     const char *env = getenv("MDC_SERVER");
