@@ -1238,6 +1238,16 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
         total += n;
     }
     seq->first[n_parts] = total;
+    if (p.n_prefix < 0 ||
+        (p.n_prefix > 0 && (!p.prefix || p.prefix->n_joints != nj || p.prefix->n_channels != nc ||
+                            p.prefix->n_frames < p.n_prefix || p.n_prefix > total))) {
+        free(i0);
+        mdc_rig_seq_free(seq);
+        return mdc_error_set(err, MDC_EINVAL,
+                             "rig: a held prefix of %d frames needs a bvh on the rig's hierarchy "
+                             "with that many frames, and at most the sequence's %d",
+                             p.n_prefix, total);
+    }
     seq->target = malloc((size_t) total * 51 * sizeof(float));
     if (!seq->target) {
         free(i0);
@@ -1359,12 +1369,20 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
         }
         free(pc);
     }
+    /* The held prefix: its rows, value for value (the gaps below solve only what follows). */
+    if (p.n_prefix > 0)
+        memcpy(bv->values, p.prefix->values, (size_t) p.n_prefix * nc * sizeof(double));
     /* Gaps. */
     for (int k = 1; k < n_parts; k += 2) {
         const mdc_motion_t *pa = parts[k - 1].pos, *pg = parts[k].pos, *pb = parts[k + 1].pos;
         int n = seq->first[k + 1] - seq->first[k];
-        int fa = seq->first[k] - 1, fb = seq->first[k + 1];
-        int na = seq->first[k] - seq->first[k - 1];
+        /* h frames of this gap are held (the prefix ends in it): the rest starts from the
+         * last held frame as from a clip's end */
+        int h = p.n_prefix - seq->first[k];
+        if (h < 0) h = 0;
+        if (h >= n) continue;
+        int fa = seq->first[k] + h - 1, fb = seq->first[k + 1];
+        int na = fa + 1 - seq->first[k - 1];
         int nb = seq->first[k + 2] - seq->first[k + 1];
         const double *ra = bv->values + (size_t) fa * nc, *rb = bv->values + (size_t) fb * nc;
         row_to_pose(rig, ra, qa, ta);
@@ -1391,23 +1409,28 @@ int mdc_rig_sequence(const mdc_rig_t *rig, const mdc_rig_part_t *parts, int n_pa
         for (int f = 0; f < cb; f++) motion_frame(pb, f, chain + (size_t) (ca + g + f) * 51);
         double sa = seq->scale[k - 1], sb = seq->scale[k + 1];
         double wa = seq->copied[k - 1] ? 0 : 1, wb = seq->copied[k + 1] ? 0 : 1;
-        double T = (n + 1) / r;
+        double T = (n + 1) / r, Th = (n - h + 1) / r;
         int retg = !seq->copied[k - 1] || !seq->copied[k + 1];
-        for (int f = 0; f < n; f++) {
+        for (int f = h; f < n; f++) {
+            /* u, w, tau_a: the whole gap's (targets, scale, holds); uh, wh, th_a: from the
+             * start of the solved frames (the rotation base); the same without a prefix */
             double u = (f + 1.0) / (n + 1);
             double w = u * u * (3 - 2 * u);
             double tau_a = (f + 1) / r, tau_b = T - tau_a;
-            double ea = p.carry_s > 0 ? p.carry_s * (1 - exp(-tau_a / p.carry_s)) : 0;
-            double eb = p.carry_s > 0 ? p.carry_s * (1 - exp(-tau_b / p.carry_s)) : 0;
+            double uh = (f - h + 1.0) / (n - h + 1);
+            double wh = uh * uh * (3 - 2 * uh);
+            double th_a = (f - h + 1) / r, th_b = Th - th_a;
+            double ea = p.carry_s > 0 ? p.carry_s * (1 - exp(-th_a / p.carry_s)) : 0;
+            double eb = p.carry_s > 0 ? p.carry_s * (1 - exp(-th_b / p.carry_s)) : 0;
             for (int i = 0; i < nj; i++) {
                 double d[4], x[4], y[4];
                 q_pow(d, qa1 + 4 * i, ea * r);
                 mdc__q_mul(x, qa + 4 * i, d);
                 q_pow(d, qb1 + 4 * i, -eb * r);
                 mdc__q_mul(y, qb + 4 * i, d);
-                mdc__q_slerp(s.q + 4 * i, x, y, w);
+                mdc__q_slerp(s.q + 4 * i, x, y, wh);
                 for (int c = 0; c < 3; c++)
-                    s.t[3 * i + c] = ta[3 * i + c] + w * (tb[3 * i + c] - ta[3 * i + c]);
+                    s.t[3 * i + c] = ta[3 * i + c] + wh * (tb[3 * i + c] - ta[3 * i + c]);
             }
             double P[51];
             smooth_chain_at(chain, nch, ca - 1 + u * (g + 1), P);
@@ -1587,6 +1610,52 @@ int mdc_rig_seams(const mdc_rig_seq_t *seq, mdc_rig_rot_stats_t *out, mdc_error_
             }
     }
     free(vel), free(acc), free(allv), free(alla), free(own), free(jp95);
+    return MDC_OK;
+}
+
+int mdc_rig_seam_at(const mdc_rig_seq_t *seq, int f, mdc_rig_seam_t *out, double *clip_vel_p95,
+                    double *clip_acc_p95, mdc_error_t *err) {
+    if (!seq || !out) return mdc_error_set(err, MDC_EINVAL, "rig seam: no sequence");
+    const mdc_bvh_t *b = seq->bvh;
+    int n = b->n_frames, nj = b->n_joints;
+    if (f < 1 || f > n - 1)
+        return mdc_error_set(err, MDC_ERANGE, "rig seam: frame %d outside [1, %d]", f, n - 1);
+    memset(out, 0, sizeof *out);
+    out->worst_joint = -1;
+    double *vel = malloc((size_t) n * sizeof(double)), *acc = malloc((size_t) n * sizeof(double));
+    double *allv = malloc((size_t) n * nj * sizeof(double));
+    double *alla = malloc((size_t) n * nj * sizeof(double));
+    double *jp95 = calloc((size_t) nj, sizeof(double)), *am = calloc((size_t) nj, sizeof(double));
+    if (!vel || !acc || !allv || !alla || !jp95 || !am) {
+        free(vel), free(acc), free(allv), free(alla), free(jp95), free(am);
+        return mdc_error_set(err, MDC_ENOMEM, "rig seam: out of memory");
+    }
+    int nv = 0, na = 0;
+    for (int k = 0; k < nj; k++) {
+        if (!has_rot(&b->joints[k])) continue;
+        mdc_rig_joint_rates(b, k, vel, acc);
+        int na0 = na;
+        for (int c = 0; c < seq->n_parts; c += 2) {
+            int a = seq->first[c], e = seq->first[c + 1];
+            for (int g = a; g + 1 < e; g++) allv[nv++] = vel[g];
+            for (int g = a; g + 2 < e; g++) alla[na++] = acc[g];
+        }
+        jp95[k] = p95(alla + na0, na - na0);
+        out->vel = fmax(out->vel, vel[f - 1]);
+        for (int g = f - 2; g <= f - 1; g++)
+            if (g >= 0 && g < n - 2) am[k] = fmax(am[k], acc[g]);
+        out->acc = fmax(out->acc, am[k]);
+    }
+    double v95 = p95(allv, nv), a95 = p95(alla, na);
+    for (int k = 0; k < nj; k++) {
+        if (!has_rot(&b->joints[k])) continue;
+        double ref = fmax(jp95[k], 0.1 * a95);
+        if (ref > 0 && am[k] / ref > out->worst_ratio)
+            out->worst_ratio = am[k] / ref, out->worst_joint = k;
+    }
+    if (clip_vel_p95) *clip_vel_p95 = v95;
+    if (clip_acc_p95) *clip_acc_p95 = a95;
+    free(vel), free(acc), free(allv), free(alla), free(jp95), free(am);
     return MDC_OK;
 }
 

@@ -96,6 +96,17 @@ typedef struct mdc_rig_params {
     int passes;     /* sweeps of the rotation solve over the rig per retargeted frame (default
                      * 2); a frame on the rig's own layout gets one, then the torso fit */
     double carry_s; /* how long each clip's end angular velocity carries into a gap (0.1 s) */
+    /* Held prefix (default none): the sequence's first n_prefix rows are prefix's rows, value
+     * for value, and only the frames after them are solved. prefix is a bvh on this rig's
+     * hierarchy (same channels; e.g. the bvh of an earlier mdc_rig_sequence on the same rig),
+     * with at least n_prefix frames. The held rows act as the clip before the rest of the gap
+     * they end in: its remaining frames start from the last held pose and carry its angular
+     * velocity (carry_s), as a gap does from a clip's end, while their position targets, the
+     * retarget scale and the torso holds stay those of the whole gap, so the solve goes on
+     * from the held frames without a seam. Used for early frames sent before the rest of the
+     * gap was generated (docs/SERVER.md). n_prefix 0: nothing differs, bit for bit. */
+    const mdc_bvh_t *prefix;
+    int n_prefix;
 } mdc_rig_params_t;
 
 mdc_rig_params_t mdc_rig_default_params(void);
@@ -141,6 +152,14 @@ typedef struct mdc_rig_rot_stats {
 
 int mdc_rig_seams(const mdc_rig_seq_t *seq, mdc_rig_rot_stats_t *out, mdc_error_t *err);
 void mdc_rig_rot_stats_free(mdc_rig_rot_stats_t *rs);
+
+/* The figures of one seam at frame f of seq (the frames f - 1 -> f, e.g. the end of a held
+ * prefix): worst over joints of the angular velocity whose stencil straddles it and of the
+ * accelerations that do, and the worst joint relative to its own 95th percentile inside the
+ * clip parts (floored as mdc_rig_seams does). clip_vel_p95 and clip_acc_p95 (each may be
+ * NULL) get the clip parts' p95 over all joints, the yardstick. 1 <= f <= frames - 1. */
+int mdc_rig_seam_at(const mdc_rig_seq_t *seq, int f, mdc_rig_seam_t *out, double *clip_vel_p95,
+                    double *clip_acc_p95, mdc_error_t *err);
 
 /* Per-frame angular speed (deg/s) and acceleration (deg/s^2) of joint k of a BVH (its local
  * rotations): vel (n_frames - 1), acc (n_frames - 2). For tests and mdc eval. */

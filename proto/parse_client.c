@@ -270,11 +270,11 @@ static int parse_early(mdc__pctx_t *c, const cJSON *obj, int type, mdc_proto_req
         rc = mdc__fail(c, MDC_PROTO_EUNSUPPORTED, "early frames need the ddim sampler");
         goto out;
     }
-    if (r->output != MDC_PROTO_OUT_POSITIONS || r->contacts) {
+    /* output "rotations" and "both" are served: the early rows are held by the final solve */
+    if (r->contacts) {
         rc = mdc__fail(c, MDC_PROTO_EUNSUPPORTED,
-                       "early frames are joint positions only: not with output \"%s\" or "
-                       "contacts (both are solved on the whole transition)",
-                       mdc_proto_output_name(r->output));
+                       "early frames are not served with contacts (they are solved on the whole "
+                       "transition)");
         goto out;
     }
     int gap = r->gaps[0];

@@ -272,9 +272,11 @@ void srv_rig_sample_close(srv_rig_sample_t *s) {
     memset(s, 0, sizeof *s);
 }
 
-int srv_rigconn_solve(const srv_request_t *r, const mdc_motion_t *m, int his, int gap,
-                      srv_rig_sample_t *out, mdc_error_t *err) {
-    memset(out, 0, sizeof *out);
+/* The sequence of a complete's sample m (his + gap + fut frames) on the request's rig, the
+ * first n_prefix rows held to prefix's (rig.h; 0: none). */
+static int solve_seq(const srv_request_t *r, const mdc_motion_t *m, int his, int gap,
+                     const mdc_bvh_t *prefix, int n_prefix, mdc_rig_seq_t **seq, mdc_error_t *err) {
+    *seq = NULL;
     const mdc_rig_wire_t *w = r->rig->w;
     double mr = m->rate;
     const mdc_bvh_t *ca = r->rig_clips[0], *cb = r->rig_clips[1];
@@ -286,7 +288,6 @@ int srv_rigconn_solve(const srv_request_t *r, const mdc_motion_t *m, int his, in
     mdc_motion_t *pa = mdc_motion_slice(m, 0, his), *pg = mdc_motion_slice(m, his, gap),
                  *pb = mdc_motion_slice(m, his + gap, fut);
     mdc_rig_t *rig = NULL;
-    mdc_rig_seq_t *seq = NULL;
     int rc = !pa || !pg || !pb ? mdc_error_set(err, MDC_ENOMEM, "out of memory") : MDC_OK;
     if (rc == MDC_OK && fabs(mr - 50.0) > 1e-9) rc = mdc_rig_wire_rig(w, mr, &rig, err);
     if (rc == MDC_OK) {
@@ -296,19 +297,105 @@ int srv_rigconn_solve(const srv_request_t *r, const mdc_motion_t *m, int his, in
             {.pos = pb, .bvh = cb, .map = w->map},
         };
         mdc_rig_params_t p = mdc_rig_default_params();
-        rc = mdc_rig_sequence(rig ? rig : w->rig50, parts, 3, mr, &p, &seq, err);
+        p.prefix = prefix;
+        p.n_prefix = n_prefix;
+        rc = mdc_rig_sequence(rig ? rig : w->rig50, parts, 3, mr, &p, seq, err);
     }
-    if (rc == MDC_OK && seq->bvh->n_frames != m->n_frames)
+    if (rc == MDC_OK && (*seq)->bvh->n_frames != m->n_frames)
         rc = mdc_error_set(err, MDC_ESHAPE, "the rig sequence has %d frames, the motion %d",
-                           seq->bvh->n_frames, m->n_frames);
+                           (*seq)->bvh->n_frames, m->n_frames);
+    if (rc < 0) mdc_rig_seq_free(*seq), *seq = NULL;
+    mdc_rig_free(rig);
+    mdc_motion_free(pa), mdc_motion_free(pg), mdc_motion_free(pb);
+    return rc;
+}
+
+/* Early frames on the rig. The early rows are the sequence solved when only A's context and
+ * the E committed frames are known: the rest of the gap is held at the last committed frame
+ * and B's context is the clip's own head at the model rate (what the transition holds), so
+ * the gap's base rotations already run over the whole gap towards B. The final sequence holds
+ * those his + E rows (rig.h n_prefix) and solves the rest on from them. The early solve is
+ * made again from the same inputs at the end (e: the first his + E frames of a sample, which
+ * the final motion's are bit for bit), so nothing is kept between the two. */
+static int early_seq(const srv_request_t *r, const mdc_motion_t *e, int his, int gap, int fut,
+                     mdc_rig_seq_t **seq, mdc_error_t *err) {
+    *seq = NULL;
+    int ne = e->n_frames, n = his + gap + fut;
+    if (ne < his + 1 || ne > his + gap)
+        return mdc_error_set(err, MDC_ESHAPE, "early frames: %d frames for context %d, gap %d", ne,
+                             his, gap);
+    mdc_motion_t *b = NULL;
+    int rc =
+        fabs(r->b->rate - e->rate) < 1e-9 ? MDC_OK : mdc_motion_resample(r->b, e->rate, &b, err);
+    const mdc_motion_t *bm = b ? b : r->b;
+    if (rc == MDC_OK && bm->n_frames < fut)
+        rc = mdc_error_set(err, MDC_ESHAPE, "early frames: clip B has %d frames, context %d",
+                           bm->n_frames, fut);
+    mdc_motion_t *x = rc == MDC_OK ? mdc_motion_new(n, MDC_H36M_JOINTS, e->rate) : NULL;
+    if (rc == MDC_OK && !x) rc = mdc_error_set(err, MDC_ENOMEM, "out of memory");
     if (rc == MDC_OK) {
-        int n = m->n_frames, J = w->n_joints;
-        out->rot = malloc(sizeof(float) * 4 * (size_t) J * (size_t) n);
-        out->root = malloc(sizeof(float) * 3 * (size_t) n);
-        if (!out->rot || !out->root) rc = mdc_error_set(err, MDC_ENOMEM, "out of memory");
-        for (int f = 0; rc == MDC_OK && f < n; f++)
-            mdc_rig_wire_frame(w, seq->bvh, f, out->rot + (size_t) f * J * 4, out->root + 3 * f);
-        out->n_frames = n, out->n_joints = J;
+        size_t fsz = sizeof(float) * 3 * MDC_H36M_JOINTS;
+        memcpy(x->pos, e->pos, fsz * (size_t) ne);
+        for (int f = ne; f < his + gap; f++)
+            memcpy(mdc_motion_at(x, f, 0), mdc_motion_at(e, ne - 1, 0), fsz);
+        memcpy(mdc_motion_at(x, his + gap, 0), bm->pos, fsz * (size_t) fut);
+        rc = solve_seq(r, x, his, gap, NULL, 0, seq, err);
+    }
+    mdc_motion_free(x);
+    mdc_motion_free(b);
+    return rc;
+}
+
+/* Rotation rows of a sequence's first n frames and, when stats, its seams and the yardstick. */
+static int sample_rows(const srv_request_t *r, const mdc_rig_seq_t *seq, int n,
+                       srv_rig_sample_t *out, mdc_error_t *err) {
+    const mdc_rig_wire_t *w = r->rig->w;
+    int J = w->n_joints;
+    out->rot = malloc(sizeof(float) * 4 * (size_t) J * (size_t) n);
+    out->root = malloc(sizeof(float) * 3 * (size_t) n);
+    if (!out->rot || !out->root) return mdc_error_set(err, MDC_ENOMEM, "out of memory");
+    for (int f = 0; f < n; f++)
+        mdc_rig_wire_frame(w, seq->bvh, f, out->rot + (size_t) f * J * 4, out->root + 3 * f);
+    out->n_frames = n, out->n_joints = J;
+    return MDC_OK;
+}
+
+int srv_rigconn_solve(const srv_request_t *r, const mdc_motion_t *m, int his, int gap,
+                      srv_rig_sample_t *out, mdc_error_t *err) {
+    memset(out, 0, sizeof *out);
+    int E = r->tr ? mdc_transition_early_frames(r->tr) : 0;
+    mdc_rig_seq_t *seq = NULL;
+    int rc;
+    if (E > 0 && m->n_frames == his + E) {
+        /* early: m is A's context and the committed frames; their rows alone, no seams */
+        int h2 = 0, g2 = 0, fut = 0;
+        mdc_transition_layout(r->tr, &h2, &g2, &fut);
+        rc = early_seq(r, m, his, gap, fut, &seq, err);
+        if (rc == MDC_OK) rc = sample_rows(r, seq, m->n_frames, out, err);
+        mdc_rig_seq_free(seq);
+        if (rc < 0) srv_rig_sample_close(out);
+        return rc;
+    }
+    if (E > 0) {
+        mdc_motion_t *e = mdc_motion_slice(m, 0, his + E);
+        mdc_rig_seq_t *es = NULL;
+        rc = e ? early_seq(r, e, his, gap, m->n_frames - his - gap, &es, err)
+               : mdc_error_set(err, MDC_ENOMEM, "out of memory");
+        if (rc == MDC_OK) rc = solve_seq(r, m, his, gap, es->bvh, his + E, &seq, err);
+        mdc_rig_seq_free(es);
+        mdc_motion_free(e);
+    } else {
+        rc = solve_seq(r, m, his, gap, NULL, 0, &seq, err);
+    }
+    if (rc == MDC_OK) rc = sample_rows(r, seq, m->n_frames, out, err);
+    if (rc == MDC_OK && E > 0) {
+        /* the end of the early rows, against the clips' own p95 (docs/SERVER.md) */
+        mdc_rig_seam_t bs;
+        double v95 = 0, a95 = 0;
+        if (mdc_rig_seam_at(seq, his + E, &bs, &v95, &a95, NULL) == MDC_OK)
+            srv_log(SRV_LOG_DEBUG, "rig early boundary",
+                    "frame=%d vel=%.1f acc=%.0f clip_vel_p95=%.1f clip_acc_p95=%.0f ratio=%.2f",
+                    his + E, bs.vel, bs.acc, v95, a95, bs.worst_ratio);
     }
     mdc_rig_rot_stats_t rs;
     memset(&rs, 0, sizeof rs);
@@ -334,8 +421,6 @@ int srv_rigconn_solve(const srv_request_t *r, const mdc_motion_t *m, int his, in
     }
     mdc_rig_rot_stats_free(&rs);
     mdc_rig_seq_free(seq);
-    mdc_rig_free(rig);
-    mdc_motion_free(pa), mdc_motion_free(pg), mdc_motion_free(pb);
     if (rc < 0) srv_rig_sample_close(out);
     return rc;
 }

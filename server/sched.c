@@ -567,21 +567,53 @@ static long long stream_imu(srv_sched_t *s, srv_request_t *r, const mdc_motion_t
 
 /* Early frames (core/transition.h): once the first stage has early_steps steps, commits its
  * first early_frames gap frames and streams the output's frames up to them (A's context and
- * the committed frames) for every sample at once; finish_request sends the rest. The parser
- * allows early frames with joint positions only. Returns 0, or a negative status with err
- * filled (the caller ends the request). */
+ * the committed frames) for every sample at once; finish_request sends the rest. On a rig
+ * (output "rotations" or "both") those frames' rotations are solved at once
+ * (srv_rigconn_solve: the final solve holds them, bit for bit). The parser refuses early
+ * frames with contacts. Returns 0, or a negative status with err filled (the caller ends the
+ * request). */
 static int send_early(worker_t *w, srv_request_t *r, mdc_error_t *err) {
     srv_sched_t *s = w->s;
     int rc = mdc_transition_early_commit(r->tr, err);
     int chunk = r->chunk > 0 ? r->chunk : s->p.frames_per_chunk;
+    int on_rig = r->rig && r->preq.output != MDC_PROTO_OUT_POSITIONS;
+    int his = 0, gap = 0, fut = 0;
+    mdc_transition_layout(r->tr, &his, &gap, &fut);
     for (int smp = 0; rc == 0 && smp < r->tp.n_samples && !atomic_load(&r->stop); smp++) {
         mdc_motion_t *m = NULL;
         if ((rc = mdc_transition_early_result(r->tr, smp, &m, err)) < 0) break;
+        srv_rig_sample_t rs;
+        memset(&rs, 0, sizeof rs);
+        if (on_rig) {
+            double t_rig = srv_now();
+            rc = srv_rigconn_solve(r, m, his, gap, &rs, err);
+            r->rig_s += srv_now() - t_rig;
+            if (rc < 0) {
+                mdc_motion_free(m);
+                break;
+            }
+        }
         for (int f = 0; f < m->n_frames; f += chunk) {
             int n = m->n_frames - f < chunk ? m->n_frames - f : chunk;
-            srv_wire_rows_t rows = {.pos = m->pos + (size_t) f * MDC_H36M_JOINTS * 3};
+            srv_wire_rows_t rows = {
+                .pos = r->preq.output != MDC_PROTO_OUT_ROTATIONS
+                           ? m->pos + (size_t) f * MDC_H36M_JOINTS * 3
+                           : NULL,
+                .n_rig = on_rig ? rs.n_joints : 0,
+                .rot = on_rig ? rs.rot + (size_t) f * rs.n_joints * 4 : NULL,
+                .root = on_rig ? rs.root + (size_t) f * 3 : NULL,
+            };
             srv_msg_t *msg = srv_wire_frames_rows(r, &rows, smp, f, n, m->rate);
-            if (!msg) {
+            /* binary with positions and rotations: the kind-1 message follows the kind-3 one,
+             * as in finish_request */
+            int two = on_rig && rows.pos && r->preq.encoding == MDC_PROTO_ENC_BINARY;
+            srv_msg_t *msg2 = NULL;
+            if (msg && two) {
+                rows.n_rig = 0;
+                msg2 = srv_wire_frames_rows(r, &rows, smp, f, n, m->rate);
+            }
+            if (!msg || (two && !msg2)) {
+                srv_msg_free(msg);
                 rc = mdc_error_set(err, MDC_ENOMEM, "out of memory encoding frames");
                 break;
             }
@@ -590,9 +622,11 @@ static int send_early(worker_t *w, srv_request_t *r, mdc_error_t *err) {
                 srv_metrics_observe(SRV_H_TTFF, r->t_first_frame - r->t_recv);
             }
             emit(s, msg);
+            if (msg2) emit(s, msg2);
             srv_metrics_count(SRV_C_FRAMES, (uint64_t) n);
             r->early_sent += n;
         }
+        srv_rig_sample_close(&rs);
         mdc_motion_free(m);
     }
     return rc;

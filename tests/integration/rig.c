@@ -5,7 +5,9 @@
  * same rig (JSON and binary), with positions and foot contacts; the mapped joints' positions
  * computed from the returned rotations (forward kinematics through the same table) follow the
  * generated 17-joint motion, the rig's unmapped joints are present and move smoothly, and
- * `done` carries rotation-space seam figures. Every refusal of the spec's "bad input" list is
+ * `done` carries rotation-space seam figures. Early frames on the rig: the rotations of A's
+ * context and the committed frames come before the last step, and the rest continues them
+ * without a pop. Every refusal of the spec's "bad input" list is
  * answered with its code and leaves the connection usable. Skips (77) without
  * ../shared/data or the bundled model.
  */
@@ -87,6 +89,8 @@ static char *rig_json(const char *bvh, size_t len, const char *root_joint) {
     return s;
 }
 
+static int g_early_steps, g_early_frames; /* early frames of the next complete_json */
+
 static char *complete_json(const char *id, mdc_proto_clip_t *a, mdc_proto_clip_t *b, int gap,
                            int steps, int output, int contacts, int binary) {
     mdc_proto_request_t r = mdc_proto_request_defaults(NULL);
@@ -97,6 +101,7 @@ static char *complete_json(const char *id, mdc_proto_clip_t *a, mdc_proto_clip_t
     r.output = output, r.contacts = contacts;
     r.encoding = binary ? MDC_PROTO_ENC_BINARY : MDC_PROTO_ENC_JSON;
     r.chunk = 16;
+    r.early_steps = g_early_steps, r.early_frames = g_early_frames;
     mdc_proto_buf_t bb;
     mdc_proto_buf_init(&bb, 0);
     int rc = mdc_proto_encode_request(&bb, MDC_PROTO_T_COMPLETE, id, &r);
@@ -120,6 +125,8 @@ typedef struct got {
     int n_rig_seams;
     int kind3, kind1; /* binary messages of each kind */
     double total_ms;
+    int early_rot;          /* frames with rotations that came before a progress below total */
+    int progress_after_rot; /* progress messages below the total after rotation frames */
 } got_t;
 
 static void got_free(got_t *g) {
@@ -180,6 +187,12 @@ static int collect(wsc_t *c, const char *id, int n_joints, got_t *g, int timeout
             g->have_rot = calloc((size_t) n, sizeof(int));
             g->have_pos = calloc((size_t) n, sizeof(int));
             g->have_ct = calloc((size_t) n, sizeof(int));
+        } else if (s.type == MDC_PROTO_T_PROGRESS && !strcmp(s.progress.id, id) && g->rot &&
+                   s.progress.step < s.progress.total) {
+            int nr = 0;
+            for (int f = 0; f < g->n_frames; f++) nr += g->have_rot[f] > 0;
+            if (nr > 0)
+                g->progress_after_rot++, g->early_rot = nr > g->early_rot ? nr : g->early_rot;
         } else if (s.type == MDC_PROTO_T_FRAMES && g->rot) {
             take_frames(g, &s.frames);
         } else if (s.type == MDC_PROTO_T_DONE && !strcmp(s.done.id, id)) {
@@ -374,6 +387,85 @@ static void run_pair(const char *what, const char *fa, const char *fb, const cha
 
 static void test_bandai(void) {
     run_pair("bandai", BANDAI_A, BANDAI_B, "Hips", 40, 10);
+}
+
+/* Early frames on a rig (PROTOCOL.md "Early frames"): output "both" and "rotations" with
+ * early {steps 4, frames 10} of 12 steps. A's context and the 10 committed frames come with
+ * their rotations before the last step; every frame comes once; the returned rotations follow
+ * the final positions in every frame (the early ones too: what was played is the final
+ * answer's); the first frame solved after the early ones turns no faster than the rest of the
+ * gap (no pop; printed against the clips' p95); binary and JSON give the same rotations bit
+ * for bit, and "rotations" alone the same rotations as "both". */
+static void test_early(void) {
+    file_t A, B;
+    int ra = file_open(BANDAI_A, "Hips", &A), rb = ra == 0 ? file_open(BANDAI_B, "Hips", &B) : -1;
+    if (ra == -1 || rb == -1) {
+        if (ra == 0) file_close(&A);
+        T_SKIP_CASE("%s or %s not found (../shared/data)", BANDAI_A, BANDAI_B);
+    }
+    T_CHECK(ra == 0 && rb == 0, "early: files");
+    if (ra || rb) return;
+    wsc_t c;
+    T_CHECK(wsc_connect(&c, g_d.port, MDC_PROTO_SUBPROTOCOL, 5000) == 0, "connect");
+    if (declare(&c, &A, "Hips", "early") < 0) {
+        wsc_close(&c);
+        file_close(&A), file_close(&B);
+        return;
+    }
+    int n = (int) (mdc_bvh_rate(A.bvh) * 1.2), J = A.w->n_joints, E = 10;
+    mdc_proto_clip_t ca = rot_clip(A.w, A.bvh, 40, n), cb = rot_clip(A.w, B.bvh, 10, n);
+    got_t g[3];
+    const char *ids[3] = {"early-json", "early-bin", "early-rot"};
+    const int outs[3] = {MDC_PROTO_OUT_BOTH, MDC_PROTO_OUT_BOTH, MDC_PROTO_OUT_ROTATIONS};
+    g_early_steps = 4, g_early_frames = E;
+    for (int k = 0; k < 3; k++) {
+        char *j = complete_json(ids[k], &ca, &cb, 30, 12, outs[k], 0, k == 1);
+        wsc_send_text(&c, j, -1);
+        free(j);
+        collect(&c, ids[k], J, &g[k], 60000);
+    }
+    g_early_steps = g_early_frames = 0;
+    check_result("early json", A.w, &g[0], 0.05);
+    int his = g[0].his, P = his + E;
+    for (int k = 0; k < 3; k++) {
+        printf("  early %s: %d rotation frames before the last step (%d progress messages "
+               "after them), context %d + %d early; done %d %s\n",
+               ids[k], g[k].early_rot, g[k].progress_after_rot, g[k].his, E, g[k].done, g[k].error);
+        T_CHECK(g[k].done && g[k].early_rot == P && g[k].progress_after_rot > 0,
+                "%s: %d rotation frames before the last step, expected %d (done %d: %s)", ids[k],
+                g[k].early_rot, P, g[k].done, g[k].error);
+    }
+    /* no pop: the largest per-frame turn of any joint from the last early frame to the first
+     * solved after it, against the same figure elsewhere in the gap */
+    double bturn = 0, gturn = 0;
+    for (int f = his + 1; g[0].done && f < his + g[0].gap; f++)
+        for (int k = 0; k < J; k++) {
+            double a = qangle(g[0].rot + ((size_t) (f - 1) * J + k) * 4,
+                              g[0].rot + ((size_t) f * J + k) * 4);
+            if (f == P)
+                bturn = fmax(bturn, a);
+            else
+                gturn = fmax(gturn, a);
+        }
+    double rate = 50.0;
+    printf("  early: boundary (frame %d) turn at most %.2f deg/frame = %.0f deg/s; elsewhere in "
+           "the gap at most %.2f deg/frame; clips' own p95 %.0f deg/s\n",
+           P, bturn, bturn * rate, gturn, g[0].p95.vel);
+    T_CHECK(g[0].done && bturn <= gturn, "early: boundary turn %.2f deg/frame above the gap's %.2f",
+            bturn, gturn);
+    int same = g[0].done && g[1].done && g[2].done && g[1].n_frames == g[0].n_frames &&
+               g[2].n_frames == g[0].n_frames;
+    size_t nr = same ? (size_t) g[0].n_frames * J * 4 : 0;
+    same = same && !memcmp(g[0].rot, g[1].rot, nr * sizeof(float)) &&
+           !memcmp(g[0].rot, g[2].rot, nr * sizeof(float)) &&
+           !memcmp(g[0].root, g[1].root, (size_t) g[0].n_frames * 3 * sizeof(float));
+    T_CHECK(same && g[1].kind3 > 0 && g[1].kind3 == g[1].kind1,
+            "early: binary (%d kind-3, %d kind-1) or rotations-only differ from JSON", g[1].kind3,
+            g[1].kind1);
+    for (int k = 0; k < 3; k++) got_free(&g[k]);
+    free(ca.rotations), free(ca.root), free(cb.rotations), free(cb.root);
+    wsc_close(&c);
+    file_close(&A), file_close(&B);
 }
 
 /* compose on a rig: three Bandai clips, rotations and positions out, streamed part by part */
@@ -617,6 +709,7 @@ int main(void) {
     T_RUN(test_bandai);
     T_RUN(test_cmu);
     T_RUN(test_compose);
+    T_RUN(test_early);
     int code = 0;
     mdcd_stop(&g_d, SIGTERM, 20000, &code);
     T_CHECK(code == 0, "mdcd exit %d", code);

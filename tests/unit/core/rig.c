@@ -9,7 +9,9 @@
  *     those of the real clip cut at the same frames;
  *   - retargeting Bandai clips onto the CMU rig: the rig's bones, the limb directions of the
  *     motion, and the lower ankle on the scaled motion's height;
- *   - a rig lacking a mapped joint is refused, naming it.
+ *   - a rig lacking a mapped joint is refused, naming it;
+ *   - a held prefix (n_prefix): held rows bit for bit, the rest solved on from them with no
+ *     seam (boundary rates printed against the clip's p95), n_prefix 0 bit for bit the same.
  */
 #include "rig.h"
 
@@ -472,6 +474,125 @@ out:
     mdc_bvh_free(b), mdc_bvh_free(fast);
 }
 
+/* A held prefix (rig.h n_prefix): the early solve of A's tail and E generated frames (the
+ * rest of the gap unknown: held at the last known frame), then the whole gap solved with the
+ * early rows held. The held rows are the early ones bit for bit; the rest follows the true
+ * positions; the boundary moves like the rest of the gap (rates printed against the clip's
+ * own p95); n_prefix 0 changes nothing, bit for bit; a bad prefix is refused. */
+static void test_prefix(void) {
+    mdc_error_t err = {{0}};
+    mdc_bvh_t *b = NULL;
+    T_CHECK(mdc_bvh_load(path_walk, &b, &err) == 0, "%s", err.msg);
+    if (!b) return;
+    const mdc_skelmap_t *map = NULL;
+    T_CHECK(mdc_skelmap_detect(b, &map, &err) == 0, "%s", err.msg);
+    mdc_rig_t *rig = NULL;
+    T_CHECK(mdc_rig_new(b, map, "walk", &rig, &err) == 0, "%s", err.msg);
+    if (!rig) {
+        mdc_bvh_free(b);
+        return;
+    }
+    double rate = mdc_rig_rate(rig);
+    mdc_motion_t *m = positions(b, map, 0);
+    int na = 40, ng = 45, nb = 20, off = 30, E = 12, P = na + E;
+    mdc_motion_t *pa = mdc_motion_slice(m, off, na), *pg = mdc_motion_slice(m, off + na, ng),
+                 *pb = mdc_motion_slice(m, off + na + ng, nb);
+    mdc_motion_t *pe = mdc_motion_slice(m, off + na, ng); /* E known frames, then held */
+    for (int f = E; f < ng; f++)
+        memcpy(mdc_motion_at(pe, f, 0), mdc_motion_at(pe, E - 1, 0), sizeof(float) * 51);
+    mdc_rig_part_t parts[3] = {
+        {.pos = pa, .bvh = b, .map = map, .t0 = off / rate},
+        {.pos = pg},
+        {.pos = pb, .bvh = b, .map = map, .t0 = (off + na + ng) / rate},
+    };
+    mdc_rig_part_t eparts[3] = {parts[0], {.pos = pe}, parts[2]};
+    mdc_rig_params_t p = mdc_rig_default_params();
+    mdc_rig_seq_t *s0 = NULL, *se = NULL, *sf = NULL, *sz = NULL, *bad = NULL;
+    T_CHECK(mdc_rig_sequence(rig, parts, 3, rate, &p, &s0, &err) == 0, "%s", err.msg);
+    T_CHECK(mdc_rig_sequence(rig, eparts, 3, rate, &p, &se, &err) == 0, "%s", err.msg);
+    if (!s0 || !se) goto out;
+    /* a prefix given with n_prefix 0: the plain solve, bit for bit */
+    mdc_rig_params_t pz = p;
+    pz.prefix = se->bvh;
+    T_CHECK(mdc_rig_sequence(rig, parts, 3, rate, &pz, &sz, &err) == 0, "%s", err.msg);
+    int nc = b->n_channels, n = na + ng + nb;
+    T_CHECK(sz && !memcmp(sz->bvh->values, s0->bvh->values, (size_t) n * nc * sizeof(double)),
+            "n_prefix 0 changed the rows");
+    mdc_rig_params_t pf = p;
+    pf.prefix = se->bvh;
+    pf.n_prefix = P;
+    T_CHECK(mdc_rig_sequence(rig, parts, 3, rate, &pf, &sf, &err) == 0, "%s", err.msg);
+    if (!sf) goto out;
+    T_CHECK(!memcmp(sf->bvh->values, se->bvh->values, (size_t) P * nc * sizeof(double)),
+            "held rows differ from the prefix");
+    T_CHECK(memcmp(sf->bvh->values + (size_t) P * nc, se->bvh->values + (size_t) P * nc,
+                   (size_t) (ng - E) * nc * sizeof(double)) != 0,
+            "the frames after the prefix were not solved again");
+    T_CHECK(!memcmp(sf->bvh->values + (size_t) (na + ng) * nc,
+                    b->values + (size_t) (off + na + ng + map->drop_frames) * nc,
+                    (size_t) nb * nc * sizeof(double)),
+            "B's rows differ from the file's");
+    /* the frames after the prefix follow the true positions */
+    mdc_motion_t *o = positions(sf->bvh, map, 0);
+    double worst = 0;
+    int drop = map->drop_frames;
+    for (int f = P; o && f < na + ng; f++)
+        for (int j = 0; j < MDC_H36M_JOINTS; j++) {
+            const float *x = mdc_motion_at(o, f - drop, j), *y = mdc_motion_at(m, off + f, j);
+            double d = sqrt((x[0] - y[0]) * (x[0] - y[0]) + (x[1] - y[1]) * (x[1] - y[1]) +
+                            (x[2] - y[2]) * (x[2] - y[2]));
+            if (d > worst) worst = d;
+        }
+    mdc_motion_free(o);
+    T_CHECK(worst < 0.002, "after the prefix: worst mapped point %.2f mm >= 2 mm", 1000 * worst);
+    /* the boundary against the clip's own p95 and against the same frame without a prefix */
+    mdc_rig_seam_t bs, b0;
+    double v95 = 0, a95 = 0;
+    T_CHECK(mdc_rig_seam_at(sf, P, &bs, &v95, &a95, &err) == 0, "%s", err.msg);
+    T_CHECK(mdc_rig_seam_at(s0, P, &b0, NULL, NULL, &err) == 0, "%s", err.msg);
+    double gv = 0, ga = 0; /* the worst inside the held-prefix solve's gap, off the boundary */
+    for (int f = na + 3; f < na + ng - 2; f++) {
+        if (f >= P - 1 && f <= P + 1) continue;
+        mdc_rig_seam_t x;
+        if (mdc_rig_seam_at(sf, f, &x, NULL, NULL, NULL) == 0)
+            gv = fmax(gv, x.vel), ga = fmax(ga, x.acc);
+    }
+    printf("held prefix (%d frames, %d of a %d-frame gap): boundary vel %.1f deg/s acc %.0f "
+           "deg/s^2 (worst joint %s at %.2fx its own p95); clip p95 vel %.1f acc %.0f; same "
+           "frame without a prefix vel %.1f acc %.0f (%.2fx); elsewhere in the gap at most vel "
+           "%.1f acc %.0f; mapped points after it within %.2f mm\n",
+           P, E, ng, bs.vel, bs.acc,
+           bs.worst_joint >= 0 ? sf->bvh->joints[bs.worst_joint].name : "-", bs.worst_ratio, v95,
+           a95, b0.vel, b0.acc, b0.worst_ratio, gv, ga, 1000 * worst);
+    /* no pop: the boundary is within 1.5x what the same frame has without a prefix (or under
+     * each joint's own clip p95), never above the rest of the gap */
+    T_CHECK(bs.worst_ratio <= fmax(1.0, 1.5 * b0.worst_ratio),
+            "boundary at %.2fx its joint's p95, %.2fx without a prefix", bs.worst_ratio,
+            b0.worst_ratio);
+    T_CHECK(bs.acc <= 1.5 * fmax(b0.acc, a95) && bs.acc <= ga,
+            "boundary acceleration %.0f (without a prefix %.0f, p95 %.0f, gap %.0f)", bs.acc,
+            b0.acc, a95, ga);
+    T_CHECK(bs.vel <= 1.5 * fmax(b0.vel, v95) && bs.vel <= gv,
+            "boundary velocity %.1f (without a prefix %.1f, p95 %.1f, gap %.1f)", bs.vel, b0.vel,
+            v95, gv);
+    /* refused: more frames than the prefix has, or than the sequence */
+    mdc_rig_params_t pb2 = p;
+    pb2.prefix = se->bvh;
+    pb2.n_prefix = n + 1;
+    T_CHECK(mdc_rig_sequence(rig, parts, 3, rate, &pb2, &bad, &err) == MDC_EINVAL && !bad,
+            "a prefix longer than the sequence was taken");
+    pb2.prefix = NULL;
+    pb2.n_prefix = 3;
+    T_CHECK(mdc_rig_sequence(rig, parts, 3, rate, &pb2, &bad, &err) == MDC_EINVAL && !bad,
+            "n_prefix without a prefix was taken");
+out:
+    mdc_rig_seq_free(s0), mdc_rig_seq_free(se), mdc_rig_seq_free(sf), mdc_rig_seq_free(sz);
+    mdc_motion_free(pa), mdc_motion_free(pg), mdc_motion_free(pb), mdc_motion_free(pe);
+    mdc_motion_free(m);
+    mdc_rig_free(rig);
+    mdc_bvh_free(b);
+}
+
 int main(void) {
     if (!have_data()) T_SKIP("../shared/data is absent (needs the Bandai and CMU clips)");
     T_RUN(test_self_reconstruction);
@@ -480,5 +601,6 @@ int main(void) {
     T_RUN(test_fixed_root);
     T_RUN(test_edges);
     T_RUN(test_other_rate);
+    T_RUN(test_prefix);
     return T_DONE();
 }

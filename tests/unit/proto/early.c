@@ -57,6 +57,42 @@ static void test_values(void) {
     ok(90, "\"early\":true,\"steps\":2", 1, MDC_PROTO_EARLY_FRAMES);
 }
 
+/* Rotation clips (a rig's) with output "rotations" or "both": early frames are served (the
+ * final rotation solve holds the early rows); with contacts still refused. */
+static int parse_rot(const char *extra, mdc_proto_msg_t *m, mdc_proto_err_t *e) {
+    static char buf[1024];
+    snprintf(buf, sizeof buf,
+             "{\"type\":\"complete\",\"id\":\"r\",\"gap\":10,"
+             "\"clip_a\":{\"rotations\":[[[1,0,0,0],[1,0,0,0]],[[1,0,0,0],[0,1,0,0]]],"
+             "\"root\":[[0,90,0],[0,90,1]]},"
+             "\"clip_b\":{\"rotations\":[[[1,0,0,0],[1,0,0,0]]],\"root\":[[0,90,2]]},%s}",
+             extra);
+    return mdc_proto_parse_client(buf, strlen(buf), NULL, m, e);
+}
+
+static void test_rotations(void) {
+    static const char *const outs[] = {"rotations", "both"};
+    for (int k = 0; k < 2; k++) {
+        char extra[160];
+        mdc_proto_msg_t m;
+        mdc_proto_err_t e;
+        snprintf(extra, sizeof extra, "\"output\":\"%s\",\"early\":{\"steps\":4,\"frames\":6}",
+                 outs[k]);
+        int rc = parse_rot(extra, &m, &e);
+        T_CHECK(rc == 0 && m.req.early_steps == 4 && m.req.early_frames == 6,
+                "output %s with early: rc %d %s (early %d/%d)", outs[k], rc, e.msg,
+                rc == 0 ? m.req.early_steps : -1, rc == 0 ? m.req.early_frames : -1);
+        mdc_proto_msg_free(&m);
+        snprintf(extra, sizeof extra, "\"output\":\"%s\",\"contacts\":true,\"early\":true",
+                 outs[k]);
+        rc = parse_rot(extra, &m, &e);
+        T_CHECK(rc == MDC_PROTO_EUNSUPPORTED && !strcmp(e.path, "complete.early") &&
+                    strstr(e.msg, "contacts"),
+                "output %s, contacts and early: rc %d path '%s' %s", outs[k], rc, e.path, e.msg);
+        mdc_proto_msg_free(&m);
+    }
+}
+
 static void test_errors(void) {
     bad(90, "\"early\":{\"steps\":50}", MDC_PROTO_ERANGE, "complete.early.steps", "out of range");
     bad(90, "\"early\":{\"steps\":0}", MDC_PROTO_ERANGE, "complete.early.steps", "out of range");
@@ -69,7 +105,7 @@ static void test_errors(void) {
     bad(90, "\"early\":true,\"sampler\":\"ddpm\"", MDC_PROTO_EUNSUPPORTED, "complete.early",
         "ddim");
     bad(90, "\"early\":true,\"contacts\":true", MDC_PROTO_EUNSUPPORTED, "complete.early",
-        "positions only");
+        "contacts");
 }
 
 static void test_compose_refused(void) {
@@ -127,6 +163,7 @@ static void test_encode(void) {
 int main(void) {
     T_RUN(test_values);
     T_RUN(test_errors);
+    T_RUN(test_rotations);
     T_RUN(test_compose_refused);
     T_RUN(test_encode);
     return T_DONE();
