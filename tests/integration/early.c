@@ -161,6 +161,7 @@ static void run_case(int binary, int samples) {
     printf("  %s, %d sample(s): first frame %.1f ms, done %.1f ms, %d progress before / %d after\n",
            binary ? "binary" : "json", samples, sn.r.d.first_frame_ms, sn.r.d.total_ms,
            sn.progress_before_frames, sn.progress_after_frames);
+    itest_result_free(&sn.r);
     wsc_close(&c);
 }
 
@@ -186,6 +187,7 @@ static void test_whole_window(void) {
     T_CHECK(rc == 0 && sn.r.done, "whole-window request ended: %s", sn.r.message);
     T_CHECK(sn.progress_after_frames == 0 && sn.progress_before_frames > 0,
             "whole window: %d progress after the first frames", sn.progress_after_frames);
+    itest_result_free(&sn.r);
     wsc_close(&c);
 }
 
@@ -202,6 +204,7 @@ static void expect_error(const char *early, int gap, const char *code, const cha
     T_CHECK(rc == 0 && sn.r.error && !strcmp(sn.r.code, code) && strstr(sn.r.message, words),
             "early %s gap %d: rc %d, code '%s', message '%s' (expected %s, '%s')", early, gap, rc,
             sn.r.code, sn.r.message, code, words);
+    itest_result_free(&sn.r);
     wsc_close(&c);
 }
 
