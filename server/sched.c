@@ -151,6 +151,18 @@ static void emit(srv_sched_t *s, srv_msg_t *m) {
         srv_log(SRV_LOG_ERROR, "out of memory encoding a message", NULL);
 }
 
+/* Queues one frames chunk (and its second encoding for "both" output): the request's first
+ * frame stamps its time to first frame; the frames counter counts n. */
+static void emit_frames(srv_sched_t *s, srv_request_t *r, srv_msg_t *msg, srv_msg_t *msg2, int n) {
+    if (r->t_first_frame == 0) {
+        r->t_first_frame = srv_now();
+        srv_metrics_observe(SRV_H_TTFF, r->t_first_frame - r->t_recv);
+    }
+    emit(s, msg);
+    if (msg2) emit(s, msg2);
+    srv_metrics_count(SRV_C_FRAMES, (uint64_t) n);
+}
+
 /* Ends a request that is no longer linked anywhere: one final error (none after a
  * disconnect, nobody would read it), the outcome metric, and the free. */
 static void end_request_code(srv_sched_t *s, srv_request_t *r, int outcome, int code,
@@ -617,13 +629,7 @@ static int send_early(worker_t *w, srv_request_t *r, mdc_error_t *err) {
                 rc = mdc_error_set(err, MDC_ENOMEM, "out of memory encoding frames");
                 break;
             }
-            if (r->t_first_frame == 0) {
-                r->t_first_frame = srv_now();
-                srv_metrics_observe(SRV_H_TTFF, r->t_first_frame - r->t_recv);
-            }
-            emit(s, msg);
-            if (msg2) emit(s, msg2);
-            srv_metrics_count(SRV_C_FRAMES, (uint64_t) n);
+            emit_frames(s, r, msg, msg2, n);
             r->early_sent += n;
         }
         srv_rig_sample_close(&rs);
@@ -737,13 +743,7 @@ static void finish_request(worker_t *w, srv_request_t *r) {
                 end_request(s, r, SRV_OUT_FAILED, "out of memory encoding frames");
                 return;
             }
-            if (r->t_first_frame == 0) {
-                r->t_first_frame = srv_now();
-                srv_metrics_observe(SRV_H_TTFF, r->t_first_frame - r->t_recv);
-            }
-            emit(s, msg);
-            if (msg2) emit(s, msg2);
-            srv_metrics_count(SRV_C_FRAMES, (uint64_t) n);
+            emit_frames(s, r, msg, msg2, n);
             d.frames_sent += n;
         }
         free(contacts);
